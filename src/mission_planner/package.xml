@@ -1,0 +1,26 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>mission_planner</name>
+  <version>0.1.0</version>
+  <description>Learned multi-robot task allocation planner: batched Q-learning, policies, evaluation, plots, the planner node, the one-process mission stack and the mission-planner CLI.</description>
+  <maintainer email="maintainer@example.com">Mission Planner Maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>task_server</exec_depend>
+  <exec_depend>agent_sim</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,92 @@
+"""Cost model of the paper's Eq. 1-2: ``J[n][m] = j_nm(coupling) + j_m(spatial, temporal)``.
+
+Every function broadcasts over leading batch dimensions, so the batched trainer, the one-episode
+simulator and the task server node all compute costs with this one piece of code.
+"""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from task_server.mission import Mission, TaskArrays
+
+
+@dataclass(frozen=True)
+class CostWeights:
+    """Weights of the cost terms; the defaults give the paper's distance-only cost.
+
+    :ivar spatial: cost per world unit of distance beyond the task radius.
+    :ivar wait: cost per second until the task's time window opens.
+    :ivar lateness: cost per second past the task's deadline (``window_close``).
+    :ivar dwell: cost per second of dwell still to do.
+    """
+
+    spatial: float = 1.0
+    wait: float = 0.0
+    lateness: float = 0.0
+    dwell: float = 0.0
+
+    def __post_init__(self):
+        for name in ('spatial', 'wait', 'lateness', 'dwell'):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value < 0:
+                raise ValueError(f'cost weight {name} must be finite and >= 0, got {value}')
+
+
+DISTANCE_ONLY = CostWeights()
+
+
+def coupling_costs(mission: Mission) -> np.ndarray:
+    """The agent-task term j_nm, shape ``(n, m)``; ``inf`` where the pair is forbidden."""
+    out = np.zeros((len(mission.agents), len(mission.tasks)))
+    for j, task in enumerate(mission.tasks):
+        c = task.coupling
+        penalties = dict(c.penalties)
+        for i, agent in enumerate(mission.agents):
+            if agent.name in c.forbidden or (
+                    c.required_capability and c.required_capability not in agent.capabilities):
+                out[i, j] = math.inf
+                continue
+            out[i, j] = penalties.get(agent.name, 0.0)
+            if c.preferred and agent.name not in c.preferred:
+                out[i, j] += c.preference_cost
+    return out
+
+
+def distances(agent_xy: np.ndarray, task_xy: np.ndarray) -> np.ndarray:
+    """Euclidean distances ``(..., n, m)`` from agents ``(..., n, 2)`` to tasks ``(..., m, 2)``."""
+    diff = agent_xy[..., :, None, :] - task_xy[..., None, :, :]
+    return np.sqrt(np.einsum('...k,...k->...', diff, diff))
+
+
+def cost_matrix(agent_xy: np.ndarray, tasks: TaskArrays, done: np.ndarray, *, t=0.0,
+                dwell_done=None, coupling=None, weights: CostWeights = DISTANCE_ONLY,
+                task_xy=None) -> np.ndarray:
+    """Cost of every agent-task pair, ``(..., n, m)``, >= 0, exactly 0 for done tasks.
+
+    :param agent_xy: agent positions ``(..., n, 2)``.
+    :param tasks: the static task attributes (``tasks.xy`` is overridden by ``task_xy``, which
+        the batched simulator uses for per-episode task positions ``(..., m, 2)``).
+    :param done: ``(..., m)`` bool.
+    :param t: mission time in seconds, scalar or ``(...)``.
+    :param dwell_done: seconds of dwell accumulated per task ``(..., m)``.
+    :param coupling: j_nm ``(n, m)`` from :func:`coupling_costs`, or None for no coupling.
+    """
+    xy = tasks.xy if task_xy is None else task_xy
+    spatial = np.maximum(distances(agent_xy, xy) - tasks.radius[..., None, :], 0.0)
+    cost = weights.spatial * spatial
+    if weights.wait or weights.lateness or weights.dwell:
+        t = np.asarray(t, dtype=float)[..., None]
+        temporal = (weights.wait * np.maximum(tasks.window_open - t, 0.0)
+                    + weights.lateness * np.maximum(
+                        np.where(np.isinf(tasks.window_close), 0.0, t - tasks.window_close), 0.0))
+        if dwell_done is not None:
+            temporal = temporal + weights.dwell * np.maximum(tasks.dwell - dwell_done, 0.0)
+        else:
+            temporal = temporal + weights.dwell * tasks.dwell
+        cost = cost + temporal[..., None, :]
+    cost = cost / tasks.priority[..., None, :]
+    if coupling is not None:
+        cost = cost + coupling
+    return np.where(np.asarray(done, dtype=bool)[..., None, :], 0.0, cost)

@@ -1,0 +1,80 @@
+"""Rejecting bad input without losing state: per-reason counters, throttled logs, diagnostics.
+
+Used by every node of the stack. A node wraps each message conversion in :meth:`InputGuard.check`;
+a rejected message is counted, logged at most once per ``throttle_sec`` per reason, and dropped,
+so the node keeps its last good state.
+"""
+
+from collections import Counter
+import time
+
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+from task_server.messages import RejectedInput
+
+
+class InputGuard:
+    """Per-reason counters of rejected input, with throttled warnings."""
+
+    def __init__(self, logger, throttle_sec: float = 5.0, clock=time.monotonic):
+        self._logger = logger
+        self._throttle_sec = throttle_sec
+        self._clock = clock
+        self._last_log = {}
+        self.rejected = Counter()
+
+    def reject(self, topic: str, reason: str, detail: str = '') -> None:
+        key = f'{topic}:{reason}'
+        self.rejected[key] += 1
+        now = self._clock()
+        if now - self._last_log.get(key, -float('inf')) >= self._throttle_sec:
+            self._last_log[key] = now
+            self._logger.warning(
+                f'rejected {topic}: {reason}{" (" + detail + ")" if detail else ""}; '
+                f'{self.rejected[key]} so far, keeping last good state')
+
+    def check(self, topic: str, convert, *args, **kwargs):
+        """Return ``convert(*args, **kwargs)``, or None after counting a :class:`RejectedInput`."""
+        try:
+            return convert(*args, **kwargs)
+        except RejectedInput as exc:
+            self.reject(topic, exc.reason, exc.detail)
+            return None
+
+    @property
+    def total(self) -> int:
+        return sum(self.rejected.values())
+
+    def key_values(self) -> list[KeyValue]:
+        values = [KeyValue(key='inputs_rejected', value=str(self.total))]
+        values += [KeyValue(key=f'rejected/{k}', value=str(v))
+                   for k, v in sorted(self.rejected.items())]
+        return values
+
+
+class RateLimiter:
+    """Token bucket per key: at most ``rate_hz`` messages per second, bursts up to ``burst``."""
+
+    def __init__(self, rate_hz: float, burst: float, clock=time.monotonic):
+        self._rate = rate_hz
+        self._burst = burst
+        self._clock = clock
+        self._tokens = {}
+
+    def allow(self, key) -> bool:
+        now = self._clock()
+        tokens, last = self._tokens.get(key, (self._burst, now))
+        tokens = min(self._burst, tokens + (now - last) * self._rate)
+        allowed = tokens >= 1.0
+        self._tokens[key] = (tokens - 1.0 if allowed else tokens, now)
+        return allowed
+
+
+def diagnostic_status(name: str, hardware_id: str, values, *, level=DiagnosticStatus.OK,
+                      message: str = 'ok') -> DiagnosticStatus:
+    """A DiagnosticStatus with ``values`` given as KeyValues or a mapping."""
+    status = DiagnosticStatus(name=name, hardware_id=hardware_id, level=level, message=message)
+    if isinstance(values, dict):
+        values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+    status.values = list(values)
+    return status

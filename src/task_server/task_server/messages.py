@@ -1,0 +1,146 @@
+"""Conversions between standard ROS messages and the core's numpy types, with validation.
+
+Every ``*_from_msg`` either returns clean core data or raises :class:`RejectedInput` with a short
+machine-readable reason (used as the counter name in ``/diagnostics``). Nodes call these and never
+touch message fields themselves.
+"""
+
+import math
+
+from geometry_msgs.msg import Pose, PoseArray, PoseStamped
+import numpy as np
+from std_msgs.msg import (Float32MultiArray, Int32MultiArray, MultiArrayDimension,
+                          UInt8MultiArray)
+
+
+class RejectedInput(ValueError):
+    """A message that fails validation; ``reason`` is the diagnostics counter name."""
+
+    def __init__(self, reason: str, detail: str = ''):
+        super().__init__(f'{reason}: {detail}' if detail else reason)
+        self.reason = reason
+        self.detail = detail
+
+
+def _check_frame(frame_id: str, expected: str):
+    if not frame_id:
+        raise RejectedInput('empty_frame_id', f'expected {expected!r}')
+    if frame_id.lstrip('/') != expected.lstrip('/'):
+        raise RejectedInput('wrong_frame_id', f'got {frame_id!r}, expected {expected!r}')
+
+
+def _finite_xy(x, y, what):
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise RejectedInput('non_finite_pose', f'{what} ({x}, {y})')
+    return x, y
+
+
+def xy_from_pose_stamped(msg: PoseStamped, frame_id: str) -> tuple[float, float]:
+    _check_frame(msg.header.frame_id, frame_id)
+    p = msg.pose.position
+    return _finite_xy(p.x, p.y, 'pose')
+
+
+def xy_from_odometry(msg, frame_id: str) -> tuple[float, float]:
+    """Position of a nav_msgs/Odometry in ``frame_id``."""
+    _check_frame(msg.header.frame_id, frame_id)
+    p = msg.pose.pose.position
+    return _finite_xy(p.x, p.y, 'odometry')
+
+
+def xy_from_pose_array(msg: PoseArray, frame_id: str, expected_len=None) -> np.ndarray:
+    _check_frame(msg.header.frame_id, frame_id)
+    if expected_len is not None and len(msg.poses) != expected_len:
+        raise RejectedInput('wrong_size', f'{len(msg.poses)} poses, expected {expected_len}')
+    xy = np.array([[p.position.x, p.position.y] for p in msg.poses], dtype=float).reshape(-1, 2)
+    if not np.isfinite(xy).all():
+        raise RejectedInput('non_finite_pose', 'task pose')
+    return xy
+
+
+def pose_array_msg(xy: np.ndarray, frame_id: str, stamp) -> PoseArray:
+    msg = PoseArray()
+    msg.header.frame_id = frame_id
+    msg.header.stamp = stamp
+    for x, y in np.asarray(xy, dtype=float).reshape(-1, 2):
+        pose = Pose()
+        pose.position.x = float(x)
+        pose.position.y = float(y)
+        pose.orientation.w = 1.0
+        msg.poses.append(pose)
+    return msg
+
+
+def pose_stamped_msg(x: float, y: float, frame_id: str, stamp) -> PoseStamped:
+    msg = PoseStamped()
+    msg.header.frame_id = frame_id
+    msg.header.stamp = stamp
+    msg.pose.position.x = float(x)
+    msg.pose.position.y = float(y)
+    msg.pose.orientation.w = 1.0
+    return msg
+
+
+def cost_matrix_msg(costs: np.ndarray) -> Float32MultiArray:
+    """Row-major agents x tasks matrix with ``layout.dim`` labelled ``agents`` and ``tasks``."""
+    n, m = costs.shape
+    msg = Float32MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label='agents', size=n, stride=n * m),
+                      MultiArrayDimension(label='tasks', size=m, stride=m)]
+    msg.data = np.asarray(costs, dtype=np.float32).ravel().tolist()
+    return msg
+
+
+def cost_matrix_from_msg(msg: Float32MultiArray, n_agents=None, n_tasks=None) -> np.ndarray:
+    """Validate the layout and values; ``inf`` (forbidden pair) is allowed, NaN and < 0 are not."""
+    dims = msg.layout.dim
+    if len(dims) != 2 or dims[0].label != 'agents' or dims[1].label != 'tasks':
+        raise RejectedInput('wrong_layout', 'expected dims labelled agents, tasks')
+    n, m = dims[0].size, dims[1].size
+    if (n_agents is not None and n != n_agents) or (n_tasks is not None and m != n_tasks):
+        raise RejectedInput('wrong_size', f'{n}x{m}, expected {n_agents}x{n_tasks}')
+    if len(msg.data) != n * m or msg.layout.data_offset != 0:
+        raise RejectedInput('wrong_size', f'{len(msg.data)} values for {n}x{m}')
+    costs = np.asarray(msg.data, dtype=float).reshape(n, m)
+    if np.isnan(costs).any():
+        raise RejectedInput('nan_cost')
+    if (costs < 0).any():
+        raise RejectedInput('negative_cost')
+    return costs
+
+
+def status_msg(status: np.ndarray) -> UInt8MultiArray:
+    msg = UInt8MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label='tasks', size=len(status), stride=len(status))]
+    msg.data = bytes(np.asarray(status, dtype=np.uint8).tolist())
+    return msg
+
+
+def status_from_msg(msg: UInt8MultiArray, n_tasks=None) -> np.ndarray:
+    status = np.frombuffer(bytes(msg.data), dtype=np.uint8).astype(np.int64)
+    if n_tasks is not None and len(status) != n_tasks:
+        raise RejectedInput('wrong_size', f'{len(status)} statuses, expected {n_tasks}')
+    if (status > 2).any():
+        raise RejectedInput('status_out_of_range')
+    return status
+
+
+def allocation_msg(alloc) -> Int32MultiArray:
+    msg = Int32MultiArray()
+    alloc = [int(a) for a in alloc]
+    msg.layout.dim = [MultiArrayDimension(label='agents', size=len(alloc), stride=len(alloc))]
+    msg.data = alloc
+    return msg
+
+
+def allocation_from_msg(msg: Int32MultiArray, n_agents: int, n_tasks: int) -> np.ndarray:
+    """Task index per agent (-1 = none); unknown tasks/agents and dual allocations are rejected."""
+    alloc = np.asarray(msg.data, dtype=np.int64)
+    if len(alloc) != n_agents:
+        raise RejectedInput('unknown_agent', f'{len(alloc)} entries for {n_agents} agents')
+    if ((alloc < -1) | (alloc >= n_tasks)).any():
+        raise RejectedInput('unknown_task', f'{alloc.tolist()} with {n_tasks} tasks')
+    taken = alloc[alloc >= 0]
+    if len(np.unique(taken)) != len(taken):
+        raise RejectedInput('dual_allocation', f'{alloc.tolist()}')
+    return alloc

@@ -1,0 +1,256 @@
+"""Mission model: agents, tasks and their constraint sets (spatial, temporal, coupling).
+
+Pure Python + numpy + yaml. A :class:`Mission` is immutable; :meth:`Mission.task_arrays` gives the
+struct-of-arrays view that the cost model and the simulators use.
+"""
+
+from dataclasses import asdict, dataclass, field, replace
+import math
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+
+@dataclass(frozen=True)
+class AgentSpec:
+    """One agent: a name (its ROS namespace), a start pose and a speed in world units / s."""
+
+    name: str
+    x: float = 0.0
+    y: float = 0.0
+    speed: float = 0.185
+    capabilities: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class Coupling:
+    """Which agents may or should do a task (the j_nm term of the cost).
+
+    :ivar forbidden: agents that must never be allocated (cost ``inf``).
+    :ivar penalties: extra cost per agent name, as ``((name, cost), ...)``.
+    :ivar preferred: if non-empty, every other agent pays ``preference_cost``.
+    :ivar required_capability: agents lacking it are forbidden.
+    """
+
+    forbidden: tuple[str, ...] = ()
+    penalties: tuple[tuple[str, float], ...] = ()
+    preferred: tuple[str, ...] = ()
+    preference_cost: float = 0.0
+    required_capability: str = ''
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """One task: where (spatial), when (temporal) and by whom (coupling).
+
+    Times are seconds from mission start; ``window_close`` is the deadline (``inf`` = none).
+    """
+
+    name: str
+    x: float
+    y: float
+    radius: float = 0.0
+    dwell: float = 0.0
+    window_open: float = 0.0
+    window_close: float = math.inf
+    priority: float = 1.0
+    coupling: Coupling = field(default_factory=Coupling)
+
+
+@dataclass(frozen=True)
+class TaskArrays:
+    """Struct-of-arrays view of the tasks, shape ``(m,)`` or ``(m, 2)``."""
+
+    xy: np.ndarray
+    radius: np.ndarray
+    dwell: np.ndarray
+    window_open: np.ndarray
+    window_close: np.ndarray
+    priority: np.ndarray
+
+
+@dataclass(frozen=True)
+class Mission:
+    """A set of agents and a set of tasks in a square world ``[0, world_size]^2``."""
+
+    agents: tuple[AgentSpec, ...]
+    tasks: tuple[TaskSpec, ...]
+    world_size: float = 1.0
+
+    def __post_init__(self):
+        validate_mission(self)
+
+    @property
+    def agent_names(self) -> tuple[str, ...]:
+        return tuple(a.name for a in self.agents)
+
+    def agent_xy(self) -> np.ndarray:
+        return np.array([[a.x, a.y] for a in self.agents], dtype=float).reshape(-1, 2)
+
+    def agent_speeds(self) -> np.ndarray:
+        return np.array([a.speed for a in self.agents], dtype=float)
+
+    def task_arrays(self) -> TaskArrays:
+        t = self.tasks
+        return TaskArrays(
+            xy=np.array([[k.x, k.y] for k in t], dtype=float).reshape(-1, 2),
+            radius=np.array([k.radius for k in t], dtype=float),
+            dwell=np.array([k.dwell for k in t], dtype=float),
+            window_open=np.array([k.window_open for k in t], dtype=float),
+            window_close=np.array([k.window_close for k in t], dtype=float),
+            priority=np.array([k.priority for k in t], dtype=float),
+        )
+
+    def with_tasks(self, tasks) -> 'Mission':
+        return replace(self, tasks=tuple(tasks))
+
+
+class MissionError(ValueError):
+    """A mission file or mission value that cannot be used, with the reason."""
+
+
+def _finite(value, what):
+    if not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise MissionError(f'{what} must be a finite number, got {value!r}')
+
+
+def validate_mission(mission: Mission) -> None:
+    """Raise :class:`MissionError` naming the first problem found."""
+    if not mission.agents:
+        raise MissionError('a mission needs at least one agent')
+    _finite(mission.world_size, 'world_size')
+    if mission.world_size <= 0:
+        raise MissionError('world_size must be > 0')
+    names = [a.name for a in mission.agents]
+    if len(set(names)) != len(names):
+        raise MissionError(f'agent names must be unique, got {names}')
+    for a in mission.agents:
+        if not a.name:
+            raise MissionError('agent name must not be empty')
+        _finite(a.x, f'agent {a.name} x')
+        _finite(a.y, f'agent {a.name} y')
+        _finite(a.speed, f'agent {a.name} speed')
+        if a.speed <= 0:
+            raise MissionError(f'agent {a.name} speed must be > 0')
+    for k in mission.tasks:
+        _finite(k.x, f'task {k.name} x')
+        _finite(k.y, f'task {k.name} y')
+        for what in ('radius', 'dwell', 'window_open'):
+            _finite(getattr(k, what), f'task {k.name} {what}')
+            if getattr(k, what) < 0:
+                raise MissionError(f'task {k.name} {what} must be >= 0')
+        if math.isnan(k.window_close) or k.window_close < k.window_open:
+            raise MissionError(f'task {k.name} window_close must be >= window_open')
+        _finite(k.priority, f'task {k.name} priority')
+        if k.priority <= 0:
+            raise MissionError(f'task {k.name} priority must be > 0')
+        for _, cost in k.coupling.penalties:
+            _finite(cost, f'task {k.name} penalty')
+            if cost < 0:
+                raise MissionError(f'task {k.name} penalties must be >= 0')
+        _finite(k.coupling.preference_cost, f'task {k.name} preference_cost')
+        if k.coupling.preference_cost < 0:
+            raise MissionError(f'task {k.name} preference_cost must be >= 0')
+
+
+def _coupling_from_dict(d) -> Coupling:
+    d = dict(d or {})
+    penalties = d.pop('penalties', {}) or {}
+    unknown = set(d) - {'forbidden', 'preferred', 'preference_cost', 'required_capability'}
+    if unknown:
+        raise MissionError(f'unknown coupling keys {sorted(unknown)}')
+    return Coupling(
+        forbidden=tuple(d.get('forbidden', ())),
+        penalties=tuple((str(k), float(v)) for k, v in dict(penalties).items()),
+        preferred=tuple(d.get('preferred', ())),
+        preference_cost=float(d.get('preference_cost', 0.0)),
+        required_capability=str(d.get('required_capability', '') or ''),
+    )
+
+
+def _build(cls, d, what):
+    names = {f for f in cls.__dataclass_fields__}
+    unknown = set(d) - names
+    if unknown:
+        raise MissionError(f'unknown {what} keys {sorted(unknown)}')
+    return d
+
+
+def mission_from_dict(data: dict) -> Mission:
+    """Build a mission from plain data (the YAML layout, see ``config/missions/``)."""
+    if not isinstance(data, dict):
+        raise MissionError('a mission must be a mapping with agents and tasks')
+    try:
+        agents = []
+        for i, a in enumerate(data.get('agents') or []):
+            a = dict(_build(AgentSpec, dict(a), 'agent'))
+            a.setdefault('name', f'robot{i + 1}')
+            a['capabilities'] = tuple(a.get('capabilities', ()))
+            agents.append(AgentSpec(**a))
+        tasks = []
+        for i, k in enumerate(data.get('tasks') or []):
+            k = dict(_build(TaskSpec, dict(k), 'task'))
+            k.setdefault('name', f'task{i}')
+            k['coupling'] = _coupling_from_dict(k.get('coupling'))
+            if k.get('window_close') is None:
+                k['window_close'] = math.inf
+            for key in ('x', 'y', 'radius', 'dwell', 'window_open', 'window_close', 'priority'):
+                if key in k:
+                    k[key] = float(k[key])
+            tasks.append(TaskSpec(**k))
+        return Mission(tuple(agents), tuple(tasks), float(data.get('world_size', 1.0)))
+    except (TypeError, KeyError) as exc:
+        raise MissionError(f'malformed mission: {exc}') from exc
+
+
+def mission_to_dict(mission: Mission) -> dict:
+    """Plain data for :func:`mission_from_dict` (round-trips)."""
+    out = {'world_size': mission.world_size, 'agents': [], 'tasks': []}
+    for a in mission.agents:
+        d = asdict(a)
+        d['capabilities'] = list(a.capabilities)
+        out['agents'].append(d)
+    for k in mission.tasks:
+        d = asdict(k)
+        c = k.coupling
+        d['coupling'] = {
+            'forbidden': list(c.forbidden), 'penalties': dict(c.penalties),
+            'preferred': list(c.preferred), 'preference_cost': c.preference_cost,
+            'required_capability': c.required_capability,
+        }
+        d['window_close'] = None if math.isinf(k.window_close) else k.window_close
+        out['tasks'].append(d)
+    return out
+
+
+def load_mission(path) -> Mission:
+    """Load a mission YAML file; raise :class:`MissionError` naming the file and problem."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise MissionError(f'{path}: cannot read mission: {exc}') from exc
+    try:
+        return mission_from_dict(data)
+    except MissionError as exc:
+        raise MissionError(f'{path}: {exc}') from exc
+
+
+def save_mission(mission: Mission, path) -> None:
+    Path(path).write_text(yaml.safe_dump(mission_to_dict(mission), sort_keys=False))
+
+
+def random_mission(rng: np.random.Generator, n_agents: int, n_tasks: int, *,
+                   world_size: float = 1.0, speed: float = 0.185, radius: float = 0.0,
+                   agent_names=None) -> Mission:
+    """Agents and tasks placed uniformly at random in the world (the paper's experiment)."""
+    names = list(agent_names) if agent_names else [f'robot{i + 1}' for i in range(n_agents)]
+    if len(names) != n_agents:
+        raise MissionError('agent_names must have n_agents entries')
+    pts = rng.uniform(0.0, world_size, size=(n_agents + n_tasks, 2))
+    agents = tuple(AgentSpec(names[i], float(pts[i, 0]), float(pts[i, 1]), speed)
+                   for i in range(n_agents))
+    tasks = tuple(TaskSpec(f'task{j}', float(pts[n_agents + j, 0]), float(pts[n_agents + j, 1]),
+                           radius=radius) for j in range(n_tasks))
+    return Mission(agents, tasks, world_size)

@@ -1,0 +1,101 @@
+"""Declaring node parameters from a frozen dataclass, and validating updates.
+
+Each node describes its parameters once, as a frozen dataclass whose fields carry a default and a
+``metadata={'description': ...}``. :func:`declare_config` declares them all (with descriptions
+and explicit types, so empty lists work), :func:`read_config` freezes the current values into the
+dataclass for the core, and :func:`guard_updates` refuses an update that the dataclass's
+``validate()`` rejects, with the reason.
+"""
+
+import dataclasses
+import typing
+
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.parameter import Parameter
+
+_TYPES = {
+    bool: ParameterType.PARAMETER_BOOL,
+    int: ParameterType.PARAMETER_INTEGER,
+    float: ParameterType.PARAMETER_DOUBLE,
+    str: ParameterType.PARAMETER_STRING,
+}
+_ARRAY_TYPES = {
+    str: ParameterType.PARAMETER_STRING_ARRAY,
+    float: ParameterType.PARAMETER_DOUBLE_ARRAY,
+    int: ParameterType.PARAMETER_INTEGER_ARRAY,
+    bool: ParameterType.PARAMETER_BOOL_ARRAY,
+}
+
+
+def param(default, description: str, *, read_only: bool = False):
+    """A dataclass field that is also a ROS parameter (tuples become array parameters)."""
+    meta = {'description': description, 'read_only': read_only}
+    if isinstance(default, (list, tuple)):
+        return dataclasses.field(default_factory=lambda: tuple(default), metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+def _param_type(cls, field) -> int:
+    hint = typing.get_type_hints(cls)[field.name]
+    origin = getattr(hint, '__origin__', None)
+    if origin in (tuple, list):
+        return _ARRAY_TYPES[hint.__args__[0]]
+    return _TYPES[hint]
+
+
+def _default(field):
+    if field.default is not dataclasses.MISSING:
+        return field.default
+    return list(field.default_factory())
+
+
+def declare_config(node, cls) -> None:
+    """Declare every field of ``cls`` as a parameter of ``node``."""
+    for field in dataclasses.fields(cls):
+        descriptor = ParameterDescriptor(
+            name=field.name, type=_param_type(cls, field),
+            description=field.metadata.get('description', ''),
+            read_only=field.metadata.get('read_only', False))
+        node.declare_parameter(field.name, _default(field), descriptor)
+
+
+def _coerce(cls, field, value):
+    if isinstance(value, (list, tuple)) or type(value).__name__ == 'array':
+        return tuple(value)
+    if _param_type(cls, field) == ParameterType.PARAMETER_DOUBLE and isinstance(value, int):
+        return float(value)
+    return value
+
+
+def read_config(node, cls, overrides=None):
+    """Freeze the node's current parameter values (plus ``overrides``) into ``cls``."""
+    values = {}
+    for field in dataclasses.fields(cls):
+        value = node.get_parameter(field.name).value
+        if overrides and field.name in overrides:
+            value = overrides[field.name]
+        values[field.name] = _coerce(cls, field, value)
+    config = cls(**values)
+    if hasattr(config, 'validate'):
+        config.validate()
+    return config
+
+
+def guard_updates(node, cls, on_change=None) -> None:
+    """Refuse parameter updates that ``cls(...).validate()`` rejects; apply accepted ones.
+
+    ``on_change(config)`` is called with the new frozen config after an accepted update.
+    """
+
+    def check(params: list[Parameter]) -> SetParametersResult:
+        overrides = {p.name: p.value for p in params}
+        try:
+            read_config(node, cls, overrides)
+        except (ValueError, TypeError) as exc:
+            node.get_logger().warning(f'refused parameter update {sorted(overrides)}: {exc}')
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(check)
+    if on_change is not None:
+        node.add_post_set_parameters_callback(lambda params: on_change(read_config(node, cls)))
