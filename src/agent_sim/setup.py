@@ -15,7 +15,9 @@ for wrapper in wrappers:
     # install_data copies the file mode and pip keeps the executable bit: make sure it is set
     # even if a checkout lost it.
     path = os.path.join(here, wrapper)
-    os.chmod(path, os.stat(path).st_mode | 0o111)
+    mode = os.stat(path).st_mode
+    if mode & 0o111 != 0o111:
+        os.chmod(path, mode | 0o111)
 
 
 def files(pattern):

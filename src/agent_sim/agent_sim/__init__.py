@@ -1,0 +1,1 @@
+"""Simulated agents: numpy motion model and the agent node."""

@@ -1,0 +1,1 @@
+"""Learned multi-robot task allocation: encodings, simulator, Q-learning, policies, planner."""
