@@ -38,7 +38,7 @@ DISTANCE_ONLY = CostWeights()
 
 
 def coupling_costs(mission: Mission) -> np.ndarray:
-    """The agent-task term j_nm, shape ``(n, m)``; ``inf`` where the pair is forbidden."""
+    """Return the agent-task term j_nm, ``(n, m)``; ``inf`` where the pair is forbidden."""
     out = np.zeros((len(mission.agents), len(mission.tasks)))
     for j, task in enumerate(mission.tasks):
         c = task.coupling

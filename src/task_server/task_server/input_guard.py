@@ -72,7 +72,7 @@ class RateLimiter:
 
 def diagnostic_status(name: str, hardware_id: str, values, *, level=DiagnosticStatus.OK,
                       message: str = 'ok') -> DiagnosticStatus:
-    """A DiagnosticStatus with ``values`` given as KeyValues or a mapping."""
+    """Build a DiagnosticStatus with ``values`` given as KeyValues or a mapping."""
     status = DiagnosticStatus(name=name, hardware_id=hardware_id, level=level, message=message)
     if isinstance(values, dict):
         values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]

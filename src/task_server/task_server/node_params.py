@@ -12,6 +12,7 @@ import typing
 
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.parameter import Parameter
+from rclpy.validate_topic_name import validate_topic_name
 
 _TYPES = {
     bool: ParameterType.PARAMETER_BOOL,
@@ -28,7 +29,7 @@ _ARRAY_TYPES = {
 
 
 def param(default, description: str, *, read_only: bool = False):
-    """A dataclass field that is also a ROS parameter (tuples become array parameters)."""
+    """Declare a dataclass field that is also a ROS parameter (tuples become arrays)."""
     meta = {'description': description, 'read_only': read_only}
     if isinstance(default, (list, tuple)):
         return dataclasses.field(default_factory=lambda: tuple(default), metadata=meta)
@@ -99,3 +100,33 @@ def guard_updates(node, cls, on_change=None) -> None:
     node.add_on_set_parameters_callback(check)
     if on_change is not None:
         node.add_post_set_parameters_callback(lambda params: on_change(read_config(node, cls)))
+
+
+def usage_lines(cls) -> list[str]:
+    """Describe each parameter of ``cls`` (name, type, default, description) for ``--help``."""
+    names = {v: k for k, v in _TYPES.items()}
+    names.update({v: f'{k.__name__}[]' for k, v in _ARRAY_TYPES.items()})
+    lines = []
+    for field in dataclasses.fields(cls):
+        kind = names[_param_type(cls, field)]
+        kind = kind if isinstance(kind, str) else kind.__name__
+        default = _default(field)
+        ro = ', read-only' if field.metadata.get('read_only') else ''
+        lines.append(f'  {field.name} ({kind}{ro}, default {default!r}): '
+                     f'{field.metadata.get("description", "")}')
+    return lines
+
+
+def check_agent_names(agents) -> None:
+    """Raise ValueError unless ``agents`` is a non-empty list of unique, valid namespaces."""
+    if not agents:
+        raise ValueError('agents must not be empty')
+    if len(set(agents)) != len(agents):
+        raise ValueError(f'agents must be unique, got {list(agents)}')
+    for name in agents:
+        if not name or not name.strip('/'):
+            raise ValueError(f'agent names must not be empty, got {list(agents)}')
+        try:
+            validate_topic_name(f'{name.rstrip("/")}/odom')
+        except Exception as exc:  # rclpy's NameValidationException is not a ValueError
+            raise ValueError(f'agent name {name!r} is not a valid namespace: {exc}') from None

@@ -19,7 +19,8 @@ def update_progress(agent_xy, alloc, task_xy, tasks: TaskArrays, done, dwell_don
     when the agent leaves (an interrupted dwell resumes later).
 
     :param agent_xy: ``(..., n, 2)``; :param alloc: ``(..., n)`` int, -1 = none.
-    :param task_xy: ``(..., m, 2)``; :param done: ``(..., m)`` bool; :param dwell_done: ``(..., m)``.
+    :param task_xy: ``(..., m, 2)``; :param done: ``(..., m)`` bool;
+        :param dwell_done: ``(..., m)``.
     :returns: ``(done, dwell_done, completed_by)``: new arrays, and ``(..., m)`` int with the index
         of the agent that completed each task in this interval (-1 if none).
     """

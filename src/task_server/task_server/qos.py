@@ -1,7 +1,12 @@
 """The QoS profiles of every topic in the stack, defined once."""
 
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, qos_profile_sensor_data,
-                       ReliabilityPolicy)
+from rclpy.qos import (
+                       DurabilityPolicy,
+                       HistoryPolicy,
+                       qos_profile_sensor_data,
+                       QoSProfile,
+                       ReliabilityPolicy,
+)
 
 #: Task poses, cost matrix, task status: a late joiner gets the last value (latched).
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,

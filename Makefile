@@ -1,0 +1,85 @@
+# Build, test and demo entry points. This file (with tests/conftest.py for pytest) is the one
+# place where the run environment is set.
+
+VENV ?= .venv
+PYTHON ?= python3.11
+PACKAGES := task_server agent_sim mission_planner
+
+VENV_ABS := $(abspath $(VENV))
+BIN := $(VENV_ABS)/bin
+
+# --- environment ----------------------------------------------------------------------------
+# DDS traffic stays on this machine.
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+# One domain per make run (1..100) so that parallel runs do not see each other's nodes;
+# override with `make ROS_DOMAIN_ID=N ...` or from the environment.
+ifeq ($(origin ROS_DOMAIN_ID),undefined)
+ROS_DOMAIN_ID := $(shell echo $$(( $$$$ % 100 + 1 )))
+endif
+export ROS_DOMAIN_ID
+# The ROS wheels do not set it: ament_index_python finds the pip-installed packages here.
+export AMENT_PREFIX_PATH := $(VENV_ABS)
+export MPLBACKEND := Agg
+export PATH := $(BIN):$(PATH)
+# Set by the ROS wheels' bootstrap in the processes it prepared; let this venv's python prepare
+# its own library path.
+unexport _ROS_WHEELS_BOOTSTRAP_COMPLETE
+
+# Package sources (not the in-tree build output pip leaves behind).
+SOURCES := $(shell find $(addprefix src/,$(PACKAGES)) \
+	\( -name build -o -name '*.egg-info' -o -name __pycache__ \) -prune -o -print 2>/dev/null)
+
+VENV_STAMP := $(VENV)/.requirements.stamp
+INSTALL_STAMP := $(VENV)/.install.stamp
+
+.PHONY: help venv install demo test lint bench policies clean
+
+help:
+	@echo 'make venv      create $(VENV) ($(PYTHON)) and install requirements.txt'
+	@echo 'make install   pip-install the three packages into $(VENV)'
+	@echo 'make demo      run the one-process mission stack (mission) with default parameters'
+	@echo 'make test      ruff check + the whole pytest suite'
+	@echo 'make bench     run bench/*.py'
+	@echo 'make policies  regenerate the shipped policies'
+	@echo 'make clean     remove build output (keeps $(VENV))'
+
+venv: $(VENV_STAMP)
+
+$(VENV_STAMP): requirements.txt
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install -r requirements.txt
+	touch $@
+
+install: $(INSTALL_STAMP)
+
+# Non-editable, like a real install: data files land in $(VENV)/share and $(VENV)/lib/<pkg>.
+$(INSTALL_STAMP): $(VENV_STAMP) $(SOURCES)
+	rm -rf $(addsuffix /build,$(addprefix src/,$(PACKAGES))) src/*/*.egg-info
+	$(BIN)/pip install --no-deps --no-build-isolation --force-reinstall --quiet \
+		$(addprefix ./src/,$(PACKAGES))
+	rm -rf $(addsuffix /build,$(addprefix src/,$(PACKAGES))) src/*/*.egg-info
+	touch $@
+
+demo: install
+	$(BIN)/mission
+
+lint: venv
+	$(BIN)/ruff check .
+
+test: install
+	$(BIN)/ruff check .
+	$(BIN)/pytest
+
+bench: install
+	@set -e; for f in bench/*.py; do \
+		[ -e "$$f" ] || continue; \
+		echo "== $$f"; $(BIN)/python "$$f"; \
+	done
+
+# TODO(policies): the exact command is defined with mission_planner/cli.py.
+policies: install
+	$(BIN)/mission-planner ship --out src/mission_planner/mission_planner/policies
+
+clean:
+	rm -rf build install log $(INSTALL_STAMP) \
+		$(addsuffix /build,$(addprefix src/,$(PACKAGES))) src/*/*.egg-info

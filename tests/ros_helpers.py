@@ -1,0 +1,49 @@
+"""Helpers for tests that talk to ROS nodes (use with the fixtures in conftest.py)."""
+
+import time
+
+from rclpy.task import Future
+
+
+def wait_for_message(executor, node, msg_type, topic, qos, predicate=None, timeout_sec=5.0):
+    """Spin `executor` until a message on `topic` satisfies `predicate`.
+
+    A probe subscription is created on `node` (added to `executor` for the call if it is not
+    there yet) and destroyed afterwards. Return the first matching message, or None on timeout.
+    """
+    future = Future(executor=executor)
+
+    def callback(msg):
+        if not future.done() and (predicate is None or predicate(msg)):
+            future.set_result(msg)
+
+    added = node not in executor.get_nodes()
+    if added:
+        executor.add_node(node)
+    sub = node.create_subscription(msg_type, topic, callback, qos)
+    try:
+        executor.spin_until_future_complete(future, timeout_sec=timeout_sec)
+    finally:
+        node.destroy_subscription(sub)
+        if added:
+            executor.remove_node(node)
+    return future.result() if future.done() else None
+
+
+def spin_until(executor, condition, timeout_sec=5.0, period_sec=0.05):
+    """Spin `executor` until `condition()` is true; return whether it became true in time."""
+    deadline = time.monotonic() + timeout_sec
+    while True:
+        if condition():
+            return True
+        remaining = deadline - time.monotonic()
+        if remaining <= 0:
+            return False
+        executor.spin_once(timeout_sec=min(period_sec, remaining))
+
+
+def spin_for(executor, duration_sec):
+    """Spin `executor` for `duration_sec` seconds."""
+    deadline = time.monotonic() + duration_sec
+    while (remaining := deadline - time.monotonic()) > 0:
+        executor.spin_once(timeout_sec=remaining)
