@@ -8,9 +8,9 @@ touch message fields themselves.
 import math
 
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
+from nav_msgs.msg import Odometry
 import numpy as np
-from std_msgs.msg import (Float32MultiArray, Int32MultiArray, MultiArrayDimension,
-                          UInt8MultiArray)
+from std_msgs.msg import Float32MultiArray, Int32MultiArray, MultiArrayDimension, UInt8MultiArray
 
 
 class RejectedInput(ValueError):
@@ -81,6 +81,31 @@ def pose_stamped_msg(x: float, y: float, frame_id: str, stamp) -> PoseStamped:
     return msg
 
 
+def odometry_msg(x: float, y: float, yaw: float, speed: float, frame_id: str,
+                 child_frame_id: str, stamp, *, yaw_rate: float = 0.0,
+                 position_variance: float = 0.0) -> Odometry:
+    """Build a planar nav_msgs/Odometry: pose in ``frame_id``, twist in ``child_frame_id``.
+
+    :param speed: forward speed along the body x axis (m/s); :param yaw_rate: rad/s.
+    :param position_variance: variance of x and y on the pose covariance diagonal.
+    """
+    msg = Odometry()
+    msg.header.frame_id = frame_id
+    msg.header.stamp = stamp
+    msg.child_frame_id = child_frame_id
+    msg.pose.pose.position.x = float(x)
+    msg.pose.pose.position.y = float(y)
+    msg.pose.pose.orientation.z = math.sin(yaw / 2.0)
+    msg.pose.pose.orientation.w = math.cos(yaw / 2.0)
+    if position_variance:
+        covariance = [0.0] * 36
+        covariance[0] = covariance[7] = float(position_variance)
+        msg.pose.covariance = covariance
+    msg.twist.twist.linear.x = float(speed)
+    msg.twist.twist.angular.z = float(yaw_rate)
+    return msg
+
+
 def cost_matrix_msg(costs: np.ndarray) -> Float32MultiArray:
     """Row-major agents x tasks matrix with ``layout.dim`` labelled ``agents`` and ``tasks``."""
     n, m = costs.shape
@@ -133,12 +158,21 @@ def allocation_msg(alloc) -> Int32MultiArray:
     return msg
 
 
-def allocation_from_msg(msg: Int32MultiArray, n_agents: int, n_tasks: int) -> np.ndarray:
-    """Task index per agent (-1 = none); unknown tasks/agents and dual allocations are rejected."""
+def allocation_from_msg(msg: Int32MultiArray, n_agents: int, n_tasks=None) -> np.ndarray:
+    """Task index per agent (-1 = none); unknown tasks/agents and dual allocations are rejected.
+
+    An empty ``layout.dim`` is accepted (a hand-written message); otherwise it must be the one
+    dimension ``agents`` of :func:`allocation_msg`. ``n_tasks=None`` (an agent, which does not
+    know the task count) only rejects indices below -1.
+    """
     alloc = np.asarray(msg.data, dtype=np.int64)
+    dims = msg.layout.dim
+    if dims and (len(dims) != 1 or dims[0].label != 'agents' or dims[0].size != len(alloc)
+                 or msg.layout.data_offset != 0):
+        raise RejectedInput('wrong_layout', 'expected one dim labelled agents')
     if len(alloc) != n_agents:
         raise RejectedInput('unknown_agent', f'{len(alloc)} entries for {n_agents} agents')
-    if ((alloc < -1) | (alloc >= n_tasks)).any():
+    if ((alloc < -1) | (alloc >= (np.iinfo(np.int64).max if n_tasks is None else n_tasks))).any():
         raise RejectedInput('unknown_task', f'{alloc.tolist()} with {n_tasks} tasks')
     taken = alloc[alloc >= 0]
     if len(np.unique(taken)) != len(taken):

@@ -57,7 +57,13 @@ def declare_config(node, cls) -> None:
             name=field.name, type=_param_type(cls, field),
             description=field.metadata.get('description', ''),
             read_only=field.metadata.get('read_only', False))
-        node.declare_parameter(field.name, _default(field), descriptor)
+        default = _default(field)
+        if isinstance(default, list) and not default:
+            # rclpy infers the type from the value (an empty list would become a byte array):
+            # declare by type; an override still sets it, else read_config uses the default.
+            node.declare_parameter(field.name, Parameter.Type(descriptor.type), descriptor)
+        else:
+            node.declare_parameter(field.name, default, descriptor)
 
 
 def _coerce(cls, field, value):
@@ -72,7 +78,8 @@ def read_config(node, cls, overrides=None):
     """Freeze the node's current parameter values (plus ``overrides``) into ``cls``."""
     values = {}
     for field in dataclasses.fields(cls):
-        value = node.get_parameter(field.name).value
+        current = node.get_parameter_or(field.name)
+        value = _default(field) if current.type_ == Parameter.Type.NOT_SET else current.value
         if overrides and field.name in overrides:
             value = overrides[field.name]
         values[field.name] = _coerce(cls, field, value)

@@ -1,0 +1,305 @@
+"""A simulated agent: publishes odometry, drives to its goal, wanders when unallocated.
+
+One agent per node, run in the agent's namespace (e.g. ``/robot1``). A thin shell over
+:mod:`agent_sim.motion`: every odometry period it moves ``speed / odom_rate`` straight toward
+its goal (:func:`~agent_sim.motion.step_toward`, holding at the goal), or, when its allocation is
+-1, along a random heading held for ``wander_period`` (:func:`~agent_sim.motion.wander`, inside the
+world square). It holds still until it has a goal or an allocation.
+
+Topics (relative names, see docs/design.md):
+
+- publishes ``odom`` (nav_msgs/Odometry, sensor QoS) at ``odom_rate``; ``/diagnostics``.
+- subscribes ``goal_pose`` (geometry_msgs/PoseStamped, the Nav2 convention) and ``allocations``
+  (std_msgs/Int32MultiArray, latched; remap it to the planner's, ``allocations:=/allocations``).
+
+A goal_pose is followed whatever the allocation says (a Nav2-style robot never reads
+``allocations``); an allocations message whose entry for this agent is -1 drops the goal, and one
+that names a task keeps the current goal (the planner sends the new task's goal_pose with it).
+"""
+
+from dataclasses import dataclass
+import math
+from pathlib import Path
+import sys
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+import numpy as np
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.utilities import remove_ros_args
+from std_msgs.msg import Int32MultiArray
+
+from agent_sim.motion import step_toward, wander
+from task_server import messages, qos
+from task_server.input_guard import diagnostic_status, InputGuard, RateLimiter
+from task_server.node_params import (
+    check_agent_names,
+    declare_config,
+    guard_updates,
+    param,
+    read_config,
+    usage_lines,
+)
+
+DIAGNOSTICS_PERIOD = 1.0
+
+TOPICS = """topics (relative names; run the node in the agent's namespace):
+  publishes  odom          nav_msgs/Odometry                sensor QoS, at odom_rate
+  publishes  /diagnostics  diagnostic_msgs/DiagnosticArray  1 Hz: mode, pose, rejected inputs
+  subscribes goal_pose     geometry_msgs/PoseStamped        the goal to drive to (Nav2 convention)
+  subscribes allocations   std_msgs/Int32MultiArray         latched; remap to /allocations"""
+
+
+def _positive(name, value):
+    if not math.isfinite(value) or value <= 0:
+        raise ValueError(f'{name} must be finite and > 0, got {value}')
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """Parameters of the agent node."""
+
+    speed: float = param(1.48, 'speed (m/s) when driving to the goal and when wandering')
+    start_x: float = param(0.0, 'start position x (m)', read_only=True)
+    start_y: float = param(0.0, 'start position y (m)', read_only=True)
+    odom_rate: float = param(50.0, 'Hz at which the agent moves and publishes odom')
+    frame_id: str = param('map', 'odom header frame; goal_pose must be in this frame')
+    child_frame_id: str = param('base_link', 'odom child frame (the twist is in it)')
+    position_noise: float = param(0.0, 'std dev (m) of the noise on the published position')
+    seed: int = param(0, 'seed of the wander headings and the position noise', read_only=True)
+    world_size: float = param(4.0, 'side (m) of the square world the agent wanders in')
+    wander_period: float = param(0.5, 'seconds a random wander heading is held')
+    agents: tuple[str, ...] = param(
+        ('robot1', 'robot2'), 'all agent names, in allocations order', read_only=True)
+    agent_name: str = param(
+        '', 'this agent in agents; empty = the node namespace without the leading /',
+        read_only=True)
+    max_message_rate: float = param(
+        1000.0, 'per-topic limit (Hz) on goal_pose and allocations; excess is rejected as flood')
+
+    def validate(self) -> None:
+        for name in ('speed', 'odom_rate', 'world_size', 'wander_period', 'max_message_rate'):
+            _positive(name, getattr(self, name))
+        if not math.isfinite(self.position_noise) or self.position_noise < 0:
+            raise ValueError(f'position_noise must be finite and >= 0, got {self.position_noise}')
+        if not (math.isfinite(self.start_x) and math.isfinite(self.start_y)):
+            raise ValueError('start_x and start_y must be finite')
+        if not self.frame_id or not self.child_frame_id:
+            raise ValueError('frame_id and child_frame_id must not be empty')
+        check_agent_names(self.agents)
+        names = [a.strip('/') for a in self.agents]
+        if self.agent_name and self.agent_name.strip('/') not in names:
+            raise ValueError(f'agent_name {self.agent_name!r} is not in agents {names}')
+
+
+class Agent(Node):
+    """Simulated agent node (see the module docstring for its topics)."""
+
+    def __init__(self, **kwargs):
+        super().__init__('agent', **kwargs)
+        try:
+            self._setup()
+        except BaseException:
+            self.destroy_node()
+            raise
+
+    def _setup(self):
+        declare_config(self, AgentConfig)
+        self._cfg = cfg = read_config(self, AgentConfig)
+        names = [a.strip('/') for a in cfg.agents]
+        self._name = (cfg.agent_name or self.get_namespace()).strip('/')
+        if self._name not in names:
+            raise ValueError(f'agent name {self._name!r} (from '
+                             f'{"agent_name" if cfg.agent_name else "the namespace"}) is not in '
+                             f'agents {names}; set agent_name or agents')
+        self._index = names.index(self._name)
+        self._n_agents = len(names)
+        self._rng = np.random.default_rng(cfg.seed)
+        self._guard = InputGuard(self.get_logger())
+        self._limiter = RateLimiter(cfg.max_message_rate, cfg.max_message_rate)
+        self._xy = np.array([cfg.start_x, cfg.start_y], dtype=float)
+        self._yaw = 0.0
+        self._goal = None
+        self._allocation = None  # None until an allocations message names this agent
+        self._heading = 0.0
+        self._heading_ticks = 0
+
+        self._pub_odom = self.create_publisher(Odometry, 'odom', qos.SENSOR)
+        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.STATUS)
+        self._goal_sub = self.create_subscription(PoseStamped, 'goal_pose', self._on_goal,
+                                                  qos.COMMAND)
+        self._alloc_sub = self.create_subscription(Int32MultiArray, 'allocations',
+                                                   self._on_allocations, qos.LATCHED)
+        self._odom_timer = self.create_timer(1.0 / cfg.odom_rate, self._on_tick)
+        self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics)
+        guard_updates(self, AgentConfig, self._on_config)
+        self.get_logger().info(
+            f'agent {self._name} (index {self._index} of {names}) at ({cfg.start_x:.2f}, '
+            f'{cfg.start_y:.2f}), speed {cfg.speed} m/s, odom {cfg.odom_rate} Hz')
+        self._publish_odom(0.0, 0.0)
+
+    # -- state -----------------------------------------------------------------------------
+
+    @property
+    def agent_name(self) -> str:
+        return self._name
+
+    @property
+    def position(self) -> np.ndarray:
+        """True (noise-free) position."""
+        return self._xy.copy()
+
+    @property
+    def goal(self):
+        return None if self._goal is None else self._goal.copy()
+
+    @property
+    def rejected(self) -> dict:
+        """Rejected inputs so far, by ``topic:reason`` (as in ``/diagnostics``)."""
+        return dict(self._guard.rejected)
+
+    @property
+    def mode(self) -> str:
+        """``goal`` (driving or holding at it), ``wander``, or ``idle`` (holding, no goal)."""
+        if self._goal is not None:
+            return 'goal'
+        if self._allocation == -1:
+            return 'wander'
+        return 'idle'
+
+    # -- motion ----------------------------------------------------------------------------
+
+    def _on_tick(self):
+        cfg = self._cfg
+        dt = 1.0 / cfg.odom_rate
+        step = cfg.speed * dt
+        before = self._xy
+        mode = self.mode
+        if mode == 'goal':
+            self._xy = step_toward(self._xy, self._goal, step)
+        elif mode == 'wander':
+            if self._heading_ticks <= 0:
+                self._heading = float(self._rng.uniform(0.0, 2.0 * math.pi))
+                self._heading_ticks = max(1, round(cfg.wander_period * cfg.odom_rate))
+            self._heading_ticks -= 1
+            self._xy = wander(self._xy, step, self._rng, cfg.world_size, heading=self._heading)
+        moved = self._xy - before
+        dist = float(np.hypot(moved[0], moved[1]))
+        yaw_before = self._yaw
+        if dist > 0:
+            self._yaw = math.atan2(moved[1], moved[0])
+        yaw_rate = math.remainder(self._yaw - yaw_before, 2.0 * math.pi) / dt
+        self._publish_odom(dist / dt, yaw_rate)
+
+    def _publish_odom(self, speed, yaw_rate):
+        cfg = self._cfg
+        x, y = self._xy
+        if cfg.position_noise > 0:
+            x, y = (x, y) + self._rng.normal(0.0, cfg.position_noise, 2)
+        self._pub_odom.publish(messages.odometry_msg(
+            x, y, self._yaw, speed, cfg.frame_id, cfg.child_frame_id,
+            self.get_clock().now().to_msg(), yaw_rate=yaw_rate,
+            position_variance=cfg.position_noise ** 2))
+
+    # -- subscriptions ---------------------------------------------------------------------
+
+    def _flooded(self, topic) -> bool:
+        if self._limiter.allow(topic):
+            return False
+        self._guard.reject(topic, 'flood')
+        return True
+
+    def _on_goal(self, msg: PoseStamped):
+        if self._flooded('goal_pose'):
+            return
+        xy = self._guard.check('goal_pose', messages.xy_from_pose_stamped, msg,
+                               self._cfg.frame_id)
+        if xy is not None:
+            self._goal = np.array(xy, dtype=float)
+
+    def _on_allocations(self, msg: Int32MultiArray):
+        if self._flooded('allocations'):
+            return
+        alloc = self._guard.check('allocations', messages.allocation_from_msg, msg,
+                                  self._n_agents)
+        if alloc is None:
+            return
+        own = int(alloc[self._index])
+        if own == -1 and self._allocation != -1:
+            self._heading_ticks = 0  # a fresh heading for this wander
+        if own == -1:
+            self._goal = None
+        self._allocation = own
+
+    def _on_config(self, config: AgentConfig):
+        old, self._cfg = self._cfg, config
+        if config.odom_rate != old.odom_rate:
+            self.destroy_timer(self._odom_timer)
+            self._odom_timer = self.create_timer(1.0 / config.odom_rate, self._on_tick)
+        if config.max_message_rate != old.max_message_rate:
+            self._limiter = RateLimiter(config.max_message_rate, config.max_message_rate)
+
+    def _publish_diagnostics(self):
+        values = {
+            'mode': self.mode, 'x': f'{self._xy[0]:.3f}', 'y': f'{self._xy[1]:.3f}',
+            'goal': '' if self._goal is None else f'{self._goal[0]:.3f} {self._goal[1]:.3f}',
+            'allocation': '' if self._allocation is None else str(self._allocation),
+            'speed': self._cfg.speed, 'odom_rate': self._cfg.odom_rate,
+        }
+        status = diagnostic_status(f'agent {self._name}', self._name, values,
+                                   message=self.mode)
+        status.values += self._guard.key_values()
+        if self._guard.total:
+            status.level = DiagnosticStatus.WARN
+            status.message += f', {self._guard.total} inputs rejected'
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = [status]
+        self._pub_diag.publish(msg)
+
+
+def usage(prog: str = 'agent') -> str:
+    return '\n'.join([
+        f'usage: {prog} [--help] [--ros-args -r __ns:=/robot1 -p NAME:=VALUE '
+        '--params-file FILE -r allocations:=/allocations ...]',
+        '',
+        'Simulated agent: publishes odometry, drives straight to its goal_pose, wanders when',
+        'its allocation is -1.',
+        '',
+        'parameters:',
+        *usage_lines(AgentConfig),
+        '',
+        TOPICS,
+    ])
+
+
+def main(args=None):
+    rest = remove_ros_args(sys.argv if args is None else args)
+    prog = Path(rest[0]).name if rest and not rest[0].startswith('-') else 'agent'
+    if '-h' in rest or '--help' in rest:
+        print(usage(prog))
+        return 0
+    rclpy.init(args=args)
+    try:
+        try:
+            node = Agent()
+        except (ParameterException, ValueError) as exc:
+            print(f'agent: {exc}', file=sys.stderr)
+            return 2
+        try:
+            rclpy.spin(node)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        finally:
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
