@@ -56,8 +56,14 @@ def coupling_costs(mission: Mission) -> np.ndarray:
 
 def distances(agent_xy: np.ndarray, task_xy: np.ndarray) -> np.ndarray:
     """Euclidean distances ``(..., n, m)`` from agents ``(..., n, 2)`` to tasks ``(..., m, 2)``."""
-    diff = agent_xy[..., :, None, :] - task_xy[..., None, :, :]
-    return np.sqrt(np.einsum('...k,...k->...', diff, diff))
+    # Component-wise: the same arithmetic as a dot product over the last axis, several times
+    # faster than einsum on the small trailing dimensions of a batch.
+    dx = agent_xy[..., :, None, 0] - task_xy[..., None, :, 0]
+    dy = agent_xy[..., :, None, 1] - task_xy[..., None, :, 1]
+    dx *= dx
+    dy *= dy
+    dx += dy
+    return np.sqrt(dx, out=dx)
 
 
 def cost_matrix(agent_xy: np.ndarray, tasks: TaskArrays, done: np.ndarray, *, t=0.0,
@@ -74,8 +80,11 @@ def cost_matrix(agent_xy: np.ndarray, tasks: TaskArrays, done: np.ndarray, *, t=
     :param coupling: j_nm ``(n, m)`` from :func:`coupling_costs`, or None for no coupling.
     """
     xy = tasks.xy if task_xy is None else task_xy
-    spatial = np.maximum(distances(agent_xy, xy) - tasks.radius[..., None, :], 0.0)
-    cost = weights.spatial * spatial
+    spatial = distances(agent_xy, xy)
+    # The skipped operations (subtracting a zero radius, scaling by 1) would not change a bit.
+    if np.any(tasks.radius):
+        spatial = np.maximum(spatial - tasks.radius[..., None, :], 0.0)
+    cost = spatial if weights.spatial == 1.0 else weights.spatial * spatial
     if weights.wait or weights.lateness or weights.dwell:
         t = np.asarray(t, dtype=float)[..., None]
         temporal = (weights.wait * np.maximum(tasks.window_open - t, 0.0)
@@ -86,7 +95,8 @@ def cost_matrix(agent_xy: np.ndarray, tasks: TaskArrays, done: np.ndarray, *, t=
         else:
             temporal = temporal + weights.dwell * tasks.dwell
         cost = cost + temporal[..., None, :]
-    cost = cost / tasks.priority[..., None, :]
+    if np.any(tasks.priority != 1.0):
+        cost = cost / tasks.priority[..., None, :]
     if coupling is not None:
         cost = cost + coupling
     return np.where(np.asarray(done, dtype=bool)[..., None, :], 0.0, cost)

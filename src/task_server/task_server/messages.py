@@ -29,33 +29,32 @@ def _check_frame(frame_id: str, expected: str):
         raise RejectedInput('wrong_frame_id', f'got {frame_id!r}, expected {expected!r}')
 
 
-def _finite_xy(x, y, what):
-    if not (math.isfinite(x) and math.isfinite(y)):
-        raise RejectedInput('non_finite_pose', f'{what} ({x}, {y})')
-    return x, y
+def _finite_pose_xy(pose: Pose, what) -> tuple[float, float]:
+    """``(x, y)`` of a geometry_msgs/Pose whose position and orientation are all finite."""
+    p, q = pose.position, pose.orientation
+    if not all(math.isfinite(v) for v in (p.x, p.y, p.z, q.x, q.y, q.z, q.w)):
+        raise RejectedInput('non_finite_pose', f'{what} ({p.x}, {p.y}, {p.z}) '
+                                               f'q ({q.x}, {q.y}, {q.z}, {q.w})')
+    return p.x, p.y
 
 
 def xy_from_pose_stamped(msg: PoseStamped, frame_id: str) -> tuple[float, float]:
     _check_frame(msg.header.frame_id, frame_id)
-    p = msg.pose.position
-    return _finite_xy(p.x, p.y, 'pose')
+    return _finite_pose_xy(msg.pose, 'pose')
 
 
 def xy_from_odometry(msg, frame_id: str) -> tuple[float, float]:
-    """Position of a nav_msgs/Odometry in ``frame_id``."""
+    """Position of a nav_msgs/Odometry in ``frame_id`` (its whole pose must be finite)."""
     _check_frame(msg.header.frame_id, frame_id)
-    p = msg.pose.pose.position
-    return _finite_xy(p.x, p.y, 'odometry')
+    return _finite_pose_xy(msg.pose.pose, 'odometry')
 
 
 def xy_from_pose_array(msg: PoseArray, frame_id: str, expected_len=None) -> np.ndarray:
     _check_frame(msg.header.frame_id, frame_id)
     if expected_len is not None and len(msg.poses) != expected_len:
         raise RejectedInput('wrong_size', f'{len(msg.poses)} poses, expected {expected_len}')
-    xy = np.array([[p.position.x, p.position.y] for p in msg.poses], dtype=float).reshape(-1, 2)
-    if not np.isfinite(xy).all():
-        raise RejectedInput('non_finite_pose', 'task pose')
-    return xy
+    return np.array([_finite_pose_xy(p, f'task pose {j}') for j, p in enumerate(msg.poses)],
+                    dtype=float).reshape(-1, 2)
 
 
 def pose_array_msg(xy: np.ndarray, frame_id: str, stamp) -> PoseArray:
@@ -142,7 +141,12 @@ def status_msg(status: np.ndarray) -> UInt8MultiArray:
 
 
 def status_from_msg(msg: UInt8MultiArray, n_tasks=None) -> np.ndarray:
+    """Status per task; an empty ``layout.dim`` is accepted, else the one dim ``tasks``."""
     status = np.frombuffer(bytes(msg.data), dtype=np.uint8).astype(np.int64)
+    dims = msg.layout.dim
+    if msg.layout.data_offset != 0 or (dims and (len(dims) != 1 or dims[0].label != 'tasks'
+                                                 or dims[0].size != len(status))):
+        raise RejectedInput('wrong_layout', 'expected one dim labelled tasks')
     if n_tasks is not None and len(status) != n_tasks:
         raise RejectedInput('wrong_size', f'{len(status)} statuses, expected {n_tasks}')
     if (status > 2).any():
@@ -167,8 +171,8 @@ def allocation_from_msg(msg: Int32MultiArray, n_agents: int, n_tasks=None) -> np
     """
     alloc = np.asarray(msg.data, dtype=np.int64)
     dims = msg.layout.dim
-    if dims and (len(dims) != 1 or dims[0].label != 'agents' or dims[0].size != len(alloc)
-                 or msg.layout.data_offset != 0):
+    if msg.layout.data_offset != 0 or (dims and (len(dims) != 1 or dims[0].label != 'agents'
+                                                 or dims[0].size != len(alloc))):
         raise RejectedInput('wrong_layout', 'expected one dim labelled agents')
     if len(alloc) != n_agents:
         raise RejectedInput('unknown_agent', f'{len(alloc)} entries for {n_agents} agents')

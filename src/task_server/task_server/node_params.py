@@ -11,6 +11,7 @@ import dataclasses
 import typing
 
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.parameter import Parameter
 from rclpy.validate_topic_name import validate_topic_name
 
@@ -63,7 +64,13 @@ def declare_config(node, cls) -> None:
             # declare by type; an override still sets it, else read_config uses the default.
             node.declare_parameter(field.name, Parameter.Type(descriptor.type), descriptor)
         else:
-            node.declare_parameter(field.name, default, descriptor)
+            try:
+                node.declare_parameter(field.name, default, descriptor)
+            except ParameterUninitializedException:
+                # An override that is an empty list (`-p agents:=[]`) has no type: the
+                # parameter is declared but not set, and read_config reads it as ().
+                if not isinstance(default, list):
+                    raise
 
 
 def _coerce(cls, field, value):
@@ -79,7 +86,12 @@ def read_config(node, cls, overrides=None):
     values = {}
     for field in dataclasses.fields(cls):
         current = node.get_parameter_or(field.name)
-        value = _default(field) if current.type_ == Parameter.Type.NOT_SET else current.value
+        if current.type_ == Parameter.Type.NOT_SET:
+            # Only an array can be declared and not set: its default is empty, or an empty
+            # list was given (see declare_config).
+            value = () if _param_type(cls, field) in _ARRAY_TYPES.values() else _default(field)
+        else:
+            value = current.value
         if overrides and field.name in overrides:
             value = overrides[field.name]
         values[field.name] = _coerce(cls, field, value)
@@ -89,10 +101,12 @@ def read_config(node, cls, overrides=None):
     return config
 
 
-def guard_updates(node, cls, on_change=None) -> None:
+def guard_updates(node, cls, on_change=None, startup_only=()) -> None:
     """Refuse parameter updates that ``cls(...).validate()`` rejects; apply accepted ones.
 
     ``on_change(config)`` is called with the new frozen config after an accepted update.
+    A valid new value for a name in ``startup_only`` is refused too, with a reason saying it
+    only takes effect at startup (an invalid one gets the validation reason).
     """
 
     def check(params: list[Parameter]) -> SetParametersResult:
@@ -102,6 +116,14 @@ def guard_updates(node, cls, on_change=None) -> None:
         except (ValueError, TypeError) as exc:
             node.get_logger().warning(f'refused parameter update {sorted(overrides)}: {exc}')
             return SetParametersResult(successful=False, reason=str(exc))
+        for name in startup_only:
+            if name in overrides:
+                field = next(f for f in dataclasses.fields(cls) if f.name == name)
+                current = _coerce(cls, field, node.get_parameter(name).value)
+                if _coerce(cls, field, overrides[name]) != current:
+                    reason = f'{name} can only be set at startup (restart the node)'
+                    node.get_logger().warning(f'refused parameter update: {reason}')
+                    return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
 
     node.add_on_set_parameters_callback(check)

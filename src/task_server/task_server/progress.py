@@ -11,6 +11,29 @@ from task_server.mission import TaskArrays
 OPEN, IN_PROGRESS, DONE = 0, 1, 2
 
 
+def _gather(values, index):
+    """Gather ``values[..., index[..., k]]`` along the task axis.
+
+    ``values`` is ``(..., m[, 2])``, ``index`` ``(..., n)``; plain fancy indexing (faster than
+    ``take_along_axis``).
+    """
+    lead = index.shape[:-1]
+    if not lead:
+        return values[index]
+    flat_values = values.reshape((-1,) + values.shape[len(lead):])
+    flat_index = index.reshape(-1, index.shape[-1])
+    rows = np.arange(flat_index.shape[0])[:, None]
+    return flat_values[rows, flat_index].reshape(index.shape + values.shape[len(lead) + 1:])
+
+
+def _task_attribute(values, index, shape):
+    """Look up a task attribute (shared ``(m,)`` or per episode ``(..., m)``) per agent."""
+    values = np.asarray(values)
+    if values.ndim == 1:
+        return values[index]
+    return _gather(np.broadcast_to(values, shape), index)
+
+
 def update_progress(agent_xy, alloc, task_xy, tasks: TaskArrays, done, dwell_done, t, dt):
     """Advance dwell and completion by one interval ``dt`` ending at time ``t``.
 
@@ -25,22 +48,32 @@ def update_progress(agent_xy, alloc, task_xy, tasks: TaskArrays, done, dwell_don
         of the agent that completed each task in this interval (-1 if none).
     """
     alloc = np.asarray(alloc)
+    done = np.asarray(done, dtype=bool)
     m = task_xy.shape[-2]
     safe = np.clip(alloc, 0, max(m - 1, 0))
-    target = np.take_along_axis(task_xy, safe[..., None].repeat(2, axis=-1), axis=-2)
-    dist = np.sqrt(((agent_xy - target) ** 2).sum(-1))
-    radius = np.take_along_axis(np.broadcast_to(tasks.radius, task_xy.shape[:-1]), safe, -1)
-    w_open = np.take_along_axis(np.broadcast_to(tasks.window_open, task_xy.shape[:-1]), safe, -1)
-    task_done = np.take_along_axis(done, safe, -1)
+    target = _gather(task_xy, safe)
+    diff = agent_xy - target
+    dist = np.sqrt(diff[..., 0] * diff[..., 0] + diff[..., 1] * diff[..., 1])
+    radius = _task_attribute(tasks.radius, safe, task_xy.shape[:-1])
+    w_open = _task_attribute(tasks.window_open, safe, task_xy.shape[:-1])
+    task_done = _gather(np.broadcast_to(done, task_xy.shape[:-1]), safe)
     # Tiny slack so that an agent moved exactly onto the task always counts as there.
     at_task = (alloc >= 0) & ~task_done & (dist <= radius + 1e-9) & (np.asarray(t)[..., None]
                                                                       >= w_open)
     # (..., n, m) one-hot of the agent working at each task this interval.
     working = at_task[..., :, None] & (safe[..., :, None] == np.arange(m))
-    any_working = working.any(-2)
+    # any / first-true over the (few) agents, unrolled: numpy reductions over a short axis of a
+    # big batch are slow.
+    n = working.shape[-2]
+    any_working = working[..., 0, :].copy() if n else np.zeros(done.shape, dtype=bool)
+    first = np.zeros(any_working.shape, dtype=np.int64)
+    for i in range(n - 1, 0, -1):
+        first = np.where(working[..., i, :], i, first)
+        any_working |= working[..., i, :]
+    first = np.where(working[..., 0, :], 0, first) if n else first
     dwell_done = dwell_done + np.where(any_working, dt, 0.0)
     newly = any_working & ~done & (dwell_done >= tasks.dwell - 1e-9)
-    completed_by = np.where(newly, working.argmax(-2), -1)
+    completed_by = np.where(newly, first, -1)
     return done | newly, dwell_done, completed_by
 
 

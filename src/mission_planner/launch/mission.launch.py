@@ -1,0 +1,52 @@
+"""The default mission as separate processes: task server, one agent per name, planner.
+
+    ros2 launch mission_planner mission.launch.py
+    ros2 launch mission_planner mission.launch.py params_file:=/path/to/my_mission.yaml
+
+Every node reads the same params file as the one-process ``mission`` (default: this package's
+``config/mission.yaml``). The agents are started in their namespaces (``/robot1/agent``, ...)
+with ``allocations`` remapped to the planner's ``/allocations``, at the start poses of the task
+server's mission (computed from the same file by ``mission_planner.mission_main``), so the
+launched mission is the one ``mission`` runs. Everything started here is also started without
+launch by ``tests/test_multiprocess.py`` (the launch packages are not installable there).
+"""
+
+import os  # noqa: I001 (ruff takes launch/ for this package)
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def _stack(context, *args, **kwargs):
+    from mission_planner.mission_main import agent_parameters, task_server_config_from_file
+    from task_server.task_server_node import build_mission
+
+    params_file = LaunchConfiguration('params_file').perform(context)
+    server = task_server_config_from_file(params_file)
+    mission = build_mission(server)
+    nodes = [Node(package='task_server', executable='task_server', name='task_server',
+                  parameters=[params_file], output='screen')]
+    for i, name in enumerate(a.strip('/') for a in server.agents):
+        nodes.append(Node(package='agent_sim', executable='agent', name='agent', namespace=name,
+                          parameters=[params_file, agent_parameters(mission, i, server.seed)],
+                          remappings=[('allocations', '/allocations')], output='screen'))
+    nodes.append(Node(package='mission_planner', executable='planner', name='planner',
+                      parameters=[params_file],
+                      arguments=['--executor', LaunchConfiguration('executor')],
+                      output='screen'))
+    return nodes
+
+
+def generate_launch_description():
+    default_params = os.path.join(get_package_share_directory('mission_planner'), 'config',
+                                  'mission.yaml')
+    return LaunchDescription([
+        DeclareLaunchArgument('params_file', default_value=default_params,
+                              description='params file read by every node of the mission'),
+        DeclareLaunchArgument('executor', default_value='events',
+                              description="the planner's rclpy executor: events or single"),
+        OpaqueFunction(function=_stack),
+    ])

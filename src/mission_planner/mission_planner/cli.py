@@ -1,0 +1,276 @@
+"""``mission-planner``: train, evaluate, reproduce Table III and the shipped policies.
+
+Examples::
+
+    mission-planner train --agents 2 --tasks 3 --encoding order --out order_2x3.npz
+    mission-planner evaluate --policy order_2x3.npz --episodes 1000 --seed 0
+    mission-planner table3 --episodes 1000 --seed 0 --json out/table3.json --plots out/plots
+    mission-planner ship --out src/mission_planner/mission_planner/policies
+"""
+
+import argparse
+import json
+import math
+from pathlib import Path
+import sys
+import time
+
+import numpy as np
+from tqdm import tqdm
+
+TASK_COUNTS = (1, 2, 3, 4)
+ROBUSTNESS_SPEED = 0.25
+
+
+def _train(cfg, quiet, label=''):
+    from mission_planner.qlearning import train
+
+    with tqdm(total=cfg.total_steps, unit='step', unit_scale=True, disable=quiet,
+              desc=label or f'train {cfg.encoding} {cfg.n_agents}x{cfg.n_tasks}',
+              leave=False) as bar:
+        result = train(cfg, progress=bar.update)
+    return result
+
+
+def training_meta(result) -> dict:
+    """Summarise a training run for the policy file."""
+    return {
+        **result.config.to_dict(), 'env_steps': result.env_steps,
+        'train_seconds': round(result.seconds, 3),
+        'steps_per_second': round(result.steps_per_second),
+        'episodes': int(result.episode_steps.size), 'truncated': result.truncated,
+        'final_bellman_error': float(result.bellman[-1]) if result.bellman.size else None,
+    }
+
+
+def _policy_from(result):
+    meta = {'training': training_meta(result)}
+    return result.policy(meta)
+
+
+def _fmt_row(r) -> str:
+    return (f"{r['tasks']:>5} {r['encoding']:>9} {r['states']:>8} {r['actions']:>4} "
+            f"{r.get('states_visited', 0):>8} "
+            f"{r['learned_steps']:6.3f}±{r['learned_ci95']:.3f} "
+            f"{r['greedy_steps']:6.3f}±{r['greedy_ci95']:.3f} {r['optimal_steps']:6.3f} "
+            f"{100 * r['gap_to_optimal']:+6.1f}% {100 * r['gap_to_greedy']:+6.1f}% "
+            f"{r['livelocks']:>4} {r['train_steps']:>10} {r['train_seconds']:7.1f}")
+
+
+def print_rows(rows, out=None, title=''):
+    out = out or sys.stdout
+    if title:
+        print(title, file=out)
+    print(f"{'tasks':>5} {'encoding':>9} {'states':>8} {'act':>4} {'visited':>8} "
+          f"{'learned':>12} {'greedy':>12} {'optimal':>6} {'vs opt':>7} {'vs grd':>7} "
+          f"{'ll':>4} {'train_steps':>10} {'train_s':>7}", file=out)
+    for r in rows:
+        print(_fmt_row(r), file=out)
+
+
+def cmd_train(args) -> int:
+    from mission_planner.policy_file import save_policy
+    from mission_planner.qlearning import recipe
+
+    cfg = recipe(args.encoding, args.agents, args.tasks, args.seed, faithful=args.faithful,
+                 total_steps=args.steps)
+    result = _train(cfg, args.quiet)
+    policy = _policy_from(result)
+    path = save_policy(args.out, policy)
+    print(f'trained {cfg.encoding} {cfg.n_agents}x{cfg.n_tasks}: {result.env_steps} steps in '
+          f'{result.seconds:.1f} s ({result.steps_per_second:,.0f} steps/s), '
+          f'{policy.n_states_visited} states visited -> {path} '
+          f'({path.stat().st_size / 1024:.0f} KiB)')
+    if args.plots:
+        from mission_planner import plots
+        label = f'{cfg.encoding} {cfg.n_agents}x{cfg.n_tasks}'
+        plots.plot_bellman({label: result}, Path(args.plots) / 'bellman.png')
+        plots.plot_learning_curve({label: result}, Path(args.plots) / 'learning_curve.png')
+    return 0
+
+
+def cmd_evaluate(args) -> int:
+    from mission_planner.evaluation import table3
+    from mission_planner.policy_file import load_policy
+
+    policies = [load_policy(p) for p in args.policy]
+    with tqdm(total=len(policies), desc='evaluate', disable=args.quiet, leave=False) as bar:
+        rows = table3(policies, args.episodes, args.seed, speed=args.speed,
+                      max_steps=args.max_steps, progress=lambda _: bar.update())
+    for row, path in zip(rows, args.policy):
+        row['policy'] = str(path)
+    print_rows(rows, title=f'{args.episodes} paired episodes, seed {args.seed}, '
+                           f'speed {args.speed}')
+    if args.json:
+        _write_json(args.json, {'rows': rows})
+    return 0
+
+
+def _write_json(path, data):
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data, indent=2, default=_json_default) + '\n')
+
+
+def _json_default(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f'{type(value).__name__} is not JSON serialisable')
+
+
+def cmd_table3(args) -> int:
+    from mission_planner.evaluation import table3
+    from mission_planner.policy_file import load_policy, SHIPPED_ENCODINGS, shipped_policy_path
+    from mission_planner.qlearning import recipe
+
+    start = time.perf_counter()
+    encodings = args.encodings or list(SHIPPED_ENCODINGS)
+    policies, training, results_2x2 = [], {}, {}
+    for m in TASK_COUNTS:
+        for enc in encodings:
+            if args.shipped:
+                path = shipped_policy_path(2, m, enc)
+                if path is None:
+                    print(f'no shipped policy for {enc} 2x{m}', file=sys.stderr)
+                    return 2
+                policy = load_policy(path, 2, m, enc)
+                meta = policy.meta.get('training', {})
+                training[(enc, m)] = {'train_steps': meta.get('env_steps', 0),
+                                      'train_seconds': meta.get('train_seconds', math.nan)}
+            else:
+                cfg = recipe(enc, 2, m, args.seed)
+                result = _train(cfg, args.quiet)
+                policy = _policy_from(result)
+                training[(enc, m)] = {'train_steps': result.env_steps,
+                                      'train_seconds': result.seconds}
+                if m == 2:
+                    results_2x2[enc] = result
+            policies.append(policy)
+    labels = [f'{p.encoding} 2x{p.n_tasks}' for p in policies]
+    with tqdm(total=2 * len(policies), desc='evaluate', disable=args.quiet, leave=False) as bar:
+        rows = table3(policies, args.episodes, args.seed, training=training,
+                      progress=lambda _: bar.update())
+        robustness = table3(policies, args.episodes, args.seed, speed=args.robustness_speed,
+                            training=training, progress=lambda _: bar.update())
+    wall = time.perf_counter() - start
+    print_rows(rows, title=f'Table III: 2 agents, {args.episodes} paired episodes, seed '
+                           f'{args.seed}, speed 0.185 (trained)')
+    print()
+    print_rows(robustness, title=f'Robustness: same policies, agent speed '
+                                 f'{args.robustness_speed} (trained at 0.185)')
+    print(f'\ntable3 wall time {wall:.1f} s')
+    if args.json:
+        _write_json(args.json, {'rows': rows, 'robustness': robustness,
+                                'wall_seconds': wall, 'policies': labels,
+                                'shipped': bool(args.shipped)})
+    if args.plots:
+        _table3_plots(Path(args.plots), rows, policies, results_2x2, args)
+    return 0
+
+
+def _table3_plots(out, rows, policies, results_2x2, args):
+    from mission_planner import plots
+    from mission_planner.evaluation import episode_mission, wander_rng
+    from mission_planner.policy_file import DEFAULT_ENCODING
+    from mission_planner.qlearning import recipe, train
+    from mission_planner.simulator import MissionSim
+
+    plots.plot_steps_by_tasks(rows, out / 'fig4_steps_by_tasks.png')
+    best = next((p for p in policies if p.n_tasks == 2 and p.encoding == DEFAULT_ENCODING),
+                next(p for p in policies if p.n_tasks == 2))
+    episode = MissionSim().run_episode(best, episode_mission(args.seed, 0, 2, 2),
+                                       wander_rng(args.seed, 0))
+    plots.plot_trajectories(episode, out / 'fig3a_trajectories.png',
+                            title=f'{best.encoding} policy, 2 agents x 2 tasks: '
+                                  f'{episode.steps} steps')
+    # The paper's Fig. 3 run (Table II taken literally) beside the tuned ones.
+    curves = {'paper Table II (T=20k, global alpha)': train(recipe('paper', 2, 2, args.seed,
+                                                                   faithful=True))}
+    curves.update({f'{enc} tuned': res for enc, res in results_2x2.items()})
+    plots.plot_bellman(curves, out / 'fig3b_bellman_error.png',
+                       title='Bellman error (Eq. 4), 2 agents x 2 tasks')
+    plots.plot_learning_curve(curves, out / 'fig3c_learning_curve.png',
+                              title='Learning curve, 2 agents x 2 tasks')
+
+
+def cmd_ship(args) -> int:
+    from mission_planner.policy_file import save_policy, SHIPPED_ENCODINGS, shipped_filename
+    from mission_planner.qlearning import recipe
+
+    out = Path(args.out)
+    for m in TASK_COUNTS:
+        for enc in args.encodings or SHIPPED_ENCODINGS:
+            result = _train(recipe(enc, 2, m, args.seed), args.quiet)
+            path = save_policy(out / shipped_filename(2, m, enc), _policy_from(result))
+            print(f'{path}: {result.env_steps} steps, {result.seconds:.1f} s, '
+                  f'{result.policy().n_states_visited} states, '
+                  f'{path.stat().st_size / 1024:.0f} KiB')
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from mission_planner.encoding import ENCODING_NAMES
+
+    parser = argparse.ArgumentParser(
+        prog='mission-planner',
+        description='Q-learning mission planner (2-agent paper experiments): train, evaluate, '
+                    'reproduce Table III, rebuild the shipped policies.')
+    sub = parser.add_subparsers(dest='command', required=True)
+
+    p = sub.add_parser('train', help='train one policy and save it')
+    p.add_argument('--agents', type=int, required=True)
+    p.add_argument('--tasks', type=int, required=True)
+    p.add_argument('--steps', type=int, default=None,
+                   help='training steps T (default: the tuned recipe; 20000 with --faithful)')
+    p.add_argument('--encoding', default='order', choices=ENCODING_NAMES)
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--out', required=True, help='policy file (.npz) to write')
+    p.add_argument('--faithful', action='store_true',
+                   help="the paper's Table II literally (global-time alpha, T=20000)")
+    p.add_argument('--plots', default=None, help='directory for Bellman / learning plots')
+    p.add_argument('--quiet', action='store_true', help='no progress bar')
+    p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser('evaluate', help='paired evaluation against greedy and the optimum')
+    p.add_argument('--policy', nargs='+', required=True, help='policy file(s)')
+    p.add_argument('--episodes', type=int, default=1000)
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--speed', type=float, default=0.185, help='agent speed (robustness runs)')
+    p.add_argument('--max-steps', type=int, default=100, help='step cap (live-lock)')
+    p.add_argument('--json', default=None)
+    p.add_argument('--quiet', action='store_true')
+    p.set_defaults(func=cmd_evaluate)
+
+    p = sub.add_parser('table3', help='train and evaluate 2 agents x 1..4 tasks (Table III)')
+    p.add_argument('--episodes', type=int, default=1000)
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--json', default=None)
+    p.add_argument('--plots', default=None, help='directory for the PNG figures')
+    p.add_argument('--shipped', action='store_true', help='use the shipped policies')
+    p.add_argument('--encodings', nargs='+', default=None, choices=ENCODING_NAMES)
+    p.add_argument('--robustness-speed', type=float, default=ROBUSTNESS_SPEED)
+    p.add_argument('--quiet', action='store_true')
+    p.set_defaults(func=cmd_table3)
+
+    p = sub.add_parser('ship', help='retrain every shipped policy into DIR')
+    p.add_argument('--out', required=True)
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--encodings', nargs='+', default=None, choices=ENCODING_NAMES)
+    p.add_argument('--quiet', action='store_true')
+    p.set_defaults(func=cmd_ship)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    from mission_planner.policy_file import PolicyFileError
+
+    try:
+        return args.func(args)
+    except PolicyFileError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,377 @@
+"""The whole stack in one process: task server, one agent per name, planner (``mission``).
+
+``mission`` runs the default mission of ``config/mission.yaml``: a seeded random 2-agent x
+3-task mission in a 4 m world decided by the shipped policy. It prints one line per allocation
+change and per completed task, then a summary (decision steps, seconds, who did what), writes a
+PNG of the trajectories and exits 0 when every task is done (1 on timeout, 2 on a startup
+error). ``--ros-args`` apply to every node, after the defaults of ``config/mission.yaml``::
+
+    mission --png out.png --ros-args -p seed:=3 -p policy:=greedy
+    mission --ros-args --params-file my_mission.yaml
+
+Every node is namespaced as in a real deployment: ``/task_server``, ``/<agent>/agent`` (its
+``allocations`` remapped to ``/allocations``), ``/planner``; all run on one executor. The agents
+start where the task server's mission puts them (:func:`agent_overrides`, also used by the
+launch file). :func:`run_mission` is the same run as a function (tests, benchmarks).
+"""
+
+import argparse
+from dataclasses import dataclass, field, fields
+import math
+import os
+from pathlib import Path
+import sys
+import time
+
+from nav_msgs.msg import Odometry
+import numpy as np
+import rclpy
+from rclpy.context import Context
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.task import Future
+from rclpy.utilities import remove_ros_args
+from std_msgs.msg import Int32MultiArray, UInt8MultiArray
+import yaml
+
+from agent_sim.agent_node import Agent
+from mission_planner.planner_node import (
+    EXECUTORS,
+    make_executor,
+    Planner,
+    PlannerStartupError,
+    spin_until_done,
+)
+from task_server import qos
+from task_server.mission import MissionError
+from task_server.node_params import read_config
+from task_server.progress import DONE
+from task_server.store import StoreError
+from task_server.task_server_node import build_mission, TaskServer, TaskServerConfig
+
+EXIT_OK, EXIT_TIMEOUT, EXIT_STARTUP = 0, 1, 2
+PACKAGE = 'mission_planner'
+
+
+def find_config(name: str) -> Path:
+    """``config/<name>`` of this package: the installed share directory, else the source tree."""
+    candidates = []
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        candidates.append(Path(get_package_share_directory(PACKAGE)) / 'config' / name)
+    except Exception:  # not installed (source tree) or no ament index
+        pass
+    candidates.append(Path(__file__).resolve().parents[1] / 'config' / name)
+    for path in candidates:
+        if path.is_file():
+            return path
+    return candidates[-1]
+
+
+def agent_parameters(mission, index: int, seed: int) -> dict:
+    """Per-agent parameters of agent ``index``: start pose from ``mission``, its own seed."""
+    spec = mission.agents[index]
+    return {'start_x': float(spec.x), 'start_y': float(spec.y),
+            'seed': int(seed) * 1000 + index}
+
+
+def agent_overrides(mission, index: int, seed: int) -> list:
+    """:func:`agent_parameters` as rclpy Parameters (``parameter_overrides`` of a node)."""
+    return [Parameter(k, value=v) for k, v in agent_parameters(mission, index, seed).items()]
+
+
+def task_server_config_from_file(path) -> TaskServerConfig:
+    """The task server's parameters as a params file gives them (defaults elsewhere).
+
+    Reads the sections that apply to a root-namespace ``task_server`` node (``/**``,
+    ``/**/task_server``, ``task_server``, ``/task_server``) in file order, later winning, as rclpy
+    applies them. The launch file uses it to start the agents where the mission puts them.
+    """
+    data = yaml.safe_load(Path(path).read_text()) or {}
+    values = {}
+    for key, section in data.items():
+        if key in ('/**', '/**/task_server', 'task_server', '/task_server'):
+            values.update((section or {}).get('ros__parameters', {}) or {})
+    names = {f.name for f in fields(TaskServerConfig)}
+    kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items() if k in names}
+    for f in fields(TaskServerConfig):
+        if f.name in kwargs and f.type is float and isinstance(kwargs[f.name], int):
+            kwargs[f.name] = float(kwargs[f.name])
+    config = TaskServerConfig(**kwargs)
+    config.validate()
+    return config
+
+
+@dataclass
+class MissionResult:
+    """What one run of the stack did.
+
+    :ivar exit_code: 0 complete, 1 timeout, 2 startup error.
+    :ivar steps: regular (timer) planner decisions while a task was open: the ROS
+        counterpart of the simulator's decision steps.
+    :ivar seconds: from the planner's first decision to the last task done (or the timeout).
+    :ivar completed: ``(task, agent name, seconds)`` in completion order.
+    """
+
+    exit_code: int
+    complete: bool = False
+    steps: int = 0
+    seconds: float = math.nan
+    decisions: int = 0
+    event_decisions: int = 0
+    allocation_changes: int = 0
+    greedy_fallbacks: int = 0
+    decision_rate: float = math.nan
+    policy: str = ''
+    agents: tuple = ()
+    task_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    completed: list = field(default_factory=list)
+    allocations: list = field(default_factory=list)
+    trajectories: dict = field(default_factory=dict)
+    error: str = ''
+
+
+class MissionMonitor(Node):
+    """Watches the mission: prints allocation changes and completions, records trajectories.
+
+    :ivar finished: done (True) once every task is done.
+    """
+
+    def __init__(self, agents, echo=print, **kwargs):
+        super().__init__('mission_monitor', **kwargs)
+        self._agents = tuple(agents)
+        self._echo = echo or (lambda line: None)
+        self._t0 = time.monotonic()
+        self._alloc = None
+        self._status = None
+        self.finished = Future()
+        self.allocations = []
+        self.completed = []
+        self.trajectories = {a: [] for a in self._agents}
+        self._subs = [
+            self.create_subscription(Int32MultiArray, '/allocations', self._on_alloc,
+                                     qos.LATCHED),
+            self.create_subscription(UInt8MultiArray, '/tasks/status', self._on_status,
+                                     qos.LATCHED),
+        ] + [self.create_subscription(Odometry, f'/{a}/odom',
+                                      lambda msg, a=a: self._on_odom(a, msg), qos.SENSOR)
+             for a in self._agents]
+
+    def _t(self) -> float:
+        return time.monotonic() - self._t0
+
+    def _on_alloc(self, msg):
+        alloc = list(msg.data)
+        self.allocations.append(alloc)
+        if alloc == self._alloc or len(alloc) != len(self._agents):
+            return
+        self._alloc = alloc
+        text = ', '.join(f'{a} -> {"none" if j < 0 else f"task {j}"}'
+                         for a, j in zip(self._agents, alloc))
+        self._echo(f'[{self._t():6.2f} s] allocation: {text}')
+
+    def _on_status(self, msg):
+        status = list(bytes(msg.data))
+        before = self._status or [0] * len(status)
+        for j, s in enumerate(status):
+            if s == DONE and (j >= len(before) or before[j] != DONE):
+                agent = ''
+                if self._alloc is not None and j in self._alloc:
+                    agent = self._agents[self._alloc.index(j)]
+                self.completed.append((j, agent, self._t()))
+                self._echo(f'[{self._t():6.2f} s] task {j} done' + (f' by {agent}'
+                                                                     if agent else ''))
+        self._status = status
+        if status and all(s == DONE for s in status) and not self.finished.done():
+            self.finished.set_result(True)
+
+    def _on_odom(self, agent, msg):
+        p = msg.pose.pose.position
+        self.trajectories[agent].append((p.x, p.y))
+
+
+def write_png(result: MissionResult, path) -> Path:
+    """Trajectories of the agents and the tasks, as a PNG (matplotlib, Agg backend)."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    fig, ax = plt.subplots(figsize=(5, 5), dpi=100)
+    for k, (agent, xy) in enumerate(result.trajectories.items()):
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        if len(xy):
+            line, = ax.plot(xy[:, 0], xy[:, 1], '-', lw=1.5, label=agent)
+            ax.plot(xy[0, 0], xy[0, 1], 'o', color=line.get_color())
+    done_by = {j: a for j, a, _ in result.completed}
+    for j, (x, y) in enumerate(np.asarray(result.task_xy).reshape(-1, 2)):
+        ax.plot(x, y, 's', color='green' if j in done_by else 'grey', ms=9)
+        ax.annotate(f'task {j}', (x, y), textcoords='offset points', xytext=(6, 6))
+    ax.set_aspect('equal')
+    ax.set_xlabel('x (m)')
+    ax.set_ylabel('y (m)')
+    state = 'complete' if result.complete else 'incomplete'
+    ax.set_title(f'mission {state}: {result.steps} decision steps, {result.seconds:.2f} s')
+    ax.legend(loc='best', fontsize='small')
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def summary_lines(result: MissionResult) -> list:
+    lines = []
+    if result.complete:
+        lines.append(f'mission complete: {len(result.task_xy)} tasks in {result.seconds:.2f} s, '
+                     f'{result.steps} decision steps at {result.decision_rate:g} Hz '
+                     f'({result.decisions} decisions, {result.event_decisions} event-driven, '
+                     f'{result.allocation_changes} allocation changes), policy {result.policy}')
+    else:
+        lines.append(f'mission NOT complete after {result.seconds:.2f} s: '
+                     f'{len(result.completed)}/{len(result.task_xy)} tasks done, '
+                     f'{result.steps} decision steps')
+    for agent in result.agents:
+        did = [f'task {j} ({t:.2f} s)' for j, a, t in result.completed if a == agent]
+        lines.append(f'  {agent}: {", ".join(did) if did else "no task"}')
+    return lines
+
+
+def _short(policy: str) -> str:
+    return Path(policy).name if policy.endswith('.npz') else policy
+
+
+def run_mission(ros_args=(), *, timeout: float = 120.0, executor: str = 'single',
+                echo=print, params_file=None, verbose: bool = False) -> MissionResult:
+    """Run the stack in this process until the mission is complete or ``timeout`` (s).
+
+    :param ros_args: ROS arguments for every node (``['--ros-args', '-p', 'seed:=3']``), applied
+        after ``params_file`` (default ``config/mission.yaml``).
+    :param echo: called with each progress line (None = quiet).
+    :param verbose: keep the nodes' INFO log lines (else warnings and errors only).
+    """
+    params_file = find_config('mission.yaml') if params_file is None else Path(params_file)
+    quiet = [] if verbose else ['--log-level', 'warn']
+    args = ['mission', '--ros-args', *quiet, '--params-file', str(params_file), *ros_args]
+    context = Context()
+    rclpy.init(args=args, context=context)
+    nodes = []
+    ex = None
+    try:
+        try:
+            server = TaskServer(context=context)
+            nodes.append(server)
+            server_cfg = read_config(server, TaskServerConfig)
+            mission = build_mission(server_cfg)
+            agents = tuple(a.strip('/') for a in server_cfg.agents)
+            for i, name in enumerate(agents):
+                nodes.append(Agent(context=context, namespace=f'/{name}',
+                                   cli_args=['--ros-args', '-r', 'allocations:=/allocations'],
+                                   parameter_overrides=agent_overrides(mission, i,
+                                                                       server_cfg.seed)))
+            planner = Planner(context=context)
+            nodes.append(planner)
+        except (PlannerStartupError, MissionError, StoreError, ParameterException,
+                ValueError) as exc:
+            return MissionResult(EXIT_STARTUP, error=str(exc))
+        monitor = MissionMonitor(agents, echo=echo, context=context)
+        nodes.append(monitor)
+        finished = Future()
+        for f in (monitor.finished, planner.finished):
+            f.add_done_callback(lambda _f: finished.done() or finished.set_result(True))
+        ex = make_executor(executor, context)
+        for node in nodes:
+            ex.add_node(node)
+        try:
+            spin_until_done(ex, finished, context, deadline=time.monotonic() + timeout)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        core = planner.core
+        end = core.complete_at if core.complete_at is not None else time.monotonic()
+        start = core.first_decision_at if core.first_decision_at is not None else end
+        complete = monitor.finished.done()
+        code = (EXIT_STARTUP if planner.failed else EXIT_OK if complete else EXIT_TIMEOUT)
+        return MissionResult(
+            exit_code=code, complete=complete, steps=core.counters['mission_steps'],
+            seconds=end - start, decisions=core.counters['decisions'],
+            event_decisions=core.counters['event_decisions'],
+            allocation_changes=core.counters['allocation_changes'],
+            greedy_fallbacks=core.counters['greedy_fallbacks'],
+            decision_rate=planner.config.decision_rate,
+            policy=_short(planner.policy_description()),
+            agents=agents,
+            task_xy=mission.task_arrays().xy if core.snapshot is None else core.snapshot.xy,
+            completed=list(monitor.completed), allocations=list(monitor.allocations),
+            trajectories={a: list(xy) for a, xy in monitor.trajectories.items()},
+            # A planner that stopped has logged its one-line reason already.
+            error='')
+    finally:
+        if ex is not None:
+            ex.shutdown()
+        for node in reversed(nodes):
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def usage(prog: str = 'mission') -> str:
+    return '\n'.join([
+        f'usage: {prog} [--help] [--png PATH] [--timeout S] [--executor {{{",".join(EXECUTORS)}}}]'
+        ' [--quiet] [--verbose] [--ros-args -p NAME:=VALUE --params-file FILE ...]',
+        '',
+        'Runs the whole stack in one process (task server, one agent per name, planner) on',
+        'the default mission of config/mission.yaml: a seeded random 2-agent x 3-task mission',
+        'decided by the shipped policy. Prints allocation changes and completed tasks, then a',
+        'summary; writes a PNG of the trajectories; exits 0 when every task is done, 1 on',
+        'timeout, 2 on a startup error. --ros-args apply to every node, after',
+        f'{find_config("mission.yaml")}; e.g. -p seed:=3, -p policy:=greedy,',
+        '-p random_tasks:=2, --params-file my.yaml.',
+        '',
+        'options:',
+        '  --png PATH     trajectories figure (default ./mission.png; "" = none)',
+        '  --timeout S    give up after S seconds (default 120)',
+        '  --executor E   rclpy executor: single (default) or events',
+        '  --quiet        no progress lines, only the summary',
+        "  --verbose      the nodes' INFO log lines too",
+    ])
+
+
+def _parse(argv):
+    parser = argparse.ArgumentParser(add_help=False)
+    parser.add_argument('-h', '--help', action='store_true')
+    parser.add_argument('--png', default='mission.png')
+    parser.add_argument('--timeout', type=float, default=120.0)
+    parser.add_argument('--executor', choices=EXECUTORS, default='single')
+    parser.add_argument('--quiet', action='store_true')
+    parser.add_argument('--verbose', action='store_true')
+    return parser.parse_args(argv)
+
+
+def main(args=None):
+    argv = list(sys.argv if args is None else args)
+    rest = remove_ros_args(argv)
+    prog = Path(rest[0]).name if rest and not rest[0].startswith('-') else 'mission'
+    prog = 'mission' if prog.endswith('.py') else prog
+    opts = _parse(rest[1:] if rest and not rest[0].startswith('-') else rest)
+    if opts.help:
+        print(usage(prog))
+        return 0
+    ros_args = argv[argv.index('--ros-args'):] if '--ros-args' in argv else []
+    os.environ.setdefault('MPLBACKEND', 'Agg')
+    result = run_mission(ros_args, timeout=opts.timeout, executor=opts.executor,
+                         echo=None if opts.quiet else lambda line: print(line, flush=True),
+                         verbose=opts.verbose)
+    if result.exit_code == EXIT_STARTUP:
+        if result.error:
+            print(f'{prog}: {result.error}', file=sys.stderr)
+        return EXIT_STARTUP
+    for line in summary_lines(result):
+        print(line)
+    if opts.png:
+        print(f'trajectories: {write_png(result, opts.png)}')
+    return result.exit_code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

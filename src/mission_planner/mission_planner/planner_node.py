@@ -1,0 +1,591 @@
+"""The planner node: the learned (or greedy) task allocation over standard topics.
+
+A thin shell over :class:`~mission_planner.planner_core.PlannerCore`: messages are converted and
+validated by :mod:`task_server.messages` through an :class:`~task_server.input_guard.InputGuard`
+(a bad message is counted per reason and dropped; the last good state stays), parameters are a
+frozen dataclass (:class:`PlannerParams`, declared and guarded by :mod:`task_server.node_params`).
+
+Decisions are made at ``decision_rate`` (timer, phased to the first decision: the simulator's
+step grid) and, event-driven, in the callback of the input that changed the reduced state
+(``event_decisions``): by default at once when an agent drops out or its odometry resumes, or
+the task count changes (``urgent``); with ``all`` also when a task is done or odometry moves a
+cost level (see :mod:`mission_planner.planner_core` for why that is not the default; there a
+new allocation is held for one decision period against chattering). Every decision publishes
+``allocations``
+(timer decisions always, event decisions when the allocation changed) and then the
+``goal_pose`` of every agent whose allocation changed to a task. A goal is sent again when the
+agent's odometry shows no progress toward it for ``goal_retry_s``.
+
+Topics (relative names, see docs/design.md):
+
+- subscribes ``tasks/poses``, ``tasks/costs``, ``tasks/status`` (latched), ``<agent>/odom``
+  (sensor QoS) for every name in ``agents``;
+- publishes ``allocations`` (Int32MultiArray, latched, task per agent in ``agents`` order, -1 =
+  none), ``<agent>/goal_pose`` (PoseStamped), ``mission/markers`` (MarkerArray) and
+  ``/diagnostics`` (DiagnosticArray) at every timer decision.
+
+Reliability (issue 4): an agent whose odometry is older than ``odom_timeout`` is unavailable
+(masked to -1, its task goes back to the others) and rejoins when odometry resumes; a restarted
+planner recovers tasks, costs and status from the latched topics; the live-lock watchdog
+switches to greedy after ``livelock_steps`` decisions without task progress, until progress
+resumes. A task count no policy covers, or a policy file that is missing, corrupt or
+mismatched, stops the planner with one line naming the file and problem (exit code 2), unless
+``fallback:=greedy``.
+"""
+
+import argparse
+from collections import deque
+from dataclasses import dataclass
+import math
+from pathlib import Path
+import sys
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseArray, PoseStamped
+from nav_msgs.msg import Odometry
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.task import Future
+from rclpy.utilities import remove_ros_args
+from std_msgs.msg import Float32MultiArray, Int32MultiArray, UInt8MultiArray
+from visualization_msgs.msg import MarkerArray
+
+from mission_planner.encoding import make_encoding
+from mission_planner.markers import mission_markers
+from mission_planner.planner_core import (
+    check_allocation,
+    CoreSettings,
+    EVENT_MODES,
+    GREEDY,
+    GREEDY_NO_POLICY,
+    GREEDY_WATCHDOG,
+    PlannerCore,
+)
+from mission_planner.policy_file import (
+    DEFAULT_ENCODING,
+    load_policy,
+    PolicyFileError,
+    shipped_policy_path,
+)
+from task_server import messages, qos
+from task_server.input_guard import diagnostic_status, InputGuard, RateLimiter
+from task_server.node_params import (
+    check_agent_names,
+    declare_config,
+    guard_updates,
+    param,
+    read_config,
+    usage_lines,
+)
+
+#: Exit code of a startup error (bad parameter, policy file or uncovered task count).
+EXIT_STARTUP = 2
+EXECUTORS = ('events', 'single')
+
+TOPICS = """topics (relative names):
+  subscribes tasks/poses       geometry_msgs/PoseArray          latched
+  subscribes tasks/costs       std_msgs/Float32MultiArray       latched, dims agents x tasks
+  subscribes tasks/status      std_msgs/UInt8MultiArray         latched, 0 open, 1 busy, 2 done
+  subscribes <agent>/odom      nav_msgs/Odometry                sensor QoS, one per name in agents
+  publishes  allocations       std_msgs/Int32MultiArray         latched, task per agent, -1 = none
+  publishes  <agent>/goal_pose geometry_msgs/PoseStamped        on allocation change and retries
+  publishes  mission/markers   visualization_msgs/MarkerArray   tasks, agents, allocation lines
+  publishes  /diagnostics      diagnostic_msgs/DiagnosticArray  state, V(s), policy, rejects"""
+
+
+class PlannerStartupError(RuntimeError):
+    """The planner cannot start; ``str`` is one line naming the problem (and the file)."""
+
+
+def _positive(name, value):
+    if not math.isfinite(value) or value <= 0:
+        raise ValueError(f'{name} must be finite and > 0, got {value}')
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """Parameters of the planner node."""
+
+    agents: tuple[str, ...] = param(
+        ('robot1', 'robot2'), 'agent names (namespaces), in cost-matrix row order')
+    decision_rate: float = param(
+        2.0, 'regular decisions per second (inputs that change the reduced state also decide)')
+    policy: str = param('learned', "'learned' (policy_file or the shipped policy) or 'greedy'")
+    policy_file: str = param(
+        '', 'policy file (.npz); empty = the shipped policy for the agent and task count')
+    encoding: str = param(DEFAULT_ENCODING,
+                          'encoding of the shipped policy to load (and expected of policy_file)')
+    fallback: str = param(
+        'none', "'none': no usable policy is a startup error; 'greedy': decide greedy instead")
+    world_size: float = param(4.0, 'side of the world (m); costs are divided by it for the policy')
+    frame_id: str = param('map', 'frame of task poses, goal poses and markers')
+    odom_frame_id: str = param('', 'frame odometry poses must be in; empty = frame_id')
+    goal_retry_s: float = param(
+        1.0, 'send the goal again when its agent made no progress toward it for this long (s)')
+    odom_timeout: float = param(
+        1.0, 'an agent whose odometry is older (s) is unavailable until it resumes')
+    event_decisions: str = param(
+        'urgent', "decide at once on 'urgent' input changes (an agent's availability, the task "
+        "count), on 'all' reduced-state changes (also task done, cost levels), or 'none'")
+    livelock_steps: int = param(
+        20, 'decisions without task progress before greedy takes over (0 = no watchdog)')
+    max_input_rate: float = param(
+        2000.0, 'per-topic limit (Hz) on every subscription; excess is rejected as flood')
+
+    def validate(self) -> None:
+        check_agent_names(self.agents)
+        for name in ('decision_rate', 'world_size', 'goal_retry_s', 'odom_timeout',
+                     'max_input_rate'):
+            _positive(name, getattr(self, name))
+        if self.policy not in ('learned', 'greedy'):
+            raise ValueError(f"policy must be 'learned' or 'greedy', got {self.policy!r}")
+        if self.fallback not in ('none', 'greedy'):
+            raise ValueError(f"fallback must be 'none' or 'greedy', got {self.fallback!r}")
+        make_encoding(self.encoding, 1, 1)  # ValueError naming the known encodings
+        if not self.frame_id:
+            raise ValueError('frame_id must not be empty')
+        if self.event_decisions not in EVENT_MODES:
+            raise ValueError(f'event_decisions must be one of {", ".join(EVENT_MODES)}, got '
+                             f'{self.event_decisions!r}')
+        if self.livelock_steps < 0:
+            raise ValueError(f'livelock_steps must be >= 0, got {self.livelock_steps}')
+
+    def core_settings(self) -> CoreSettings:
+        return CoreSettings(world_size=self.world_size, odom_timeout=self.odom_timeout,
+                            goal_retry_s=self.goal_retry_s, livelock_steps=self.livelock_steps,
+                            hold_s=1.0 / self.decision_rate, events=self.event_decisions)
+
+
+#: Parameters that only take effect at startup: a valid new value is refused with a reason.
+RESTART_ONLY = ('agents', 'policy', 'policy_file', 'encoding', 'fallback', 'world_size',
+                'frame_id', 'odom_frame_id')
+
+
+def _shipped_counts(n_agents: int, encoding: str) -> str:
+    counts = []
+    for m in range(1, 10):
+        if shipped_policy_path(n_agents, m, encoding) is not None:
+            counts.append(str(m))
+    return ', '.join(counts) or 'none'
+
+
+class Planner(Node):
+    """The planner node (see the module docstring for its topics and behaviour).
+
+    :ivar core: the :class:`PlannerCore` (state, counters) this node is a shell around.
+    :ivar finished: a Future that gets an exit code when the planner must stop (a startup
+        error found once the task count is known); ``main`` spins until it is done.
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__('planner', **kwargs)
+        try:
+            self._setup()
+        except BaseException:
+            self.destroy_node()
+            raise
+
+    def _setup(self):
+        declare_config(self, PlannerParams)
+        self._cfg = cfg = read_config(self, PlannerParams)
+        self._names = tuple(a.strip('/') for a in cfg.agents)
+        self._now = time.monotonic
+        self._input_at = 0.0
+        #: seconds from an input callback's entry to its event decision's allocations publish.
+        self._event_latency = deque(maxlen=1000)
+        self._guard = InputGuard(self.get_logger())
+        self._limiter = RateLimiter(cfg.max_input_rate, cfg.max_input_rate)
+        self.finished = Future()
+        self._failed = False
+        self._failure = ''
+        self._explicit = None
+        self._explicit_error = ''
+        self._policy_desc = {}
+        if cfg.policy == 'learned' and cfg.policy_file:
+            try:
+                self._explicit = load_policy(
+                    Path(cfg.policy_file).expanduser(), expect_agents=len(self._names),
+                    expect_encoding=cfg.encoding)
+            except PolicyFileError as exc:
+                if cfg.fallback != 'greedy':
+                    raise PlannerStartupError(str(exc)) from None
+                self._explicit_error = str(exc)
+                self.get_logger().warning(f'{exc}; deciding greedy (fallback:=greedy)')
+        self.core = PlannerCore(self._names, cfg.core_settings())
+
+        self._pub_alloc = self.create_publisher(Int32MultiArray, 'allocations', qos.LATCHED)
+        self._pub_goal = [self.create_publisher(PoseStamped, f'{a.rstrip("/")}/goal_pose',
+                                                qos.COMMAND) for a in cfg.agents]
+        self._pub_markers = self.create_publisher(MarkerArray, 'mission/markers', qos.STATUS)
+        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.STATUS)
+        self._odom_topics = [f'{a.rstrip("/")}/odom' for a in cfg.agents]
+        self._odom_subs = [
+            self.create_subscription(Odometry, topic, lambda msg, i=i: self._on_odom(i, msg),
+                                     qos.SENSOR)
+            for i, topic in enumerate(self._odom_topics)]
+        self._task_subs = [
+            self.create_subscription(PoseArray, 'tasks/poses', self._on_poses, qos.LATCHED),
+            self.create_subscription(Float32MultiArray, 'tasks/costs', self._on_costs,
+                                     qos.LATCHED),
+            self.create_subscription(UInt8MultiArray, 'tasks/status', self._on_status,
+                                     qos.LATCHED),
+        ]
+        self._decision_timer = self.create_timer(1.0 / cfg.decision_rate, self._on_tick)
+        guard_updates(self, PlannerParams, self._on_config, startup_only=RESTART_ONLY)
+        what = ('greedy' if cfg.policy == 'greedy' else
+                f'policy file {cfg.policy_file}' if self._explicit is not None else
+                f'shipped {cfg.encoding} policies' if not cfg.policy_file else 'greedy')
+        self.get_logger().info(
+            f'planner for agents {list(self._names)}: {what}, {cfg.decision_rate} Hz, '
+            f'odom timeout {cfg.odom_timeout} s, fallback {cfg.fallback}')
+
+    # -- public state ----------------------------------------------------------------------
+
+    @property
+    def config(self) -> PlannerParams:
+        return self._cfg
+
+    @property
+    def rejected(self) -> dict:
+        """Rejected inputs so far, by ``topic:reason`` (as in ``/diagnostics``)."""
+        return dict(self._guard.rejected)
+
+    @property
+    def failed(self) -> bool:
+        return self._failed
+
+    @property
+    def failure(self) -> str:
+        """The one-line startup error once :attr:`failed` (else empty)."""
+        return self._failure
+
+    def policy_description(self) -> str:
+        """What decides the current task count: a policy file, ``greedy``, or why greedy."""
+        m = self.core.n_tasks
+        return self._policy_desc.get(m, '') if m is not None else ''
+
+    # -- policy ----------------------------------------------------------------------------
+
+    def _resolve_policy(self, m: int) -> bool:
+        """Pick the policy for ``m`` tasks; False after a fatal startup error."""
+        cfg = self._cfg
+        n = len(self._names)
+        if cfg.policy == 'greedy':
+            self.core.set_policy(m, None, GREEDY)
+            self._policy_desc[m] = 'greedy'
+            return True
+        problem = None
+        if self._explicit is not None:
+            if self._explicit.n_tasks == m:
+                self.core.set_policy(m, self._explicit)
+                self._policy_desc[m] = cfg.policy_file
+                self.get_logger().info(f'{m} tasks: policy file {cfg.policy_file}')
+                return True
+            problem = (f'{cfg.policy_file}: policy is for {self._explicit.n_agents} agents x '
+                       f'{self._explicit.n_tasks} tasks, the mission has {n} agents x {m} tasks')
+        elif cfg.policy_file:
+            problem = self._explicit_error or f'{cfg.policy_file}: unusable'
+        else:
+            path = shipped_policy_path(n, m, cfg.encoding)
+            if path is None:
+                problem = (f'no policy covers {n} agents x {m} tasks (shipped {cfg.encoding} '
+                           f'policies for {n} agents: {_shipped_counts(n, cfg.encoding)} '
+                           'tasks); set policy_file, or fallback:=greedy')
+            else:
+                try:
+                    policy = load_policy(path, expect_agents=n, expect_tasks=m,
+                                         expect_encoding=cfg.encoding)
+                except PolicyFileError as exc:
+                    problem = str(exc)
+                else:
+                    self.core.set_policy(m, policy)
+                    self._policy_desc[m] = str(path)
+                    self.get_logger().info(f'{m} tasks: shipped policy {path.name}')
+                    return True
+        self._policy_desc[m] = f'greedy ({problem})'
+        if cfg.fallback == 'greedy':
+            self.get_logger().warning(f'{problem}: deciding greedy (fallback:=greedy)')
+        elif self.core.last is None:
+            self._fail(problem)
+            return False
+        else:
+            # Mid-mission (a task was added): stopping would strand the robots.
+            self.get_logger().error(f'{problem}: deciding greedy until the count is covered')
+        self.core.set_policy(m, None, GREEDY_NO_POLICY)
+        return True
+
+    def _fail(self, problem: str) -> None:
+        self._failed = True
+        self._failure = problem
+        self.get_logger().error(problem)
+        if not self.finished.done():
+            self.finished.set_result(EXIT_STARTUP)
+
+    def _policy_ready(self) -> bool:
+        if self._failed:
+            return False
+        m = self.core.n_tasks
+        if m is None:
+            return False
+        return self.core.has_policy_for(m) or self._resolve_policy(m)
+
+    # -- decisions -------------------------------------------------------------------------
+
+    def _apply(self, decision, publish_unchanged: bool) -> None:
+        if decision.changed or publish_unchanged:
+            # The one place allocations are published: never a dual allocation.
+            check_allocation(decision.alloc, len(self._names))
+            self._pub_alloc.publish(messages.allocation_msg(decision.alloc))
+            if not publish_unchanged:
+                self._event_latency.append(time.perf_counter() - self._input_at)
+        # Goals after the allocation (latency): an agent told its new task keeps driving to
+        # its previous goal, or holds, for the moment until its goal_pose arrives.
+        for i in decision.goals:
+            self._send_goal(i)
+        if decision.changed:
+            text = ', '.join(f'{a} -> {"none" if j < 0 else f"task {j}"}'
+                             for a, j in zip(self._names, decision.alloc.tolist()))
+            self.get_logger().info(f'allocation {text} ({decision.decided_by}, '
+                                   f'{decision.trigger})')
+
+    def _send_goal(self, i: int) -> None:
+        xy = self.core.goal_xy(i)
+        if xy is None:
+            return
+        self._pub_goal[i].publish(messages.pose_stamped_msg(
+            xy[0], xy[1], self._cfg.frame_id, self.get_clock().now().to_msg()))
+
+    def _poll(self, trigger: str) -> None:
+        if not self._policy_ready():
+            return
+        decision = self.core.poll(self._now(), trigger)
+        if decision is not None:
+            self._apply(decision, publish_unchanged=False)
+            if self.core.counters['decisions'] == 1:
+                # The regular decisions follow the first one a period apart (the simulator's
+                # step grid starts with the mission).
+                self._start_timer()
+
+    def _start_timer(self) -> None:
+        self.destroy_timer(self._decision_timer)
+        self._decision_timer = self.create_timer(1.0 / self._cfg.decision_rate, self._on_tick)
+
+    def _on_tick(self):
+        now = self._now()
+        if self._policy_ready():
+            was_active = self.core.watchdog_active
+            decision = self.core.decide(now, 'timer')
+            if self.core.watchdog_active != was_active:
+                if self.core.watchdog_active:
+                    self.get_logger().warning(
+                        f'live-lock watchdog: no task progress for {self._cfg.livelock_steps} '
+                        'decisions; deciding greedy until progress resumes')
+                else:
+                    self.get_logger().info('live-lock watchdog: progress resumed, '
+                                           'back to the policy')
+            self._apply(decision, publish_unchanged=True)
+            for i in self.core.goals_due(now):
+                self._send_goal(i)
+            self._publish_markers(now)
+        self._publish_diagnostics(now)
+
+    # -- subscriptions ---------------------------------------------------------------------
+
+    def _accept(self, topic: str) -> bool:
+        self._input_at = time.perf_counter()
+        if self._failed:
+            return False
+        if self._limiter.allow(topic):
+            return True
+        self._guard.reject(topic, 'flood')
+        return False
+
+    def _on_odom(self, i: int, msg: Odometry):
+        topic = self._odom_topics[i]
+        if not self._accept(topic):
+            return
+        xy = self._guard.check(topic, messages.xy_from_odometry, msg,
+                               self._cfg.odom_frame_id or self._cfg.frame_id)
+        if xy is None:
+            return
+        self.core.set_odom(i, xy, self._now())
+        self._poll('odom')
+
+    def _on_poses(self, msg: PoseArray):
+        if not self._accept('tasks/poses'):
+            return
+        xy = self._guard.check('tasks/poses', messages.xy_from_pose_array, msg,
+                               self._cfg.frame_id)
+        if xy is not None:
+            self.core.set_tasks(xy)
+            self._poll('tasks/poses')
+
+    def _on_costs(self, msg: Float32MultiArray):
+        if not self._accept('tasks/costs'):
+            return
+        costs = self._guard.check('tasks/costs', messages.cost_matrix_from_msg, msg,
+                                  n_agents=len(self._names))
+        if costs is not None:
+            self.core.set_costs(costs)
+            self._poll('tasks/costs')
+
+    def _on_status(self, msg: UInt8MultiArray):
+        if not self._accept('tasks/status'):
+            return
+        status = self._guard.check('tasks/status', messages.status_from_msg, msg)
+        if status is not None:
+            self.core.set_status(status)
+            self._poll('tasks/status')
+
+    # -- parameters ------------------------------------------------------------------------
+
+    def _on_config(self, cfg: PlannerParams) -> None:
+        old, self._cfg = self._cfg, cfg
+        settings = cfg.core_settings()
+        self.core.update_settings(odom_timeout=settings.odom_timeout,
+                                  goal_retry_s=settings.goal_retry_s,
+                                  livelock_steps=settings.livelock_steps, hold_s=settings.hold_s,
+                                  events=settings.events)
+        if cfg.decision_rate != old.decision_rate:
+            self._start_timer()
+        if cfg.max_input_rate != old.max_input_rate:
+            self._limiter = RateLimiter(cfg.max_input_rate, cfg.max_input_rate)
+
+    # -- outputs ---------------------------------------------------------------------------
+
+    def _publish_markers(self, now: float) -> None:
+        snap = self.core.snapshot
+        self._pub_markers.publish(mission_markers(
+            snap.xy, snap.status, self.core.odom_xy, self.core.alloc, self._names,
+            frame_id=self._cfg.frame_id, stamp=self.get_clock().now().to_msg(),
+            available=self.core.available(now), world_size=self._cfg.world_size))
+
+    def _publish_diagnostics(self, now: float) -> None:
+        stats = self.core.stats(now)
+        m = self.core.n_tasks
+        values = dict(stats)
+        values['policy'] = self.policy_description()
+        values['policy_now'] = self.core.policy_label() if m is not None else ''
+        values['decision_rate'] = self._cfg.decision_rate
+        if self._event_latency:
+            lat = sorted(self._event_latency)
+            values['input_to_allocation_ms_median'] = f'{lat[len(lat) // 2] * 1e3:.3f}'
+            values['input_to_allocation_ms_p99'] = f'{lat[int(0.99 * (len(lat) - 1))] * 1e3:.3f}'
+            values['input_to_allocation_ms_max'] = f'{lat[-1] * 1e3:.3f}'
+        status = diagnostic_status(f'{self.get_name()}: allocation',
+                                   self.get_fully_qualified_name(), values)
+        status.values += self._guard.key_values()
+        level, notes = DiagnosticStatus.OK, []
+        if self._failed:
+            level, notes = DiagnosticStatus.ERROR, ['stopped: no usable policy']
+        elif m is None:
+            level, notes = DiagnosticStatus.WARN, ['waiting for tasks/poses, costs and status']
+        else:
+            label = self.core.policy_label()
+            notes.append(f'{stats["tasks_done"]}/{m} tasks done, {label} deciding')
+            if label in (GREEDY_WATCHDOG, GREEDY_NO_POLICY):
+                level = DiagnosticStatus.WARN
+            if stats['unavailable']:
+                level = DiagnosticStatus.WARN
+                notes.append(f'unavailable: {stats["unavailable"]}')
+        if self._guard.total:
+            level = max(level, DiagnosticStatus.WARN)
+            notes.append(f'{self._guard.total} inputs rejected')
+        status.level = level
+        status.message = '; '.join(notes)
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = [status]
+        self._pub_diag.publish(msg)
+
+
+# -- running ---------------------------------------------------------------------------------
+
+def make_executor(kind: str, context=None):
+    """``events`` (rclpy.experimental.EventsExecutor) or ``single`` (SingleThreadedExecutor)."""
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    if kind == 'single':
+        return SingleThreadedExecutor(context=context)
+    raise ValueError(f'unknown executor {kind!r}; known: {", ".join(EXECUTORS)}')
+
+
+def spin_until_done(executor, future, context=None, deadline=None) -> bool:
+    """Spin until ``future`` is done, the context shuts down or ``deadline`` (monotonic) passes.
+
+    Uses ``spin_until_future_complete`` with a timeout, which every executor supports (the
+    EventsExecutor's plain ``spin()`` does not return on this rclpy). Returns ``future.done()``.
+    """
+    context = context if context is not None else rclpy.get_default_context()
+    while context.ok() and not future.done():
+        timeout = 1.0 if deadline is None else min(1.0, deadline - time.monotonic())
+        if timeout <= 0:
+            break
+        executor.spin_until_future_complete(future, timeout_sec=timeout)
+    return future.done()
+
+
+def usage(prog: str = 'planner') -> str:
+    return '\n'.join([
+        f'usage: {prog} [--help] [--executor {{{",".join(EXECUTORS)}}}] '
+        '[--ros-args -p NAME:=VALUE --params-file FILE -r FROM:=TO ...]',
+        '',
+        'Planner: allocates tasks to agents with the learned policy (or greedy) from the',
+        "task server's latched topics and the agents' odometry.",
+        '',
+        'options:',
+        '  --executor {events,single}  rclpy executor (default events: lowest latency)',
+        '',
+        'parameters:',
+        *usage_lines(PlannerParams),
+        '',
+        TOPICS,
+    ])
+
+
+def _parse(prog, argv):
+    parser = argparse.ArgumentParser(prog=prog, add_help=False)
+    parser.add_argument('-h', '--help', action='store_true')
+    parser.add_argument('--executor', choices=EXECUTORS, default='events')
+    return parser.parse_args(argv)
+
+
+def main(args=None):
+    argv = list(sys.argv if args is None else args)
+    rest = remove_ros_args(argv)
+    prog = Path(rest[0]).name if rest and not rest[0].startswith('-') else 'planner'
+    prog = 'planner' if prog.endswith('.py') else prog
+    opts = _parse(prog, rest[1:] if rest and not rest[0].startswith('-') else rest)
+    if opts.help:
+        print(usage(prog))
+        return 0
+    rclpy.init(args=argv)
+    code = 0
+    try:
+        try:
+            node = Planner()
+        except (PlannerStartupError, ParameterException, ValueError) as exc:
+            print(f'{prog}: {exc}', file=sys.stderr)
+            return EXIT_STARTUP
+        executor = make_executor(opts.executor)
+        executor.add_node(node)
+        try:
+            spin_until_done(executor, node.finished)
+            if node.finished.done():
+                code = node.finished.result()
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        finally:
+            executor.remove_node(node)
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,532 @@
+"""Tabular Q-learning of the paper's Eq. 3, batched over thousands of simulated episodes.
+
+``Q(s, a) <- (1 - alpha) Q(s, a) + alpha [r + gamma max_a' Q(s', a')]`` with epsilon falling
+linearly from ``eps_max`` to ``eps_min`` over the horizon ``T`` (env steps) and either the paper's
+global-time learning rate ``alpha = alpha_d / (alpha_d + t)`` or the per-visit rate
+``alpha = alpha_d / (alpha_d + N(s, a))``. :func:`train` runs :class:`~.simulator.BatchSim`
+(many envs stepped together by the same dynamics code as :class:`~.simulator.MissionSim`);
+:func:`train_reference` is the plain one-step-at-a-time Python loop on the same problem, kept as
+the throughput yardstick and as a readable statement of the algorithm.
+
+With ``n_step > 1`` the target is the n-step return ``r_t + ... + gamma^(n-1) r_(t+n-1) +
+gamma^n max Q(s_(t+n), .)`` (shorter at the end of an episode), kept per env in a small ring.
+
+Duplicate ``(s, a)`` pairs in one batch are merged deterministically: the ``c`` targets are
+averaged and applied as ``c`` successive updates with the same target,
+``Q <- Q + (1 - (1 - alpha)^c) (mean target - Q)``, which is order-independent.
+
+The Bellman error of Eq. 4 is recorded per batch: ``e = max |Q'(s, a) - Q(s, a)|`` over the
+entries updated by that batch.
+"""
+
+from dataclasses import asdict, dataclass, field, fields
+import math
+import time
+
+import numpy as np
+
+from mission_planner.encoding import ActionSpace, make_encoding
+from mission_planner.simulator import BatchSim, MissionSim, PAPER_SPEED
+
+
+@dataclass
+class QLearningConfig:
+    """Hyperparameters (paper Table II defaults) and problem setup of one training run."""
+
+    n_agents: int = 2
+    """number of agents"""
+    n_tasks: int = 2
+    """number of tasks"""
+    total_steps: int = 20_000
+    """horizon T in env steps (summed over all parallel envs)"""
+    eps_max: float = 0.5
+    """initial exploration probability"""
+    eps_min: float = 0.1
+    """final exploration probability (reached at T)"""
+    alpha_d: float = 500.0
+    """learning-rate decay constant"""
+    alpha_schedule: str = 'global'
+    """'global': alpha_d / (alpha_d + t) over env steps t (the paper); 'visits': per (s, a)"""
+    gamma: float = 0.99
+    """discount factor"""
+    n_step: int = 1
+    """return length of the target: 1 is Eq. 3; n sums n rewards before bootstrapping, which
+    leans less on max Q(s') of aliased reduced states"""
+    reward_goal: float = 10.0
+    """reward of the step that completes the last task"""
+    reward_step: float = -1.0
+    """reward of every other step (slightly negative: discourages loitering)"""
+    reward_dual: float = -5.0
+    """extra reward per dual allocation in the joint action"""
+    reward_subtask: float = 0.0
+    """extra reward per task completed (sub-task completion reward)"""
+    q_init: float = 0.0
+    """initial Q value of unvisited entries"""
+    mask_done: bool = True
+    """never allocate a done task"""
+    mask_dual: bool = True
+    """never allocate two agents to one task"""
+    mask_idle: bool = False
+    """no agent idles while an open task is unallocated (work conserving)"""
+    encoding: str = 'paper'
+    """state encoding name (mission_planner.encoding)"""
+    encoding_params: dict = field(default_factory=dict)
+    """encoding parameters (thresholds ...); empty = the encoding's defaults"""
+    speed: float = PAPER_SPEED
+    """agent speed (= step, dt 1) in unit-square units"""
+    num_envs: int = 4096
+    """parallel envs of the batched trainer"""
+    max_episode_steps: int = 60
+    """training episodes are cut (not terminal: bootstrapped) after this many steps"""
+    seed: int = 0
+    """seed of the whole run"""
+
+    def __post_init__(self):
+        if self.alpha_schedule not in ('global', 'visits'):
+            raise ValueError(f'alpha_schedule must be global or visits, got {self.alpha_schedule}')
+        if self.total_steps < 1 or self.num_envs < 1 or self.n_agents < 1 or self.n_tasks < 1:
+            raise ValueError('total_steps, num_envs, n_agents and n_tasks must be >= 1')
+        if not 0 <= self.eps_min <= 1 or not 0 <= self.eps_max <= 1:
+            raise ValueError('epsilons must be in [0, 1]')
+        if self.alpha_d <= 0 or not 0 <= self.gamma <= 1:
+            raise ValueError('alpha_d must be > 0 and gamma in [0, 1]')
+        if self.n_step < 1:
+            raise ValueError('n_step must be >= 1')
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> 'QLearningConfig':
+        names = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in data.items() if k in names})
+
+    def rules(self) -> dict:
+        return {'no_done': self.mask_done, 'no_dual': self.mask_dual,
+                'work_conserving': self.mask_idle}
+
+    def make_encoding(self):
+        return make_encoding(self.encoding, self.n_agents, self.n_tasks, **self.encoding_params)
+
+
+def step_reward(cfg: QLearningConfig, terminal, dual, completed):
+    """Reward of one step (broadcasts over numpy arrays, for the batched trainer).
+
+    ``reward_goal`` on the step that finishes the mission, else ``reward_step``; plus
+    ``reward_dual`` per dual allocation and ``reward_subtask`` per task completed.
+    """
+    base = np.where(terminal, cfg.reward_goal, cfg.reward_step)
+    return base + cfg.reward_dual * np.asarray(dual) + cfg.reward_subtask * np.asarray(completed)
+
+
+def epsilon_at(cfg: QLearningConfig, t):
+    """Eq. 3: linear from eps_max at t = 1 to eps_min at t = T (t counts env steps)."""
+    frac = (np.asarray(t, dtype=float) - 1.0) / max(cfg.total_steps - 1, 1)
+    return cfg.eps_max + (cfg.eps_min - cfg.eps_max) * np.clip(frac, 0.0, 1.0)
+
+
+class QTable:
+    """Q values and visit counts of the states seen so far.
+
+    Dense encodings index rows directly by state code (``n_states`` rows up front); sparse ones
+    give rows in order of first visit and find them through a sorted key array and
+    ``searchsorted``, growing by doubling.
+
+    :ivar q: ``(capacity, A)`` float64 Q values; :ivar n: ``(capacity, A)`` int32 visits N(s, a).
+    """
+
+    def __init__(self, n_actions: int, q_init: float = 0.0, dense_states: int | None = None):
+        self.n_actions = n_actions
+        self.q_init = q_init
+        self.dense = dense_states is not None
+        cap = dense_states if self.dense else 4096
+        self.q = np.full((cap, n_actions), q_init)
+        self.n = np.zeros((cap, n_actions), dtype=np.int32)
+        self._open = np.zeros(cap, dtype=np.int64)
+        self._seen = np.zeros(cap, dtype=bool)
+        self._keys = np.arange(cap, dtype=np.int64) if self.dense else np.zeros(cap, np.int64)
+        self._sorted_keys = np.zeros(0, dtype=np.int64)
+        self._sorted_rows = np.zeros(0, dtype=np.int64)
+        self.size = cap if self.dense else 0
+
+    def _grow(self, need):
+        cap = self.q.shape[0]
+        if need <= cap:
+            return
+        new = max(need, 2 * cap)
+        for name, fill in (('q', self.q_init), ('n', 0), ('_open', 0), ('_seen', False),
+                           ('_keys', 0)):
+            old = getattr(self, name)
+            arr = np.full((new,) + old.shape[1:], fill, dtype=old.dtype)
+            arr[:cap] = old
+            setattr(self, name, arr)
+
+    def rows(self, codes, open_bits) -> np.ndarray:
+        """Rows of ``codes`` (inserting unseen states); ``open_bits`` is stored for new rows."""
+        codes = np.asarray(codes, dtype=np.int64)
+        if self.dense:
+            rows = codes
+        else:
+            pos = np.searchsorted(self._sorted_keys, codes)
+            found = pos < self._sorted_keys.size
+            found[found] = self._sorted_keys[pos[found]] == codes[found]
+            if not found.all():
+                new = np.unique(codes[~found])
+                start = self.size
+                self._grow(start + new.size)
+                new_rows = np.arange(start, start + new.size, dtype=np.int64)
+                self._keys[new_rows] = new
+                self.size += new.size
+                ins = np.searchsorted(self._sorted_keys, new)
+                self._sorted_keys = np.insert(self._sorted_keys, ins, new)
+                self._sorted_rows = np.insert(self._sorted_rows, ins, new_rows)
+                pos = np.searchsorted(self._sorted_keys, codes)
+            rows = self._sorted_rows[pos]
+        fresh = ~self._seen[rows]
+        if fresh.any():
+            self._seen[rows[fresh]] = True
+            self._open[rows[fresh]] = np.asarray(open_bits, dtype=np.int64)[fresh]
+        return rows
+
+    def state_keys(self) -> np.ndarray:
+        return self._keys[:self.size]
+
+    def open_of(self, rows) -> np.ndarray:
+        return self._open[rows]
+
+
+@dataclass
+class TrainResult:
+    """Everything a training run produced.
+
+    :ivar table: the learned :class:`QTable`.
+    :ivar bellman: ``(iterations,)`` Eq. 4 error of every batch; ``bellman_t`` env step of each.
+    :ivar episode_steps: lengths of finished (terminal) training episodes, in order of
+        completion; ``episode_start_t`` env step (global) at which each began.
+    :ivar truncated: training episodes cut at ``max_episode_steps``.
+    :ivar seconds: wall time of the training loop; ``env_steps`` steps actually simulated.
+    """
+
+    config: QLearningConfig
+    encoding: object
+    actions: ActionSpace
+    table: QTable
+    bellman: np.ndarray
+    bellman_t: np.ndarray
+    episode_steps: np.ndarray
+    episode_start_t: np.ndarray
+    truncated: int
+    seconds: float
+    env_steps: int
+
+    @property
+    def steps_per_second(self) -> float:
+        return self.env_steps / self.seconds if self.seconds > 0 else math.inf
+
+    def policy(self, meta=None):
+        """Build the learned :class:`~mission_planner.policies.LearnedPolicy`.
+
+        Only states with at least one update are kept; never-updated actions get ``-inf`` so
+        the argmax never picks an untried action over a tried one.
+        """
+        from mission_planner.policies import LearnedPolicy
+
+        size = self.table.size
+        visits = self.table.n[:size]
+        rows = np.flatnonzero(visits.sum(-1) > 0)
+        q = np.where(visits[rows] > 0, self.table.q[rows], -np.inf).astype(np.float32)
+        keys = self.table.state_keys()[rows]
+        order = np.argsort(keys)
+        return LearnedPolicy(self.encoding, keys[order], q[order],
+                             self.table.open_of(rows)[order], self.config.rules(), meta)
+
+    def learning_curve(self, bins: int = 50):
+        """``(t, mean episode steps)`` over ``bins`` equal windows of training time.
+
+        Episodes are binned by the time they began (binning by end time would favour the short
+        episodes early on); the last window is biased the other way (long episodes begun there
+        did not finish) by at most one episode length, negligible against T.
+        """
+        if not self.episode_steps.size:
+            return np.zeros(0), np.zeros(0)
+        edges = np.linspace(0, self.env_steps, bins + 1)
+        which = np.clip(np.searchsorted(edges, self.episode_start_t, side='right') - 1, 0,
+                        bins - 1)
+        count = np.bincount(which, minlength=bins)
+        total = np.bincount(which, weights=self.episode_steps, minlength=bins)
+        keep = count > 0
+        return 0.5 * (edges[:-1] + edges[1:])[keep], total[keep] / count[keep]
+
+
+class _NStepRing:
+    """Per-env ring of the last ``n`` (state, action) with their discounted reward sums."""
+
+    def __init__(self, n, num_envs, gamma):
+        self.n, self.gamma = n, gamma
+        self.rows = np.zeros((n, num_envs), dtype=np.int64)
+        self.act = np.zeros((n, num_envs), dtype=np.int64)
+        self.ret = np.zeros((n, num_envs))
+        self.age = np.zeros((n, num_envs), dtype=np.int64)
+        self.valid = np.zeros((n, num_envs), dtype=bool)
+        self.slot = 0
+
+    def push(self, rows, action, reward, terminal, ended, next_v, batch):
+        """Add this step; return ``(rows, actions, targets)`` of the entries now due.
+
+        An entry is due when it holds n rewards or its episode just ended (terminal: no
+        bootstrap; cut by the step cap: bootstrap).
+        """
+        gamma = self.gamma
+        # Older entries gain this reward at their discount.
+        self.ret += np.where(self.valid, gamma ** self.age * reward, 0.0)
+        self.age += self.valid
+        k = self.slot
+        self.rows[k], self.act[k], self.ret[k], self.age[k] = rows, action, reward, 1
+        self.valid[k] = True
+        self.slot = (k + 1) % self.n
+        due = self.valid & ((self.age >= self.n) | ended)
+        due[:, batch:] = False
+        boot = np.where(terminal, 0.0, next_v)
+        target = self.ret + gamma ** self.age * boot
+        out = (self.rows[due], self.act[due], target[due])
+        self.valid &= ~due
+        # Entries of an ended episode never carry over into the next one.
+        self.valid[:, ended] = False
+        return out
+
+
+def train(cfg: QLearningConfig, progress=None) -> TrainResult:
+    """Batched Q-learning; ``progress(steps_done)`` is called after every batch (tqdm hook)."""
+    rng = np.random.default_rng(cfg.seed)
+    enc = cfg.make_encoding()
+    space = ActionSpace(cfg.n_agents, cfg.n_tasks)
+    rules = cfg.rules()
+    table = QTable(space.size, cfg.q_init, enc.n_states if enc.dense else None)
+    num_envs = min(cfg.num_envs, cfg.total_steps)
+    sim = BatchSim(cfg.n_agents, cfg.n_tasks, num_envs, rng, speed=cfg.speed)
+    env_idx = np.arange(num_envs)
+
+    def observe(which=None):
+        """Rows, canonical perms and open bits of all envs (or of the envs ``which``)."""
+        if which is None:
+            codes, perm = enc.encode_batch(sim.alloc, sim.costs(), sim.done)
+            open_bits = enc.open_bits_batch(sim.done)
+        else:
+            codes, perm = enc.encode_batch(sim.alloc[which], sim.costs(which), sim.done[which])
+            open_bits = enc.open_bits_batch(sim.done[which])
+        return table.rows(codes, open_bits), perm, open_bits
+
+    rows, perm, open_bits = observe()
+    iterations = -(-cfg.total_steps // num_envs)
+    bellman = np.zeros(iterations)
+    bellman_t = np.zeros(iterations, dtype=np.int64)
+    ep_steps, ep_end = [], []
+    truncated = 0
+    visits_schedule = cfg.alpha_schedule == 'visits'
+    _, penalty, choices, n_choices = space.rule_tables(**rules)
+    n_act = space.size
+
+    def greedy_of(rows, open_bits):
+        """Masked Q rows, their argmax (ties: lowest index) and max."""
+        q = np.take(table.q, rows, axis=0) + np.take(penalty, open_bits, axis=0)
+        best = q.argmax(-1)
+        return best, np.take_along_axis(q, best[:, None], -1)[:, 0]
+
+    greedy, _ = greedy_of(rows, open_bits)
+    n_step = cfg.n_step
+    ring = _NStepRing(n_step, num_envs, cfg.gamma) if n_step > 1 else None
+    t = 0
+    start = time.perf_counter()
+    for it in range(iterations):
+        batch = min(num_envs, cfg.total_steps - t)
+        explore = rng.random(num_envs) < epsilon_at(cfg, t + 1 + env_idx)
+        pick = (rng.random(num_envs) * n_choices[open_bits]).astype(np.int64)
+        action = np.where(explore, choices[open_bits, pick], greedy)
+        alloc = space.table[action]
+        real = np.where(alloc >= 0, perm[env_idx[:, None], np.clip(alloc, 0, None)], -1)
+        res = sim.step(real)
+        reward = step_reward(cfg, res.terminal, res.dual, res.completed)
+        next_rows, next_perm, next_open = observe()
+        # One gather serves both the bootstrap V(s') and the next greedy action (which thus
+        # sees Q before this batch's update: the usual one-batch lag of parallel actors).
+        next_greedy, next_v = greedy_of(next_rows, next_open)
+        ended = res.terminal | (sim.steps >= cfg.max_episode_steps)
+        if n_step == 1:
+            upd_rows, upd_act = rows[:batch], action[:batch]
+            upd_target = (reward + cfg.gamma * np.where(res.terminal, 0.0, next_v))[:batch]
+        else:
+            upd_rows, upd_act, upd_target = ring.push(rows, action, reward, res.terminal,
+                                                      ended, next_v, batch)
+        # Duplicate (s, a): mean target applied as cnt updates (order-independent).
+        key = upd_rows * n_act + upd_act
+        uniq, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
+        mean_target = np.bincount(inv, weights=upd_target) / cnt
+        u_rows, u_act = np.divmod(uniq, n_act)
+        old = table.q[u_rows, u_act]
+        if visits_schedule:
+            alpha = cfg.alpha_d / (cfg.alpha_d + table.n[u_rows, u_act])
+        else:
+            alpha = cfg.alpha_d / (cfg.alpha_d + t + 1)
+        new = old + (1.0 - (1.0 - alpha) ** cnt) * (mean_target - old)
+        table.q[u_rows, u_act] = new
+        table.n[u_rows, u_act] += cnt.astype(np.int32)
+        bellman[it] = np.abs(new - old).max() if new.size else 0.0
+        t += batch
+        bellman_t[it] = t
+        if ended.any():
+            fin = np.flatnonzero(res.terminal[:batch])
+            ep_steps.append(sim.steps[fin].copy())
+            # Every env steps once per iteration: the episode began `steps` iterations ago.
+            ep_end.append(t - sim.steps[fin] * num_envs)
+            truncated += int((ended & ~res.terminal)[:batch].sum())
+            sim.reset(ended)
+            which = np.flatnonzero(ended)
+            next_rows[which], next_perm[which], next_open[which] = observe(which)
+            next_greedy[which], _ = greedy_of(next_rows[which], next_open[which])
+        rows, perm, open_bits, greedy = next_rows, next_perm, next_open, next_greedy
+        if progress is not None:
+            progress(batch)
+    seconds = time.perf_counter() - start
+    return TrainResult(
+        config=cfg, encoding=enc, actions=space, table=table, bellman=bellman,
+        bellman_t=bellman_t,
+        episode_steps=np.concatenate(ep_steps) if ep_steps else np.zeros(0, np.int64),
+        episode_start_t=np.concatenate(ep_end) if ep_end else np.zeros(0, np.int64),
+        truncated=truncated, seconds=seconds, env_steps=t)
+
+
+def train_reference(cfg: QLearningConfig, progress=None) -> dict:
+    """Learn the same problem in a plain Python loop: one env, one step, one update.
+
+    Uses :class:`MissionSim` (same dynamics), the scalar encoder and a dict Q table; n-step
+    returns through a deque. Returns ``{'q': {(state, action): value}, 'open_bits': {state:
+    bits}, 'seconds', 'env_steps', 'episodes'}`` (see :func:`reference_policy`).
+    """
+    from collections import deque
+
+    from task_server.mission import random_mission
+
+    rng = np.random.default_rng(cfg.seed)
+    enc = cfg.make_encoding()
+    space = ActionSpace(cfg.n_agents, cfg.n_tasks)
+    rules = cfg.rules()
+    sim = MissionSim()
+    q, visits, open_of = {}, {}, {}
+    actions = range(space.size)
+    gamma = cfg.gamma
+
+    def state():
+        alloc, costs, done = sim.observe()
+        code, perm = enc.encode(alloc.tolist(), costs.tolist(), done.tolist())
+        open_bits = sum(1 << c for c, j in enumerate(perm) if not done[j])
+        open_of.setdefault(code, open_bits)
+        return code, perm, space.mask_one(open_bits, **rules)
+
+    def value(code, valid):
+        return max(q.get((code, a), cfg.q_init) for a in actions if valid[a])
+
+    def update(s, a, target, t):
+        n_sa = visits.get((s, a), 0)
+        if cfg.alpha_schedule == 'visits':
+            alpha = cfg.alpha_d / (cfg.alpha_d + n_sa)
+        else:
+            alpha = cfg.alpha_d / (cfg.alpha_d + t)
+        old = q.get((s, a), cfg.q_init)
+        q[(s, a)] = old + alpha * (target - old)
+        visits[(s, a)] = n_sa + 1
+
+    sim.reset(random_mission(rng, cfg.n_agents, cfg.n_tasks, speed=cfg.speed), rng)
+    s, perm, valid = state()
+    pending = deque()            # (state, action, rewards so far) of the last n steps
+    episodes = 0
+    start = time.perf_counter()
+    for t in range(1, cfg.total_steps + 1):
+        if rng.random() < epsilon_at(cfg, t):
+            a = int(rng.choice(np.flatnonzero(valid)))
+        else:
+            a = max((a for a in actions if valid[a]),
+                    key=lambda a: (q.get((s, a), cfg.q_init), -a))
+        alloc = [perm[j] if j >= 0 else -1 for j in space.allocs[a]]
+        before = int(sim.done.sum())
+        sim.step(alloc)
+        dual = int(len([j for j in alloc if j >= 0]) - len({j for j in alloc if j >= 0}))
+        completed = int(sim.done.sum()) - before
+        terminal = sim.finished
+        r = float(step_reward(cfg, terminal, dual, completed))
+        s2, perm2, valid2 = state()
+        pending.append([s, a, 0.0, 0])
+        for entry in pending:
+            entry[2] += gamma ** entry[3] * r
+            entry[3] += 1
+        ended = terminal or sim.steps >= cfg.max_episode_steps
+        boot = 0.0 if terminal else value(s2, valid2)
+        while pending and (ended or pending[0][3] >= cfg.n_step):
+            ps, pa, ret, age = pending.popleft()
+            update(ps, pa, ret + gamma ** age * boot, t)
+        if ended:
+            episodes += terminal
+            sim.reset(random_mission(rng, cfg.n_agents, cfg.n_tasks, speed=cfg.speed), rng)
+            s2, perm2, valid2 = state()
+        s, perm, valid = s2, perm2, valid2
+        if progress is not None:
+            progress(1)
+    return {'q': q, 'open_bits': open_of, 'seconds': time.perf_counter() - start,
+            'env_steps': cfg.total_steps, 'episodes': episodes}
+
+
+def reference_policy(cfg: QLearningConfig, out: dict):
+    """Build a :class:`~mission_planner.policies.LearnedPolicy` from :func:`train_reference`."""
+    from mission_planner.policies import LearnedPolicy
+
+    space = ActionSpace(cfg.n_agents, cfg.n_tasks)
+    states = sorted({s for s, _ in out['q']})
+    row = {s: k for k, s in enumerate(states)}
+    q = np.full((len(states), space.size), -np.inf, dtype=np.float32)
+    for (s, a), v in out['q'].items():
+        q[row[s], a] = v
+    open_bits = np.array([out['open_bits'][s] for s in states], dtype=np.int64)
+    return LearnedPolicy(cfg.make_encoding(), np.array(states, dtype=np.int64), q, open_bits,
+                         cfg.rules())
+
+
+#: Training steps of the tuned recipe per (encoding, tasks) for 2 agents (docs/learning.md).
+RECIPE_STEPS = {
+    'paper': {1: 2_000_000, 2: 4_000_000, 3: 10_000_000, 4: 20_000_000},
+    'order': {1: 2_000_000, 2: 5_000_000, 3: 20_000_000, 4: 30_000_000},
+    'rank': {1: 2_000_000, 2: 5_000_000, 3: 20_000_000, 4: 20_000_000},
+    'relative': {1: 2_000_000, 2: 5_000_000, 3: 20_000_000, 4: 20_000_000},
+}
+#: Near/far threshold of the paper encoding, tuned per task count (docs/learning.md): one task
+#: needs a wide "near" band (the table can only tell which agent is nearer across the band).
+PAPER_THRESHOLDS = {1: 0.5}
+PAPER_THRESHOLD_DEFAULT = 0.35
+
+
+def recipe(encoding: str, n_agents: int = 2, n_tasks: int = 2, seed: int = 0, *,
+           faithful: bool = False, total_steps: int | None = None) -> QLearningConfig:
+    """Return the training configuration used by ``table3`` and ``ship``.
+
+    ``faithful`` is the paper's Table II taken literally: global-time ``alpha = 500 / (500 +
+    t)``, ``T = 20,000``, masks against dual allocation and done tasks only. The tuned recipe
+    decays alpha per visit of (s, a) (``alpha_d`` 50, 20 for the rich encodings), adds the
+    work-conserving mask and trains longer (``RECIPE_STEPS``); the rich encodings also learn
+    from 3-step returns. Every other Table II value is kept (docs/learning.md).
+    """
+    params = {}
+    if encoding == 'paper':
+        params['threshold'] = PAPER_THRESHOLDS.get(n_tasks, PAPER_THRESHOLD_DEFAULT)
+    if faithful:
+        cfg = QLearningConfig(n_agents=n_agents, n_tasks=n_tasks, total_steps=20_000,
+                              alpha_d=500.0, alpha_schedule='global', encoding=encoding,
+                              encoding_params=params, seed=seed, num_envs=64)
+    else:
+        steps = RECIPE_STEPS.get(encoding, RECIPE_STEPS['order']).get(n_tasks, 30_000_000)
+        rich = encoding != 'paper'
+        cfg = QLearningConfig(n_agents=n_agents, n_tasks=n_tasks, total_steps=steps,
+                              alpha_d=20.0 if rich else 50.0, alpha_schedule='visits',
+                              n_step=3 if rich else 1, mask_idle=True, encoding=encoding,
+                              encoding_params=params, seed=seed, num_envs=16384)
+    if total_steps is not None:
+        cfg.total_steps = int(total_steps)
+        cfg.num_envs = min(cfg.num_envs, max(1, cfg.total_steps // 16))
+    return cfg

@@ -1,0 +1,288 @@
+"""The paper's system model (Fig. 2): one decision step of agents, tasks and progress.
+
+Two front ends share one code path, :func:`decision_step`, which calls the core functions of
+``task_server.costs``, ``task_server.progress`` and ``agent_sim.motion`` on arrays with a leading
+batch axis:
+
+* :class:`MissionSim` runs one :class:`~task_server.mission.Mission` (batch of one): evaluation,
+  plots, ROS parity benchmarks, the gymnasium env.
+* :class:`BatchSim` runs thousands of random paper-setting episodes at once for the trainer.
+
+A decision step (docs/design.md): apply the joint action; each allocated agent moves
+``min(step, dist)`` straight toward its task, each unallocated agent wanders one step along a
+random heading (clipped to the world); then an allocated agent at its open task, with
+``t >= window_open`` at the end of the step, accumulates ``dt`` of dwell; a task whose dwell is
+complete is done and its agent deallocated. The episode ends when every task is done. Every step
+draws one heading per agent from the random stream, allocated or not, so policies run from one
+seed see the same random motion (paired comparisons).
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from agent_sim.motion import move_agents
+from task_server.costs import cost_matrix, CostWeights, coupling_costs, DISTANCE_ONLY
+from task_server.mission import Mission, TaskArrays
+from task_server.progress import update_progress
+
+#: The paper setting: unit square, one decision per second, step 0.185 of the world side.
+PAPER_SPEED = 0.185
+PAPER_WORLD_SIZE = 1.0
+#: Step cap of an evaluation episode: an episode that reaches it is a live-lock.
+DEFAULT_MAX_STEPS = 100
+
+
+def decision_step(xy, task_xy, tasks: TaskArrays, done, dwell_done, t, action, step, dt,
+                  world_size, rng, heading=None):
+    """Advance a batch of worlds by one decision step (the one dynamics of the project).
+
+    :param xy: agent positions ``(B, n, 2)``; :param task_xy: ``(B, m, 2)``.
+    :param done: ``(B, m)`` bool; :param dwell_done: ``(B, m)`` seconds of dwell accumulated.
+    :param t: ``(B,)`` time at the start of the step; :param action: ``(B, n)`` next allocation
+        (-1 none). An agent allocated to a done task wanders and is deallocated.
+    :param step: agent step length, scalar or ``(B, n)``; :param heading: optional ``(B, n)``
+        wander headings used instead of drawing them from ``rng``.
+    :returns: ``(xy, done, dwell_done, alloc, t, completed_by)`` after the step; ``alloc`` has
+        the agents of just-completed tasks set to -1; ``completed_by`` ``(B, m)`` is the agent that
+        completed each task in this step (-1 if none).
+    """
+    action = np.asarray(action, dtype=np.int64)
+    m = task_xy.shape[-2]
+    safe = np.clip(action, 0, max(m - 1, 0))
+    batch = np.arange(action.shape[0])[:, None]
+    if m:
+        target_done = done[batch, safe]
+        goals = task_xy[batch, safe]
+    else:
+        target_done = np.ones(action.shape, dtype=bool)
+        goals = xy
+    alloc = np.where((action >= 0) & ~target_done, action, -1)
+    xy = move_agents(xy, goals, alloc >= 0, step, rng, world_size, heading=heading)
+    t = t + dt
+    if m:
+        done, dwell_done, completed_by = update_progress(
+            xy, alloc, task_xy, tasks, done, dwell_done, t, dt)
+        now_done = done[batch, safe]
+        alloc = np.where((alloc >= 0) & now_done, -1, alloc)
+    else:
+        completed_by = np.zeros(done.shape, dtype=np.int64)
+    return xy, done, dwell_done, alloc, t, completed_by
+
+
+def count_dual(action) -> np.ndarray:
+    """Count agents beyond the first on each allocated task, summed: ``(...)`` int."""
+    action = np.asarray(action)
+    n = action.shape[-1]
+    dual = np.zeros(action.shape[:-1], dtype=np.int64)
+    for i in range(n):
+        for k in range(i + 1, n):
+            dual += (action[..., i] >= 0) & (action[..., i] == action[..., k])
+    return dual
+
+
+@dataclass
+class EpisodeResult:
+    """One simulated episode.
+
+    :ivar steps: decision steps taken (the step cap if it live-locked).
+    :ivar livelock: True when the step cap was hit before every task was done.
+    :ivar trajectory: ``(steps + 1, n, 2)`` agent positions, start included (world units).
+    :ivar allocations: ``(steps, n)`` the joint action of each step.
+    :ivar completed_at: ``(m,)`` step (1-based) at which each task was done, -1 if never.
+    :ivar completed_by: ``(m,)`` agent that did each task, -1 if never.
+    :ivar dual_allocations: steps x agents on an already-taken task (0 for a masked policy).
+    :ivar fallbacks: decisions of a learned policy that fell back to greedy in this episode.
+    :ivar task_xy: ``(m, 2)`` task positions.
+    """
+
+    steps: int
+    livelock: bool
+    trajectory: np.ndarray
+    allocations: np.ndarray
+    completed_at: np.ndarray
+    completed_by: np.ndarray
+    dual_allocations: int = 0
+    fallbacks: int = 0
+    task_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+
+
+class MissionSim:
+    """One mission, one decision step at a time (a batch of one through :func:`decision_step`).
+
+    Costs handed to policies are normalised by the world size (unit-square units), as the ROS
+    planner does. Typical use::
+
+        sim = MissionSim()
+        result = sim.run_episode(policy, mission, rng, max_steps=100)
+
+    :param dt: seconds per decision step; an agent's step is ``speed * dt``.
+    :param weights: cost weights (default distance only, the paper's experiments).
+    """
+
+    def __init__(self, *, dt: float = 1.0, weights: CostWeights = DISTANCE_ONLY):
+        self.dt = float(dt)
+        self.weights = weights
+        self.mission = None
+        self.rng = None
+
+    def reset(self, mission: Mission, rng: np.random.Generator) -> None:
+        """Start ``mission`` from its initial poses; ``rng`` drives the wandering."""
+        self.mission = mission
+        self.rng = rng
+        self.tasks = mission.task_arrays()
+        self.coupling = coupling_costs(mission)
+        n, m = len(mission.agents), len(mission.tasks)
+        self.xy = mission.agent_xy()[None]
+        self.task_xy = self.tasks.xy[None]
+        self.step_len = (mission.agent_speeds() * self.dt)[None]
+        self.done = np.zeros((1, m), dtype=bool)
+        self.dwell_done = np.zeros((1, m))
+        self.alloc = np.full((1, n), -1, dtype=np.int64)
+        self.t = np.zeros(1)
+        self.steps = 0
+
+    @property
+    def finished(self) -> bool:
+        return bool(self.done.all())
+
+    def costs(self) -> np.ndarray:
+        """``(n, m)`` cost matrix at the current time, in units of the world side."""
+        cost = cost_matrix(self.xy, self.tasks, self.done, t=self.t, dwell_done=self.dwell_done,
+                           coupling=self.coupling, weights=self.weights, task_xy=self.task_xy)
+        return cost[0] / self.mission.world_size
+
+    def observe(self):
+        """``(alloc, costs, done)``: what a policy's ``decide`` receives."""
+        return self.alloc[0].copy(), self.costs(), self.done[0].copy()
+
+    def step(self, action, heading=None) -> np.ndarray:
+        """Apply one joint action; return ``completed_by`` ``(m,)`` of this step."""
+        action = np.asarray(action, dtype=np.int64).reshape(1, -1)
+        heading = None if heading is None else np.asarray(heading, dtype=float).reshape(1, -1)
+        self.xy, self.done, self.dwell_done, self.alloc, self.t, completed_by = decision_step(
+            self.xy, self.task_xy, self.tasks, self.done, self.dwell_done, self.t, action,
+            self.step_len, self.dt, self.mission.world_size, self.rng, heading=heading)
+        self.steps += 1
+        return completed_by[0]
+
+    def run_episode(self, policy, mission: Mission, rng: np.random.Generator,
+                    max_steps: int = DEFAULT_MAX_STEPS) -> EpisodeResult:
+        """Run ``policy`` on ``mission`` until every task is done or ``max_steps`` steps.
+
+        ``policy.decide(alloc, costs, done)`` is called once per step with the current
+        allocation, the normalised costs and the done flags.
+        """
+        self.reset(mission, rng)
+        n, m = len(mission.agents), len(mission.tasks)
+        trajectory = [self.xy[0].copy()]
+        allocations = []
+        completed_at = np.full(m, -1, dtype=np.int64)
+        completed_by = np.full(m, -1, dtype=np.int64)
+        dual = fallbacks = 0
+        while not self.finished and self.steps < max_steps:
+            action = np.asarray(policy.decide(*self.observe()), dtype=np.int64).reshape(n)
+            last = getattr(policy, 'last', None)
+            fallbacks += bool(getattr(last, 'fallback', False))
+            dual += int(count_dual(action))
+            allocations.append(action.copy())
+            by = self.step(action)
+            newly = by >= 0
+            completed_at[newly] = self.steps
+            completed_by[newly] = by[newly]
+            trajectory.append(self.xy[0].copy())
+        return EpisodeResult(
+            steps=self.steps, livelock=not self.finished, trajectory=np.array(trajectory),
+            allocations=np.array(allocations, dtype=np.int64).reshape(-1, n),
+            completed_at=completed_at, completed_by=completed_by, dual_allocations=dual,
+            fallbacks=fallbacks, task_xy=self.task_xy[0].copy())
+
+
+@dataclass
+class BatchStep:
+    """What one :meth:`BatchSim.step` did, per env.
+
+    ``terminal`` (all tasks done), ``completed`` (tasks done in this step) and ``dual`` (dual
+    allocations in the action).
+    """
+
+    terminal: np.ndarray
+    completed: np.ndarray
+    dual: np.ndarray
+
+
+class BatchSim:
+    """Many random paper-setting episodes stepped together (the trainer's simulator).
+
+    Every env has ``n`` agents and ``m`` tasks placed uniformly in the world, drawn exactly as
+    :func:`task_server.mission.random_mission` draws them (agents first, then tasks), so a batch
+    of one seeded like a :class:`MissionSim` reproduces it step for step.
+
+    :param speed: agent speed; the step is ``speed * dt``.
+    :param radius: completion radius of every task; :param dwell: dwell of every task.
+    """
+
+    def __init__(self, n_agents: int, n_tasks: int, num_envs: int, rng: np.random.Generator, *,
+                 speed: float = PAPER_SPEED, world_size: float = PAPER_WORLD_SIZE,
+                 radius: float = 0.0, dwell: float = 0.0, dt: float = 1.0,
+                 weights: CostWeights = DISTANCE_ONLY):
+        self.n, self.m, self.num_envs = int(n_agents), int(n_tasks), int(num_envs)
+        self.rng = rng
+        self.world_size = float(world_size)
+        self.dt = float(dt)
+        self.step_len = float(speed) * self.dt
+        self.weights = weights
+        m = self.m
+        self.tasks = TaskArrays(
+            xy=np.zeros((m, 2)), radius=np.full(m, float(radius)), dwell=np.full(m, float(dwell)),
+            window_open=np.zeros(m), window_close=np.full(m, np.inf), priority=np.ones(m))
+        shape = (self.num_envs,)
+        self.xy = np.zeros(shape + (self.n, 2))
+        self.task_xy = np.zeros(shape + (m, 2))
+        self.done = np.zeros(shape + (m,), dtype=bool)
+        self.dwell_done = np.zeros(shape + (m,))
+        self.alloc = np.full(shape + (self.n,), -1, dtype=np.int64)
+        self.t = np.zeros(shape)
+        self.steps = np.zeros(shape, dtype=np.int64)
+        self.reset(np.ones(shape, dtype=bool))
+
+    def reset(self, which: np.ndarray) -> None:
+        """Start fresh random episodes in the envs where ``which`` is True."""
+        idx = np.flatnonzero(which)
+        if not idx.size:
+            return
+        pts = self.rng.uniform(0.0, self.world_size, size=(idx.size, self.n + self.m, 2))
+        self.xy[idx] = pts[:, :self.n]
+        self.task_xy[idx] = pts[:, self.n:]
+        self.done[idx] = False
+        self.dwell_done[idx] = 0.0
+        self.alloc[idx] = -1
+        self.t[idx] = 0.0
+        self.steps[idx] = 0
+
+    def costs(self, which=None) -> np.ndarray:
+        """``(B, n, m)`` normalised cost matrices (of the envs ``which`` if given)."""
+        if which is None:
+            cost = cost_matrix(self.xy, self.tasks, self.done, t=self.t,
+                               dwell_done=self.dwell_done, weights=self.weights,
+                               task_xy=self.task_xy)
+        else:
+            cost = cost_matrix(self.xy[which], self.tasks, self.done[which], t=self.t[which],
+                               dwell_done=self.dwell_done[which], weights=self.weights,
+                               task_xy=self.task_xy[which])
+        return cost if self.world_size == 1.0 else cost / self.world_size
+
+    def step(self, action) -> BatchStep:
+        action = np.asarray(action, dtype=np.int64)
+        before = self.done
+        self.xy, self.done, self.dwell_done, self.alloc, self.t, _ = decision_step(
+            self.xy, self.task_xy, self.tasks, self.done, self.dwell_done, self.t, action,
+            self.step_len, self.dt, self.world_size, self.rng)
+        self.steps += 1
+        # Per-task loops instead of reductions over the short task axis (faster on a batch).
+        terminal = np.ones(self.num_envs, dtype=bool)
+        completed = np.zeros(self.num_envs, dtype=np.int64)
+        for j in range(self.m):
+            terminal &= self.done[:, j]
+            completed += self.done[:, j] & ~before[:, j]
+        return BatchStep(terminal=terminal, completed=completed, dual=count_dual(action))

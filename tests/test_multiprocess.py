@@ -1,0 +1,239 @@
+"""The default mission with every node in its own process, as the launch file starts it.
+
+Each node runs as ``python -m <module> --ros-args ...`` from the source tree, reading
+``config/mission.yaml`` like ``mission.launch.py`` does; a probe node in the test process watches
+the task status and queries the nodes' parameters through their parameter services, so a value
+given with ``-p`` and one given in a params file are both seen to take effect. The launch file
+itself cannot run here (no launch packages): it is executed against small stand-ins for the
+launch API and must describe exactly the processes this test starts.
+"""
+
+import os
+from pathlib import Path
+import subprocess
+import sys
+import time
+import types
+
+import numpy as np
+import pytest
+from rcl_interfaces.srv import GetParameters
+from std_msgs.msg import Int32MultiArray, UInt8MultiArray
+
+from mission_planner.mission_main import agent_parameters, task_server_config_from_file
+from ros_helpers import spin_until
+from task_server import qos
+from task_server.task_server_node import build_mission
+
+ROOT = Path(__file__).resolve().parents[1]
+SOURCES = [ROOT / 'src' / p for p in ('task_server', 'agent_sim', 'mission_planner')]
+CONFIG = ROOT / 'src' / 'mission_planner' / 'config'
+MISSION_YAML = CONFIG / 'mission.yaml'
+LAUNCH_FILE = ROOT / 'src' / 'mission_planner' / 'launch' / 'mission.launch.py'
+MODULES = {'task_server': 'task_server.task_server_node', 'agent': 'agent_sim.agent_node',
+           'planner': 'mission_planner.planner_node'}
+SCALE = 4.0
+#: Time scaled by 4 for every node (the step per decision stays 0.74 m).
+FAST = ['-p', f'decision_rate:={2.0 * SCALE}', '-p', f'speed:={1.48 * SCALE}',
+        '-p', f'odom_rate:={50.0 * SCALE}', '-p', f'cost_rate:={10.0 * SCALE}',
+        '-p', f'wander_period:={0.5 / SCALE}']
+START_TIMEOUT = 30.0
+MISSION_TIMEOUT = 60.0
+
+
+def child_env():
+    paths = [str(p) for p in SOURCES] + [p for p in os.environ.get('PYTHONPATH', '').split(
+        os.pathsep) if p]
+    return dict(os.environ, PYTHONPATH=os.pathsep.join(paths), PYTHONUNBUFFERED='1')
+
+
+def process_commands(params_file=MISSION_YAML, extra=()):
+    """``name -> argv`` of every process of the mission in ``params_file`` (what the launch
+    file starts), each reading the file and then ``extra`` ROS arguments."""
+    server = task_server_config_from_file(params_file)
+    mission = build_mission(server)
+    common = ['--params-file', str(params_file), *extra]
+    commands = {'task_server': [MODULES['task_server'], '--ros-args', *common]}
+    for i, name in enumerate(a.strip('/') for a in server.agents):
+        per_agent = [x for k, v in agent_parameters(mission, i, server.seed).items()
+                     for x in ('-p', f'{k}:={v!r}')]
+        commands[name] = [MODULES['agent'], '--ros-args', '-r', f'__ns:=/{name}',
+                          '-r', 'allocations:=/allocations', *common, *per_agent]
+    commands['planner'] = [MODULES['planner'], '--ros-args', *common]
+    return commands
+
+
+class Processes:
+    def __init__(self, workdir):
+        self.workdir = Path(workdir)
+        self.procs = {}
+        self.logs = {}
+
+    def start(self, name, argv):
+        log = self.workdir / f'{name}.log'
+        self.logs[name] = log
+        with open(log, 'w') as out:
+            self.procs[name] = subprocess.Popen(
+                [sys.executable, '-m', *argv], env=child_env(), stdin=subprocess.DEVNULL,
+                stdout=out, stderr=subprocess.STDOUT)
+
+    def check_alive(self):
+        dead = {n: p.returncode for n, p in self.procs.items() if p.poll() is not None}
+        assert not dead, f'processes exited: {dead}\n{self.tail()}'
+
+    def tail(self, lines=12):
+        return '\n'.join(f'--- {name}\n' + '\n'.join(
+            log.read_text(errors='replace').splitlines()[-lines:])
+            for name, log in self.logs.items() if log.exists())
+
+    def stop(self):
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                proc.terminate()
+        for proc in self.procs.values():
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(timeout=10)
+
+
+@pytest.fixture
+def processes(tmp_path):
+    procs = Processes(tmp_path)
+    try:
+        yield procs
+    finally:
+        procs.stop()
+
+
+def get_parameters(executor, node, service, names, timeout=START_TIMEOUT):
+    """Values of ``names`` from a node's ``get_parameters`` service."""
+    client = node.create_client(GetParameters, service)
+    try:
+        assert spin_until(executor, client.service_is_ready, timeout), f'{service} not up'
+        future = client.call_async(GetParameters.Request(names=list(names)))
+        assert spin_until(executor, future.done, 10.0), f'{service} did not answer'
+        values = future.result().values
+        out = {}
+        for name, v in zip(names, values):
+            out[name] = {1: v.bool_value, 2: v.integer_value, 3: v.double_value,
+                         4: v.string_value, 9: list(v.string_array_value)}.get(v.type)
+        return out
+    finally:
+        node.destroy_client(client)
+
+
+def test_the_mission_completes_with_every_node_in_its_own_process(
+        processes, make_node, executor, tmp_path):
+    probe = make_node('multiprocess_probe')
+    status, allocs = [], []
+    probe.create_subscription(UInt8MultiArray, '/tasks/status',
+                              lambda m: status.append(list(bytes(m.data))), qos.LATCHED)
+    probe.create_subscription(Int32MultiArray, '/allocations',
+                              lambda m: allocs.append(list(m.data)), qos.LATCHED)
+    # A params file of the user's, after mission.yaml, and -p values after both.
+    user_params = tmp_path / 'user.yaml'
+    user_params.write_text('/**/planner:\n  ros__parameters:\n    livelock_steps: 33\n'
+                           '/**/agent:\n  ros__parameters:\n    odom_rate: 200.0\n')
+    extra = [*FAST, '--params-file', str(user_params), '-p', 'goal_retry_s:=0.4',
+             '-p', 'odom_timeout:=0.5']
+    for name, argv in process_commands(extra=extra).items():
+        processes.start(name, argv)
+    t0 = time.monotonic()
+
+    def done():
+        processes.check_alive()
+        return bool(status) and len(status[-1]) == 3 and all(s == 2 for s in status[-1])
+
+    assert spin_until(executor, done, START_TIMEOUT + MISSION_TIMEOUT, 0.02), (
+        f'mission not complete: status {status[-1:]} allocations {allocs[-1:]}\n'
+        f'{processes.tail()}')
+    assert allocs and all(len([j for j in a if j >= 0]) == len({j for j in a if j >= 0})
+                          for a in allocs)
+    assert time.monotonic() - t0 < START_TIMEOUT + MISSION_TIMEOUT
+    planner = get_parameters(executor, probe, '/planner/get_parameters',
+                             ['decision_rate', 'livelock_steps', 'goal_retry_s',
+                              'odom_timeout', 'agents', 'policy'])
+    assert planner == {'decision_rate': 2.0 * SCALE, 'livelock_steps': 33, 'goal_retry_s': 0.4,
+                       'odom_timeout': 0.5, 'agents': ['robot1', 'robot2'], 'policy': 'learned'}
+    agent = get_parameters(executor, probe, '/robot2/agent/get_parameters',
+                           ['speed', 'odom_rate', 'start_x', 'agents'])
+    mission = build_mission(task_server_config_from_file(MISSION_YAML))
+    assert agent['speed'] == pytest.approx(1.48 * SCALE) and agent['odom_rate'] == 200.0
+    assert agent['start_x'] == pytest.approx(mission.agents[1].x)
+    server = get_parameters(executor, probe, '/task_server/get_parameters',
+                            ['cost_rate', 'random_tasks', 'odom_timeout'])
+    assert server == {'cost_rate': 10.0 * SCALE, 'random_tasks': 3, 'odom_timeout': 0.5}
+
+
+# -- the launch file -------------------------------------------------------------------------
+
+class _Config:
+    def __init__(self, name, default=None):
+        self.name = name
+
+    def perform(self, context):
+        return context[self.name]
+
+
+class _Record:
+    def __init__(self, *args, **kwargs):
+        self.args, self.kwargs = args, kwargs
+
+
+def load_launch_file(monkeypatch, share: Path):
+    """Execute mission.launch.py against stand-ins for launch / launch_ros."""
+    launch = types.ModuleType('launch')
+    launch.LaunchDescription = lambda entities: list(entities)
+    actions = types.ModuleType('launch.actions')
+    actions.DeclareLaunchArgument = _Record
+    actions.OpaqueFunction = _Record
+    substitutions = types.ModuleType('launch.substitutions')
+    substitutions.LaunchConfiguration = _Config
+    launch_ros = types.ModuleType('launch_ros')
+    ros_actions = types.ModuleType('launch_ros.actions')
+    ros_actions.Node = _Record
+    index = types.ModuleType('ament_index_python.packages')
+    index.get_package_share_directory = lambda pkg: str(share)
+    for name, module in [('launch', launch), ('launch.actions', actions),
+                         ('launch.substitutions', substitutions), ('launch_ros', launch_ros),
+                         ('launch_ros.actions', ros_actions),
+                         ('ament_index_python.packages', index)]:
+        monkeypatch.setitem(sys.modules, name, module)
+    namespace = {'__file__': str(LAUNCH_FILE), '__name__': 'mission_launch'}
+    exec(compile(LAUNCH_FILE.read_text(), str(LAUNCH_FILE), 'exec'), namespace)
+    return namespace['generate_launch_description']()
+
+
+def test_the_launch_file_starts_these_processes_with_the_same_parameters(monkeypatch):
+    description = load_launch_file(monkeypatch, ROOT / 'src' / 'mission_planner')
+    args = {a.args[0]: a.kwargs['default_value'] for a in description
+            if isinstance(a, _Record) and a.args}
+    assert Path(args['params_file']) == MISSION_YAML
+    opaque = [a for a in description if isinstance(a, _Record) and 'function' in a.kwargs]
+    nodes = opaque[0].kwargs['function']({'params_file': str(MISSION_YAML),
+                                          'executor': 'events'})
+    described = {}
+    for node in nodes:
+        kw = node.kwargs
+        name = kw.get('namespace') or kw['name']
+        described[name] = kw
+    commands = process_commands()
+    assert set(described) == set(commands) == {'task_server', 'robot1', 'robot2', 'planner'}
+    for name, kw in described.items():
+        argv = commands[name]
+        module = {'task_server': 'task_server', 'agent_sim': 'agent',
+                  'mission_planner': 'planner'}[kw['package']]
+        assert MODULES[module] == argv[0] and kw['executable'] == module
+        assert str(kw['parameters'][0]) == str(MISSION_YAML)
+        if module == 'agent':
+            assert kw['remappings'] == [('allocations', '/allocations')]
+            assert f'__ns:=/{name}' in argv and kw['name'] == 'agent'
+            per_agent = kw['parameters'][1]
+            for key, value in per_agent.items():
+                assert f'{key}:={value!r}' in argv
+    mission = build_mission(task_server_config_from_file(MISSION_YAML))
+    starts = [(described[a]['parameters'][1]['start_x'], described[a]['parameters'][1]['start_y'])
+              for a in ('robot1', 'robot2')]
+    np.testing.assert_allclose(starts, mission.agent_xy())
