@@ -3,8 +3,8 @@
 * Throughput: env steps per second of the batched trainer (``qlearning.train``) against the
   plain one-step-at-a-time Python Q-learning loop (``qlearning.train_reference``) on the same
   problem (same encoding, masks, rewards, schedule), measured in this run; the ratio is printed.
-* Latency: one live ``LearnedPolicy.decide`` (encode + lookup + relabel) on the shipped policies,
-  over states from real episodes, median and 99th percentile.
+* Latency: one live ``LearnedPolicy.decide`` (encode + lookup + relabel) on the shipped
+  policies, over the decisions of 200 real episodes in order, median and 99th percentile.
 
 Run (from the repository root)::
 
@@ -52,15 +52,27 @@ def live_states(n_tasks, episodes=200):
     return states
 
 
-def latency(policy, states, repeats=20):
-    per_call = []
-    for alloc, costs, done in states:
-        start = time.perf_counter_ns()
-        for _ in range(repeats):
+def latency(path, states, passes=5):
+    """Time ``decide`` per call over the states in episode order, as a live planner sees them.
+
+    A freshly loaded policy (its answer cache starts empty); best of ``passes`` passes per
+    state, minus the timer's own overhead.
+    """
+    timer = time.perf_counter_ns
+    overhead = min(-timer() + timer() for _ in range(1000))
+    policy = load_policy(path)
+    best = np.full(len(states), np.inf)
+    first = np.zeros(len(states))
+    for p in range(passes):
+        for k, (alloc, costs, done) in enumerate(states):
+            start = timer()
             policy.decide(alloc, costs, done)
-        per_call.append((time.perf_counter_ns() - start) / repeats / 1000.0)
-    per_call = np.array(per_call)
-    return {'median_us': float(np.median(per_call)), 'p99_us': float(np.percentile(per_call, 99)),
+            elapsed = (timer() - start - overhead) / 1000.0
+            best[k] = min(best[k], elapsed)
+            if p == 0:
+                first[k] = elapsed
+    return {'median_us': float(np.median(best)), 'p99_us': float(np.percentile(best, 99)),
+            'first_pass_median_us': float(np.median(first)),
             'fallback_rate': policy.fallbacks / max(policy.decisions, 1)}
 
 
@@ -84,9 +96,10 @@ def main(argv=None):
             path = shipped_policy_path(2, m, encoding)
             if path is None:
                 continue
-            row = {'encoding': encoding, 'tasks': m, **latency(load_policy(path), states)}
+            row = {'encoding': encoding, 'tasks': m, **latency(path, states)}
             report['latency'].append(row)
             print(f"  {encoding:>6} 2x{m}: median {row['median_us']:5.2f} us  "
+                  f"(first pass {row['first_pass_median_us']:5.2f} us)  "
                   f"p99 {row['p99_us']:5.2f} us  fallback {100 * row['fallback_rate']:.2f}%")
     if args.json:
         with open(args.json, 'w') as f:

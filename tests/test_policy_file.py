@@ -137,7 +137,7 @@ def test_shipped_policies_load_and_are_small(encoding, m):
     assert path is not None, f'no shipped {encoding} 2x{m}: run mission-planner ship'
     policy = load_policy(path, expect_agents=2, expect_tasks=m, expect_encoding=encoding)
     assert policy.n_states_visited > 0
-    assert path.stat().st_size < 1_500_000
+    assert path.stat().st_size < 512 * 1024
     meta = read_meta(path)
     assert meta['training']['n_tasks'] == m and meta['training']['env_steps'] > 0
 

@@ -367,12 +367,13 @@ class PlannerCore:
         """``(n,)`` bool: agents whose odometry is at most ``odom_timeout`` old."""
         return (now - self.odom_time) <= self.settings.odom_timeout
 
-    def live_costs(self) -> np.ndarray:
-        """The snapshot's costs advanced by the odometry since they arrived (world units)."""
+    def live_costs(self, scale: float = 1.0) -> np.ndarray:
+        """The snapshot's costs advanced by the odometry since they arrived (world units, times
+        ``scale``)."""
         snap = self._snapshot
         costs = snap.costs
         if not costs.size:
-            return costs
+            return costs * scale
         # Plain Python: a few agents x tasks, on every odometry message.
         hypot, isfinite = math.hypot, math.isfinite
         task_xy = snap.xy.tolist()
@@ -388,6 +389,8 @@ class PlannerCore:
                     continue
                 c += hypot(x - tx, y - ty) - hypot(rx - tx, ry - ty)
                 row[j] = c if c > 0.0 else 0.0
+        if scale != 1.0:
+            out = [[c * scale for c in row] for row in out]
         return np.array(out)
 
     def agent_task_distance(self, i: int, j: int) -> float:
@@ -398,16 +401,14 @@ class PlannerCore:
     # -- decisions -------------------------------------------------------------------------
 
     def _inputs(self, now: float):
+        # Plain Python on a few agents: this runs in the callback of the input that decides.
         snap = self._snapshot
         done = snap.done
         available = self.available(now)
-        alloc = self.alloc.copy()
-        if snap.n_tasks:
-            alloc[(alloc >= 0) & done[np.clip(alloc, 0, snap.n_tasks - 1)]] = -1
-        else:
-            alloc[:] = -1
-        alloc[~available] = -1
-        costs = self.live_costs() / self.settings.world_size
+        done_l, ok = done.tolist(), available.tolist()
+        alloc = np.array([j if j >= 0 and ok[i] and not done_l[j] else -1
+                          for i, j in enumerate(self.alloc.tolist())], dtype=np.int64)
+        costs = self.live_costs(scale=1.0 / self.settings.world_size)
         return alloc, costs, done, available
 
     def _state_signature(self, policy, alloc, costs, done, available):
@@ -466,7 +467,8 @@ class PlannerCore:
         n = self.n_agents
         _, label = self._policy()
         state_index, value = -1, math.nan
-        if done.all():
+        complete = all(done.tolist())
+        if complete:
             new = np.full(n, -1, dtype=np.int64)
             label = COMPLETE
         else:
@@ -487,25 +489,28 @@ class PlannerCore:
                 # Never published otherwise: this raises on a bug in greedy itself.
                 check_allocation(new, n, costs, done, available)
         previous = self.alloc
-        goals = tuple(int(i) for i in np.flatnonzero((new != previous) & (new >= 0)))
+        new_l, prev_l = new.tolist(), previous.tolist()
+        goals = tuple(i for i in range(n) if new_l[i] != prev_l[i] and new_l[i] >= 0)
         for i in goals:
-            self._goal_task[i] = new[i]
-            self._goal_best[i] = self._distance_or_inf(i, int(new[i]))
+            self._goal_task[i] = new_l[i]
+            self._goal_best[i] = self._distance_or_inf(i, new_l[i])
             self._goal_progress_at[i] = now
             self._goal_sent_at[i] = now
-        self._goal_task[new < 0] = -1
+        for i in range(n):
+            if new_l[i] < 0:
+                self._goal_task[i] = -1
         self.alloc = new
         c = self.counters
         c['decisions'] += 1
         c['timer_decisions' if trigger == 'timer' else 'event_decisions'] += 1
         c['goals_sent'] += len(goals)
-        if (new != previous).any():
+        if new_l != prev_l:
             c['allocation_changes'] += 1
             self._changed_at = now
         first = self.first_decision_at is None
         if first:
             self.first_decision_at = now
-        if done.all():
+        if complete:
             if self.complete_at is None:
                 self.complete_at = now
         elif trigger == 'timer' or first:
@@ -516,8 +521,7 @@ class PlannerCore:
         # asks for it (after the allocation is out), not here.
         self._signature = None
         self._signature_of = (policy, new, costs, done, available)
-        self.last = Decision(new.copy(), previous.copy(), goals, label, state_index, value,
-                             trigger, now)
+        self.last = Decision(new, previous, goals, label, state_index, value, trigger, now)
         return self.last
 
     def _distance_or_inf(self, i: int, j: int) -> float:
