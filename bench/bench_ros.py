@@ -1,4 +1,4 @@
-"""ROS stack benchmarks (issue 3 targets).
+r"""ROS stack benchmarks (issue 3 targets).
 
 1. **Sim-to-ROS parity**: >= 20 seeded random 2 x 3 missions, each run through the whole ROS
    stack in one process (``mission_main.run_mission``) and in the abstract simulator
@@ -25,7 +25,7 @@
 
 Run (about 5 minutes on 2 cores at --scale 1)::
 
-    PYTHONPATH=src/task_server:src/agent_sim:src/mission_planner \\
+    PYTHONPATH=src/task_server:src/agent_sim:src/mission_planner \
         ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=92 python bench/bench_ros.py
 """
 
@@ -129,8 +129,10 @@ def distance_costs(agent_xy):
 
 
 def find_flip(policy):
-    """Two positions of robot1 whose decided allocations differ (robot2 fixed), as the planner
-    computes them from one cost matrix advanced by odometry."""
+    """Find two positions of robot1 whose decided allocations differ (robot2 fixed).
+
+    The decisions are the planner's, from one cost matrix advanced by odometry.
+    """
     grid = [(x, y) for x in np.linspace(0.3, 3.7, 12) for y in np.linspace(0.3, 3.7, 12)]
     base = grid[0]
 
@@ -269,7 +271,7 @@ class Session:
 
 
 def summarize(samples):
-    """``samples``: (one-way ms, round-trip ms) pairs."""
+    """Summarise ``samples``, (one-way ms, round-trip ms) pairs."""
     a = np.asarray(samples, dtype=float).reshape(-1, 2)
     if not len(a):
         return {'n': 0}
@@ -345,14 +347,14 @@ def setup_session(executor_kind, params, policy_path, workdir, flip, log, own_od
 
 
 def inside(session):
-    """The planner's own odometry-callback to allocations-publish time (its diagnostics)."""
+    """Return the planner's own odometry-callback to allocations-publish time."""
     d = session.player.diag
     return {k.replace('input_to_allocation_ms_', 'inside_'): float(v) for k, v in d.items()
             if k.startswith('input_to_allocation_ms_')}
 
 
 def echo_floor(executor_kind, probes, workdir):
-    """The same probe against a node that only answers odometry with an Int32MultiArray."""
+    """Run the same probe against a node that only answers odometry with an Int32MultiArray."""
     session = Session(executor_kind, {}, None, workdir / f'echo_{executor_kind}.log')
     player = session.player
     try:

@@ -48,8 +48,10 @@ def child_env():
 
 
 def process_commands(params_file=MISSION_YAML, extra=()):
-    """``name -> argv`` of every process of the mission in ``params_file`` (what the launch
-    file starts), each reading the file and then ``extra`` ROS arguments."""
+    """Return ``name -> argv`` of every process of the mission in ``params_file``.
+
+    That is what the launch file starts, each reading the file and then ``extra`` ROS arguments.
+    """
     server = task_server_config_from_file(params_file)
     mission = build_mission(server)
     common = ['--params-file', str(params_file), *extra]
@@ -144,7 +146,9 @@ def test_the_mission_completes_with_every_node_in_its_own_process(
 
     def done():
         processes.check_alive()
-        return bool(status) and len(status[-1]) == 3 and all(s == 2 for s in status[-1])
+        # The latched allocations reach the probe too, however late it discovers the planner.
+        return (bool(status) and len(status[-1]) == 3 and all(s == 2 for s in status[-1])
+                and bool(allocs))
 
     assert spin_until(executor, done, START_TIMEOUT + MISSION_TIMEOUT, 0.02), (
         f'mission not complete: status {status[-1:]} allocations {allocs[-1:]}\n'

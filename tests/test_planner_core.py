@@ -41,7 +41,7 @@ def distance_costs(agent_xy, task_xy=TASKS):
 
 
 def ready_core(agent_xy=((0.5, 0.5), (3.5, 3.5)), status=(0, 0, 0), now=0.0, **settings):
-    """A core with tasks, costs and status for 2 agents x 3 tasks and fresh odometry."""
+    """Build a core with tasks, costs and status for 2 agents x 3 tasks and fresh odometry."""
     core = PlannerCore(AGENTS, CoreSettings(**settings))
     agent_xy = np.asarray(agent_xy, dtype=float)
     for i, xy in enumerate(agent_xy):
@@ -360,8 +360,11 @@ def test_every_task_done_means_nobody_allocated():
 # -- closed loop -----------------------------------------------------------------------------
 
 class World:
-    """Agents moving continuously (step_toward / wander at the odometry rate) and the task
-    server's bookkeeping (cost_matrix, update_progress, task_status), feeding a core."""
+    """Agents moving continuously and the task server's bookkeeping, feeding a core.
+
+    Motion is step_toward / wander at the odometry rate; bookkeeping is cost_matrix,
+    update_progress and task_status.
+    """
 
     def __init__(self, seed, core, *, n_tasks=3, speed=1.48, odom_rate=50.0, cost_rate=10.0,
                  decision_rate=2.0):

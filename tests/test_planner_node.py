@@ -180,7 +180,7 @@ def stack(ros_context, executor):
 
 @pytest.fixture(scope='module')
 def policy_path(tmp_path_factory):
-    """The shipped 2 x 3 policy, or a small one trained here when none is shipped yet."""
+    """Return the shipped 2 x 3 policy, or a small one trained here when none is shipped."""
     path = shipped_policy_path(2, 3, DEFAULT_ENCODING)
     if path is not None:
         return path

@@ -57,7 +57,7 @@ def _place(m: Marker, x, y, z=0.0) -> Marker:
 
 def mission_markers(task_xy, status, agent_xy, alloc, agent_names, *, frame_id: str, stamp,
                     available=None, world_size: float = 4.0) -> MarkerArray:
-    """The markers of one mission state.
+    """Build the markers of one mission state.
 
     :param task_xy: ``(m, 2)`` task positions; :param status: ``(m,)`` 0 open, 1 in progress,
         2 done. :param agent_xy: ``(n, 2)`` agent positions (nan = not seen yet).

@@ -83,7 +83,7 @@ def agent_overrides(mission, index: int, seed: int) -> list:
 
 
 def task_server_config_from_file(path) -> TaskServerConfig:
-    """The task server's parameters as a params file gives them (defaults elsewhere).
+    """Read the task server's parameters as a params file gives them (defaults elsewhere).
 
     Reads the sections that apply to a root-namespace ``task_server`` node (``/**``,
     ``/**/task_server``, ``task_server``, ``/task_server``) in file order, later winning, as rclpy

@@ -368,8 +368,10 @@ class PlannerCore:
         return (now - self.odom_time) <= self.settings.odom_timeout
 
     def live_costs(self, scale: float = 1.0) -> np.ndarray:
-        """The snapshot's costs advanced by the odometry since they arrived (world units, times
-        ``scale``)."""
+        """Return the snapshot's costs advanced by the odometry since they arrived.
+
+        In world units, times ``scale``.
+        """
         snap = self._snapshot
         costs = snap.costs
         if not costs.size:
@@ -454,7 +456,7 @@ class PlannerCore:
         return self._decide(now, trigger, policy, alloc, costs, done, available)
 
     def decide(self, now: float, trigger: str = 'timer'):
-        """The regular decision (also updates the watchdog); None until the inputs are ready."""
+        """Decide regularly (also updates the watchdog); None until the inputs are ready."""
         if self._snapshot is None:
             return None
         if trigger == 'timer':
@@ -559,7 +561,7 @@ class PlannerCore:
         return due
 
     def goal_xy(self, i: int):
-        """The pose ``(x, y)`` of agent ``i``'s current goal task, or None."""
+        """Return the pose ``(x, y)`` of agent ``i``'s current goal task, or None."""
         j = int(self._goal_task[i])
         if j < 0 or self._snapshot is None:
             return None

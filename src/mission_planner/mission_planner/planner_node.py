@@ -263,7 +263,7 @@ class Planner(Node):
         return self._failure
 
     def policy_description(self) -> str:
-        """What decides the current task count: a policy file, ``greedy``, or why greedy."""
+        """Describe what decides the current task count: a policy file, greedy, or why greedy."""
         m = self.core.n_tasks
         return self._policy_desc.get(m, '') if m is not None else ''
 
