@@ -19,23 +19,20 @@ that names a task keeps the current goal (the planner sends the new task's goal_
 
 from dataclasses import dataclass
 import math
-from pathlib import Path
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 import numpy as np
-import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.utilities import remove_ros_args
 from std_msgs.msg import Int32MultiArray
 
 from agent_sim.motion import step_toward, wander
 from task_server import messages, qos
 from task_server.input_guard import diagnostic_status, InputGuard, RateLimiter
+from task_server.node_main import run_node
 from task_server.node_params import (
     check_agent_names,
     declare_config,
@@ -278,27 +275,7 @@ def usage(prog: str = 'agent') -> str:
 
 
 def main(args=None):
-    rest = remove_ros_args(sys.argv if args is None else args)
-    prog = Path(rest[0]).name if rest and not rest[0].startswith('-') else 'agent'
-    if '-h' in rest or '--help' in rest:
-        print(usage(prog))
-        return 0
-    rclpy.init(args=args)
-    try:
-        try:
-            node = Agent()
-        except (ParameterException, ValueError) as exc:
-            print(f'agent: {exc}', file=sys.stderr)
-            return 2
-        try:
-            rclpy.spin(node)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        finally:
-            node.destroy_node()
-    finally:
-        rclpy.try_shutdown()
-    return 0
+    return run_node('agent', Agent, usage, (ParameterException, ValueError), args)
 
 
 if __name__ == '__main__':

@@ -32,7 +32,6 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
-from rclpy.utilities import remove_ros_args
 from std_msgs.msg import Int32MultiArray, UInt8MultiArray
 import yaml
 
@@ -46,12 +45,13 @@ from mission_planner.planner_node import (
 )
 from task_server import qos
 from task_server.mission import MissionError
+from task_server.node_main import EXIT_STARTUP, split_args
 from task_server.node_params import read_config
 from task_server.progress import DONE
 from task_server.store import StoreError
 from task_server.task_server_node import build_mission, TaskServer, TaskServerConfig
 
-EXIT_OK, EXIT_TIMEOUT, EXIT_STARTUP = 0, 1, 2
+EXIT_OK, EXIT_TIMEOUT = 0, 1
 PACKAGE = 'mission_planner'
 
 
@@ -349,11 +349,8 @@ def _parse(argv):
 
 
 def main(args=None):
-    argv = list(sys.argv if args is None else args)
-    rest = remove_ros_args(argv)
-    prog = Path(rest[0]).name if rest and not rest[0].startswith('-') else 'mission'
-    prog = 'mission' if prog.endswith('.py') else prog
-    opts = _parse(rest[1:] if rest and not rest[0].startswith('-') else rest)
+    argv, prog, options = split_args(args, 'mission')
+    opts = _parse(options)
     if opts.help:
         print(usage(prog))
         return 0

@@ -49,7 +49,6 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.task import Future
-from rclpy.utilities import remove_ros_args
 from std_msgs.msg import Float32MultiArray, Int32MultiArray, UInt8MultiArray
 from visualization_msgs.msg import MarkerArray
 
@@ -72,6 +71,7 @@ from mission_planner.policy_file import (
 )
 from task_server import messages, qos
 from task_server.input_guard import diagnostic_status, InputGuard, RateLimiter
+from task_server.node_main import EXIT_STARTUP, split_args
 from task_server.node_params import (
     check_agent_names,
     declare_config,
@@ -81,8 +81,6 @@ from task_server.node_params import (
     usage_lines,
 )
 
-#: Exit code of a startup error (bad parameter, policy file or uncovered task count).
-EXIT_STARTUP = 2
 EXECUTORS = ('events', 'single')
 
 TOPICS = """topics (relative names):
@@ -555,11 +553,8 @@ def _parse(prog, argv):
 
 
 def main(args=None):
-    argv = list(sys.argv if args is None else args)
-    rest = remove_ros_args(argv)
-    prog = Path(rest[0]).name if rest and not rest[0].startswith('-') else 'planner'
-    prog = 'planner' if prog.endswith('.py') else prog
-    opts = _parse(prog, rest[1:] if rest and not rest[0].startswith('-') else rest)
+    argv, prog, options = split_args(args, 'planner')
+    opts = _parse(prog, options)
     if opts.help:
         print(usage(prog))
         return 0

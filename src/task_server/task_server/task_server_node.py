@@ -28,11 +28,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseArray, PoseStamped
 from nav_msgs.msg import Odometry
 import numpy as np
-import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.utilities import remove_ros_args
 from std_msgs.msg import Float32MultiArray, Int32MultiArray, UInt8MultiArray
 
 from task_server import messages, qos
@@ -46,6 +43,7 @@ from task_server.mission import (
     random_mission,
     TaskSpec,
 )
+from task_server.node_main import run_node
 from task_server.node_params import (
     check_agent_names,
     declare_config,
@@ -473,27 +471,8 @@ def usage(prog: str = 'task_server') -> str:
 
 
 def main(args=None):
-    rest = remove_ros_args(sys.argv if args is None else args)
-    prog = Path(rest[0]).name if rest and not rest[0].startswith('-') else 'task_server'
-    if '-h' in rest or '--help' in rest:
-        print(usage(prog))
-        return 0
-    rclpy.init(args=args)
-    try:
-        try:
-            node = TaskServer()
-        except (MissionError, StoreError, ParameterException, ValueError) as exc:
-            print(f'task_server: {exc}', file=sys.stderr)
-            return 2
-        try:
-            rclpy.spin(node)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        finally:
-            node.destroy_node()
-    finally:
-        rclpy.try_shutdown()
-    return 0
+    return run_node('task_server', TaskServer, usage,
+                    (MissionError, StoreError, ParameterException, ValueError), args)
 
 
 if __name__ == '__main__':
