@@ -70,3 +70,32 @@ def make_node(ros_context, executor):
         for node in reversed(nodes):
             executor.remove_node(node)
             node.destroy_node()
+
+
+@pytest.fixture
+def spawn(ros_context, executor):
+    """Return a factory ``spawn(cls, **kwargs)`` for nodes of class ``cls`` in the test context.
+
+    Each node is added to ``executor`` and destroyed at teardown; ``spawn.stop(node)`` destroys
+    one earlier (a node that goes away mid-test).
+    """
+    nodes = []
+
+    def factory(cls, **kwargs):
+        node = cls(context=ros_context, **kwargs)
+        nodes.append(node)
+        executor.add_node(node)
+        return node
+
+    def stop(node):
+        nodes.remove(node)
+        executor.remove_node(node)
+        node.destroy_node()
+
+    factory.stop = stop
+    try:
+        yield factory
+    finally:
+        for node in reversed(nodes):
+            executor.remove_node(node)
+            node.destroy_node()

@@ -47,3 +47,10 @@ def spin_for(executor, duration_sec):
     deadline = time.monotonic() + duration_sec
     while (remaining := deadline - time.monotonic()) > 0:
         executor.spin_once(timeout_sec=remaining)
+
+
+def overrides(**values):
+    """Return ``parameter_overrides`` for a node: one Parameter per keyword."""
+    from rclpy.parameter import Parameter
+
+    return [Parameter(k, value=v) for k, v in values.items()]

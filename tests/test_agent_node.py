@@ -13,34 +13,13 @@ from std_msgs.msg import Int32MultiArray, MultiArrayDimension
 import yaml
 
 from agent_sim.agent_node import Agent, AgentConfig, main
-from ros_helpers import spin_for, spin_until, wait_for_message
+from ros_helpers import overrides, spin_for, spin_until, wait_for_message
 from task_server import messages, qos
 from task_server.node_params import read_config
 
 CONFIG = Path(__file__).resolve().parents[1] / 'src' / 'agent_sim' / 'config'
 
 
-def overrides(**values):
-    return [Parameter(k, value=v) for k, v in values.items()]
-
-
-@pytest.fixture
-def spawn(ros_context, executor):
-    """``spawn(cls, **kwargs)`` creates a node in the test context and spins it."""
-    nodes = []
-
-    def factory(cls, **kwargs):
-        node = cls(context=ros_context, **kwargs)
-        nodes.append(node)
-        executor.add_node(node)
-        return node
-
-    try:
-        yield factory
-    finally:
-        for node in reversed(nodes):
-            executor.remove_node(node)
-            node.destroy_node()
 
 
 class Recorder:

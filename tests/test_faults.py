@@ -454,9 +454,6 @@ def test_sigkilled_task_server_resumes_the_mission(stack):
 
 # -- parameter refusal -----------------------------------------------------------------------
 
-def overrides(**values):
-    return [Parameter(k, value=v) for k, v in values.items()]
-
 
 def refused(node, name, value):
     """Return why ``node`` refuses ``name := value`` (fail if it is accepted)."""
@@ -466,23 +463,6 @@ def refused(node, name, value):
     assert node.get_parameter(name).value == before
     return result.reason
 
-
-@pytest.fixture
-def spawn(ros_context, executor):
-    nodes = []
-
-    def factory(cls, **kwargs):
-        node = cls(context=ros_context, **kwargs)
-        nodes.append(node)
-        executor.add_node(node)
-        return node
-
-    try:
-        yield factory
-    finally:
-        for node in reversed(nodes):
-            executor.remove_node(node)
-            node.destroy_node()
 
 
 BAD_RATES = [0.0, -1.0, math.nan, math.inf]

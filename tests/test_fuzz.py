@@ -33,7 +33,7 @@ from std_msgs.msg import (
 from agent_sim.agent_node import Agent
 from mission_planner.planner_node import Planner
 from mission_planner.policy_file import DEFAULT_ENCODING, shipped_policy_path
-from ros_helpers import spin_until, wait_for_message
+from ros_helpers import overrides, spin_until, wait_for_message
 from task_server import messages, qos
 from task_server.mission import mission_from_dict, save_mission
 from task_server.store import MissionStore
@@ -55,27 +55,6 @@ FUZZ = settings(max_examples=40, deadline=None, database=None, print_blob=True,
                 suppress_health_check=[HealthCheck.too_slow])
 
 
-def overrides(**values):
-    return [Parameter(k, value=v) for k, v in values.items()]
-
-
-@pytest.fixture
-def spawn(ros_context, executor):
-    """``spawn(cls, **kwargs)`` creates a node in the test context and spins it."""
-    nodes = []
-
-    def factory(cls, **kwargs):
-        node = cls(context=ros_context, **kwargs)
-        nodes.append(node)
-        executor.add_node(node)
-        return node
-
-    try:
-        yield factory
-    finally:
-        for node in reversed(nodes):
-            executor.remove_node(node)
-            node.destroy_node()
 
 
 # -- strategies ------------------------------------------------------------------------------

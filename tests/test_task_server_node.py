@@ -28,7 +28,7 @@ from std_msgs.msg import (
 )
 import yaml
 
-from ros_helpers import spin_until, wait_for_message
+from ros_helpers import overrides, spin_until, wait_for_message
 from task_server import messages, qos
 from task_server.costs import cost_matrix, CostWeights, coupling_costs
 from task_server.mission import load_mission, Mission, mission_from_dict, save_mission
@@ -41,33 +41,6 @@ CONFIG = ROOT / 'src' / 'task_server' / 'config'
 MISSIONS = CONFIG / 'missions'
 
 
-def overrides(**values):
-    return [Parameter(k, value=v) for k, v in values.items()]
-
-
-@pytest.fixture
-def spawn(ros_context, executor):
-    """``spawn(cls, **kwargs)`` creates a node in the test context and spins it."""
-    nodes = []
-
-    def factory(cls, **kwargs):
-        node = cls(context=ros_context, **kwargs)
-        nodes.append(node)
-        executor.add_node(node)
-        return node
-
-    def stop(node):
-        nodes.remove(node)
-        executor.remove_node(node)
-        node.destroy_node()
-
-    factory.stop = stop
-    try:
-        yield factory
-    finally:
-        for node in reversed(nodes):
-            executor.remove_node(node)
-            node.destroy_node()
 
 
 class FakeFleet(Node):
