@@ -39,6 +39,7 @@ from task_server.node_params import (
     guard_updates,
     param,
     read_config,
+    require_positive,
     usage_lines,
 )
 
@@ -49,11 +50,6 @@ TOPICS = """topics (relative names; run the node in the agent's namespace):
   publishes  /diagnostics  diagnostic_msgs/DiagnosticArray  1 Hz: mode, pose, rejected inputs
   subscribes goal_pose     geometry_msgs/PoseStamped        the goal to drive to (Nav2 convention)
   subscribes allocations   std_msgs/Int32MultiArray         latched; remap to /allocations"""
-
-
-def _positive(name, value):
-    if not math.isfinite(value) or value <= 0:
-        raise ValueError(f'{name} must be finite and > 0, got {value}')
 
 
 @dataclass(frozen=True)
@@ -80,7 +76,7 @@ class AgentConfig:
 
     def validate(self) -> None:
         for name in ('speed', 'odom_rate', 'world_size', 'wander_period', 'max_message_rate'):
-            _positive(name, getattr(self, name))
+            require_positive(name, getattr(self, name))
         if not math.isfinite(self.position_noise) or self.position_noise < 0:
             raise ValueError(f'position_noise must be finite and >= 0, got {self.position_noise}')
         if not (math.isfinite(self.start_x) and math.isfinite(self.start_y)):

@@ -36,7 +36,6 @@ mismatched, stops the planner with one line naming the file and problem (exit co
 import argparse
 from collections import deque
 from dataclasses import dataclass
-import math
 from pathlib import Path
 import sys
 import time
@@ -78,6 +77,7 @@ from task_server.node_params import (
     guard_updates,
     param,
     read_config,
+    require_positive,
     usage_lines,
 )
 
@@ -96,11 +96,6 @@ TOPICS = """topics (relative names):
 
 class PlannerStartupError(RuntimeError):
     """The planner cannot start; ``str`` is one line naming the problem (and the file)."""
-
-
-def _positive(name, value):
-    if not math.isfinite(value) or value <= 0:
-        raise ValueError(f'{name} must be finite and > 0, got {value}')
 
 
 @dataclass(frozen=True)
@@ -137,7 +132,7 @@ class PlannerParams:
         check_agent_names(self.agents)
         for name in ('decision_rate', 'world_size', 'goal_retry_s', 'odom_timeout',
                      'max_input_rate'):
-            _positive(name, getattr(self, name))
+            require_positive(name, getattr(self, name))
         if self.policy not in ('learned', 'greedy'):
             raise ValueError(f"policy must be 'learned' or 'greedy', got {self.policy!r}")
         if self.fallback not in ('none', 'greedy'):

@@ -8,6 +8,7 @@ dataclass for the core, and :func:`guard_updates` refuses an update that the dat
 """
 
 import dataclasses
+import math
 import typing
 
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
@@ -159,3 +160,15 @@ def check_agent_names(agents) -> None:
             validate_topic_name(f'{name.rstrip("/")}/odom')
         except Exception as exc:  # rclpy's NameValidationException is not a ValueError
             raise ValueError(f'agent name {name!r} is not a valid namespace: {exc}') from None
+
+
+def require_positive(name: str, value) -> None:
+    """Raise ValueError unless ``value`` is finite and > 0 (for ``validate()`` methods)."""
+    if not math.isfinite(value) or value <= 0:
+        raise ValueError(f'{name} must be finite and > 0, got {value}')
+
+
+def require_non_negative(name: str, value) -> None:
+    """Raise ValueError unless ``value`` is finite and >= 0 (for ``validate()`` methods)."""
+    if not math.isfinite(value) or value < 0:
+        raise ValueError(f'{name} must be finite and >= 0, got {value}')

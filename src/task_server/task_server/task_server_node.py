@@ -50,6 +50,8 @@ from task_server.node_params import (
     guard_updates,
     param,
     read_config,
+    require_non_negative,
+    require_positive,
     usage_lines,
 )
 from task_server.progress import task_status, update_progress
@@ -65,16 +67,6 @@ TOPICS = """topics (relative names):
   subscribes <agent>/odom  nav_msgs/Odometry                sensor QoS, one per name in agents
   subscribes allocations   std_msgs/Int32MultiArray         latched, task per agent, -1 = none
   subscribes tasks/add     geometry_msgs/PoseStamped        appends a task (RViz goal tool)"""
-
-
-def _finite_nonneg(name, value):
-    if not math.isfinite(value) or value < 0:
-        raise ValueError(f'{name} must be finite and >= 0, got {value}')
-
-
-def _positive(name, value):
-    if not math.isfinite(value) or value <= 0:
-        raise ValueError(f'{name} must be finite and > 0, got {value}')
 
 
 @dataclass(frozen=True)
@@ -114,10 +106,10 @@ class TaskServerConfig:
             raise ValueError(f'random_tasks must be >= 0, got {self.random_tasks}')
         if not self.frame_id:
             raise ValueError('frame_id must not be empty')
-        _positive('world_size', self.world_size)
-        _finite_nonneg('task_radius', self.task_radius)
+        require_positive('world_size', self.world_size)
+        require_non_negative('task_radius', self.task_radius)
         for name in ('cost_rate', 'odom_timeout', 'max_message_rate', 'max_add_rate'):
-            _positive(name, getattr(self, name))
+            require_positive(name, getattr(self, name))
         self.weights()
 
     def weights(self) -> CostWeights:
