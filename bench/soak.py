@@ -39,20 +39,9 @@ from rclpy.context import Context  # noqa: E402
 from rclpy.logging import LoggingSeverity  # noqa: E402
 from rclpy.task import Future  # noqa: E402
 
-from agent_sim.agent_node import Agent  # noqa: E402
-from mission_planner.mission_main import (  # noqa: E402
-    agent_overrides,
-    find_config,
-    MissionMonitor,
-)
-from mission_planner.planner_node import make_executor, Planner  # noqa: E402
+from mission_planner.mission_main import create_stack, find_config  # noqa: E402
+from mission_planner.planner_node import make_executor  # noqa: E402
 from task_server import qos  # noqa: E402
-from task_server.node_params import read_config  # noqa: E402
-from task_server.task_server_node import (  # noqa: E402
-    build_mission,
-    TaskServer,
-    TaskServerConfig,
-)
 
 
 def rss_mb() -> float:
@@ -111,22 +100,11 @@ def run_one(soak: Soak, seed: int, ros_args, params_file, executor_kind, timeout
     nodes, ex = [], None
     ticks = []
     try:
-        server = TaskServer(context=context)
-        nodes.append(server)
-        cfg = read_config(server, TaskServerConfig)
-        mission = build_mission(cfg)
-        agents = tuple(a.strip('/') for a in cfg.agents)
-        for i, name in enumerate(agents):
-            nodes.append(Agent(context=context, namespace=f'/{name}',
-                               cli_args=['--ros-args', '-r', 'allocations:=/allocations'],
-                               parameter_overrides=agent_overrides(mission, i, cfg.seed)))
-        planner = Planner(context=context)
-        created = time.time()  # its decision timer starts now (the node clock is system time)
-        nodes.append(planner)
+        stack = create_stack(context)
+        nodes, planner, monitor = stack.nodes, stack.planner, stack.monitor
+        created = stack.planner_created  # its decision timer started then (system-time clock)
         for node in nodes:
             node.get_logger().set_level(LoggingSeverity.WARN)
-        monitor = MissionMonitor(agents, echo=None, context=context)
-        nodes.append(monitor)
 
         def on_diag(msg):
             for s in msg.status:
@@ -138,9 +116,7 @@ def run_one(soak: Soak, seed: int, ros_args, params_file, executor_kind, timeout
         for node in nodes:
             ex.add_node(node)
         deadline = time.monotonic() + timeout
-        finished = Future()
-        for f in (monitor.finished, planner.finished):
-            f.add_done_callback(lambda _f: finished.done() or finished.set_result(True))
+        finished = stack.finished
         while not finished.done():
             left = deadline - time.monotonic()
             if left <= 0:

@@ -203,6 +203,21 @@ class Fuzzer:
         assert self.node.rejected == self.tally
         return counted.rsplit(':', 1)[1]
 
+    def run(self, cases, assert_good_state):
+        """Send hypothesis batches of ``(key, (reason, msg))``; return the fuzzed topic keys.
+
+        ``assert_good_state()`` checks the node's last good state after every batch.
+        """
+        @FUZZ
+        @given(st.lists(cases, min_size=1, max_size=10))
+        def fuzz(batch):
+            for key, (reason, msg) in batch:
+                self.send(key, msg, [reason])
+            assert_good_state()
+
+        fuzz()
+        return {k.rsplit(':', 1)[0] for k in self.tally}
+
     def flood(self, key, make, set_rate):
         """Lower the node's rate limit, send a burst, check that the excess was flood."""
         set_rate(FLOOD_RATE)
@@ -319,17 +334,9 @@ def test_task_server_rejects_fuzzed_input_and_keeps_its_state(spawn, executor, m
         st.tuples(st.just('allocations'), bad_allocation(len(AGENTS), len(TASKS))),
         st.tuples(st.just('tasks/add'), bad_pose_stamped()))
 
-    @FUZZ
-    @given(st.lists(cases, min_size=1, max_size=10))
-    def fuzz(batch):
-        for key, (reason, msg) in batch:
-            fuzzer.send(key, msg, [reason])
-        assert_good_state()
-
     capfd.readouterr()
     since = time.monotonic()
-    fuzz()
-    keys = {k.rsplit(':', 1)[0] for k in fuzzer.tally}
+    keys = fuzzer.run(cases, assert_good_state)
     assert keys == set(pubs), keys  # every topic was fuzzed
 
     def set_rate(name):
@@ -388,17 +395,9 @@ def test_agent_rejects_fuzzed_input_and_keeps_its_goal(spawn, executor, make_nod
     cases = st.one_of(st.tuples(st.just('goal_pose'), bad_pose_stamped()),
                       st.tuples(st.just('allocations'), bad_allocation(len(AGENTS), None)))
 
-    @FUZZ
-    @given(st.lists(cases, min_size=1, max_size=10))
-    def fuzz(batch):
-        for key, (reason, msg) in batch:
-            fuzzer.send(key, msg, [reason])
-        assert_good_state()
-
     capfd.readouterr()
     since = time.monotonic()
-    fuzz()
-    assert {k.rsplit(':', 1)[0] for k in fuzzer.tally} == set(pubs)
+    assert fuzzer.run(cases, assert_good_state) == set(pubs)
 
     def set_rate(rate):
         agent.set_parameters([Parameter('max_message_rate', value=rate)])
@@ -576,17 +575,9 @@ def test_planner_rejects_fuzzed_input_and_keeps_its_state(spawn, executor, make_
         st.tuples(st.just('tasks/costs'), bad_costs(len(AGENTS), len(TASKS))),
         st.tuples(st.just('tasks/status'), bad_status(len(TASKS))))
 
-    @FUZZ
-    @given(st.lists(cases, min_size=1, max_size=10))
-    def fuzz(batch):
-        for key, (reason, msg) in batch:
-            fuzzer.send(key, msg, [reason])
-        assert_good_state()
-
     capfd.readouterr()
     since = time.monotonic()
-    fuzz()
-    assert {k.rsplit(':', 1)[0] for k in fuzzer.tally} == set(pubs)
+    assert fuzzer.run(cases, assert_good_state) == set(pubs)
 
     def set_rate(rate):
         planner.set_parameters([Parameter('max_input_rate', value=rate)])

@@ -32,7 +32,7 @@ from std_msgs.msg import Int32MultiArray
 from agent_sim.motion import step_toward, wander
 from task_server import messages, qos
 from task_server.input_guard import diagnostic_status, InputGuard, RateLimiter
-from task_server.node_main import run_node
+from task_server.node_main import run_node, setup_or_destroy
 from task_server.node_params import (
     check_agent_names,
     declare_config,
@@ -94,11 +94,7 @@ class Agent(Node):
 
     def __init__(self, **kwargs):
         super().__init__('agent', **kwargs)
-        try:
-            self._setup()
-        except BaseException:
-            self.destroy_node()
-            raise
+        setup_or_destroy(self, self._setup)
 
     def _setup(self):
         declare_config(self, AgentConfig)

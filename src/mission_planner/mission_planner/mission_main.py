@@ -44,7 +44,7 @@ from mission_planner.planner_node import (
     spin_until_done,
 )
 from task_server import qos
-from task_server.mission import MissionError
+from task_server.mission import Mission, MissionError
 from task_server.node_main import EXIT_STARTUP, split_args
 from task_server.node_params import read_config
 from task_server.progress import DONE
@@ -243,6 +243,59 @@ def _short(policy: str) -> str:
     return Path(policy).name if policy.endswith('.npz') else policy
 
 
+#: What keeps the stack from starting: reported as one line, without a traceback.
+STARTUP_ERRORS = (PlannerStartupError, MissionError, StoreError, ParameterException, ValueError)
+
+
+@dataclass
+class Stack:
+    """The nodes of one mission in one context (see :func:`create_stack`).
+
+    :ivar finished: done once every task is done or the planner stopped.
+    :ivar planner_created: ``time.time()`` when the planner (and its decision timer) was made.
+    """
+
+    nodes: list
+    mission: Mission
+    agents: tuple
+    planner: Planner
+    monitor: MissionMonitor
+    finished: Future
+    planner_created: float
+
+
+def create_stack(context, echo=None) -> Stack:
+    """Create the task server, one agent per name, the planner and a monitor in ``context``.
+
+    Parameters come from the context's ROS arguments. On an error the nodes already made are
+    destroyed and the error is raised again (one of :data:`STARTUP_ERRORS` for bad input).
+    """
+    nodes = []
+    try:
+        server = TaskServer(context=context)
+        nodes.append(server)
+        server_cfg = read_config(server, TaskServerConfig)
+        mission = build_mission(server_cfg)
+        agents = tuple(a.strip('/') for a in server_cfg.agents)
+        for i, name in enumerate(agents):
+            nodes.append(Agent(context=context, namespace=f'/{name}',
+                               cli_args=['--ros-args', '-r', 'allocations:=/allocations'],
+                               parameter_overrides=agent_overrides(mission, i, server_cfg.seed)))
+        planner = Planner(context=context)
+        nodes.append(planner)
+        planner_created = time.time()
+        monitor = MissionMonitor(agents, echo=echo, context=context)
+        nodes.append(monitor)
+    except BaseException:
+        for node in reversed(nodes):
+            node.destroy_node()
+        raise
+    finished = Future()
+    for f in (monitor.finished, planner.finished):
+        f.add_done_callback(lambda _f: finished.done() or finished.set_result(True))
+    return Stack(nodes, mission, agents, planner, monitor, finished, planner_created)
+
+
 def run_mission(ros_args=(), *, timeout: float = 120.0, executor: str = 'single',
                 echo=print, params_file=None, verbose: bool = False) -> MissionResult:
     """Run the stack in this process until the mission is complete or ``timeout`` (s).
@@ -261,26 +314,12 @@ def run_mission(ros_args=(), *, timeout: float = 120.0, executor: str = 'single'
     ex = None
     try:
         try:
-            server = TaskServer(context=context)
-            nodes.append(server)
-            server_cfg = read_config(server, TaskServerConfig)
-            mission = build_mission(server_cfg)
-            agents = tuple(a.strip('/') for a in server_cfg.agents)
-            for i, name in enumerate(agents):
-                nodes.append(Agent(context=context, namespace=f'/{name}',
-                                   cli_args=['--ros-args', '-r', 'allocations:=/allocations'],
-                                   parameter_overrides=agent_overrides(mission, i,
-                                                                       server_cfg.seed)))
-            planner = Planner(context=context)
-            nodes.append(planner)
-        except (PlannerStartupError, MissionError, StoreError, ParameterException,
-                ValueError) as exc:
+            stack = create_stack(context, echo)
+        except STARTUP_ERRORS as exc:
             return MissionResult(EXIT_STARTUP, error=str(exc))
-        monitor = MissionMonitor(agents, echo=echo, context=context)
-        nodes.append(monitor)
-        finished = Future()
-        for f in (monitor.finished, planner.finished):
-            f.add_done_callback(lambda _f: finished.done() or finished.set_result(True))
+        nodes = stack.nodes
+        mission, agents = stack.mission, stack.agents
+        planner, monitor, finished = stack.planner, stack.monitor, stack.finished
         ex = make_executor(executor, context)
         for node in nodes:
             ex.add_node(node)

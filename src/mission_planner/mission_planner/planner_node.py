@@ -70,7 +70,7 @@ from mission_planner.policy_file import (
 )
 from task_server import messages, qos
 from task_server.input_guard import diagnostic_status, InputGuard, RateLimiter
-from task_server.node_main import EXIT_STARTUP, split_args
+from task_server.node_main import EXIT_STARTUP, setup_or_destroy, split_args
 from task_server.node_params import (
     check_agent_names,
     declare_config,
@@ -175,11 +175,7 @@ class Planner(Node):
 
     def __init__(self, **kwargs):
         super().__init__('planner', **kwargs)
-        try:
-            self._setup()
-        except BaseException:
-            self.destroy_node()
-            raise
+        setup_or_destroy(self, self._setup)
 
     def _setup(self):
         declare_config(self, PlannerParams)

@@ -43,7 +43,7 @@ from task_server.mission import (
     random_mission,
     TaskSpec,
 )
-from task_server.node_main import run_node
+from task_server.node_main import run_node, setup_or_destroy
 from task_server.node_params import (
     check_agent_names,
     declare_config,
@@ -162,11 +162,7 @@ class TaskServer(Node):
 
     def __init__(self, **kwargs):
         super().__init__('task_server', **kwargs)
-        try:
-            self._setup()
-        except BaseException:
-            self.destroy_node()
-            raise
+        setup_or_destroy(self, self._setup)
 
     def _setup(self):
         declare_config(self, TaskServerConfig)
