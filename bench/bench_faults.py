@@ -49,8 +49,8 @@ from std_msgs.msg import (  # noqa: E402
     UInt8MultiArray,
 )
 
+from mission_common import messages, qos  # noqa: E402
 from ros_helpers import spin_for, spin_until  # noqa: E402
-from task_server import messages, qos  # noqa: E402
 import test_faults as faults  # noqa: E402
 
 FRAME = 'map'

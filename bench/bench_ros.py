@@ -55,6 +55,8 @@ from rclpy.context import Context  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from std_msgs.msg import Float32MultiArray, Int32MultiArray, UInt8MultiArray  # noqa: E402
 
+from mission_common import messages, qos  # noqa: E402
+from mission_common.mission import random_mission  # noqa: E402
 from mission_planner.mission_main import run_mission  # noqa: E402
 from mission_planner.planner_core import CoreSettings, PlannerCore  # noqa: E402
 from mission_planner.planner_node import make_executor  # noqa: E402
@@ -65,8 +67,6 @@ from mission_planner.policy_file import (  # noqa: E402
     shipped_policy_path,
 )
 from mission_planner.simulator import MissionSim  # noqa: E402
-from task_server import messages, qos  # noqa: E402
-from task_server.mission import random_mission  # noqa: E402
 
 AGENTS = ('robot1', 'robot2')
 

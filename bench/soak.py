@@ -39,9 +39,9 @@ from rclpy.context import Context  # noqa: E402
 from rclpy.logging import LoggingSeverity  # noqa: E402
 from rclpy.task import Future  # noqa: E402
 
+from mission_common import qos  # noqa: E402
 from mission_planner.mission_main import create_stack, find_config  # noqa: E402
 from mission_planner.planner_node import make_executor  # noqa: E402
-from task_server import qos  # noqa: E402
 
 
 def rss_mb() -> float:

@@ -13,9 +13,9 @@ from std_msgs.msg import Int32MultiArray, MultiArrayDimension
 import yaml
 
 from agent_sim.agent_node import Agent, AgentConfig, main
+from mission_common import messages, qos
+from mission_common.node_params import read_config
 from ros_helpers import overrides, spin_for, spin_until, wait_for_message
-from task_server import messages, qos
-from task_server.node_params import read_config
 
 CONFIG = Path(__file__).resolve().parents[1] / 'src' / 'agent_sim' / 'config'
 

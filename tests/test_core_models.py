@@ -5,9 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from agent_sim.motion import move_agents, step_toward, wander
-from task_server.costs import cost_matrix, CostWeights, coupling_costs, distances
-from task_server.mission import (
+from mission_common.costs import cost_matrix, CostWeights, coupling_costs, distances
+from mission_common.mission import (
     AgentSpec,
     Coupling,
     load_mission,
@@ -19,7 +18,8 @@ from task_server.mission import (
     save_mission,
     TaskSpec,
 )
-from task_server.progress import DONE, IN_PROGRESS, OPEN, task_status, update_progress
+from mission_common.motion import move_agents, step_toward, wander
+from mission_common.progress import DONE, IN_PROGRESS, OPEN, task_status, update_progress
 
 
 def _rich_mission():

@@ -26,10 +26,10 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Int32MultiArray, UInt8MultiArray
 
 from agent_sim.agent_node import Agent
+from mission_common import qos
+from mission_common.mission import random_mission, save_mission
 from mission_planner.policy_file import DEFAULT_ENCODING, shipped_policy_path
 from ros_helpers import spin_until
-from task_server import qos
-from task_server.mission import random_mission, save_mission
 from task_server.store import MissionStore
 from task_server.task_server_node import TaskServer
 

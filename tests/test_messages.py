@@ -1,4 +1,4 @@
-"""Message conversions (task_server.messages), the input guard and the parameter helpers."""
+"""Message conversions (mission_common.messages), the input guard and the parameter helpers."""
 
 from dataclasses import dataclass
 import math
@@ -14,10 +14,10 @@ from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter
 from std_msgs.msg import MultiArrayDimension
 
-from task_server import messages
-from task_server.input_guard import diagnostic_status, InputGuard, RateLimiter
-from task_server.messages import RejectedInput
-from task_server.node_params import (
+from mission_common import messages
+from mission_common.input_guard import diagnostic_status, InputGuard, RateLimiter
+from mission_common.messages import RejectedInput
+from mission_common.node_params import (
     check_agent_names,
     declare_config,
     guard_updates,

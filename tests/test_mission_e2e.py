@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from mission_common.mission import random_mission
 from mission_planner.mission_main import (
     EXIT_OK,
     EXIT_STARTUP,
@@ -20,7 +21,6 @@ from mission_planner.mission_main import (
     task_server_config_from_file,
 )
 from mission_planner.policy_file import DEFAULT_ENCODING, shipped_filename
-from task_server.mission import random_mission
 
 SCALE = 5.0
 FAST = ['-p', f'decision_rate:={2.0 * SCALE}', '-p', f'speed:={1.48 * SCALE}',

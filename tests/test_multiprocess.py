@@ -20,9 +20,9 @@ import pytest
 from rcl_interfaces.srv import GetParameters
 from std_msgs.msg import Int32MultiArray, UInt8MultiArray
 
+from mission_common import qos
 from mission_planner.mission_main import agent_parameters, task_server_config_from_file
 from ros_helpers import spin_until
-from task_server import qos
 from task_server.task_server_node import build_mission
 
 ROOT = Path(__file__).resolve().parents[1]

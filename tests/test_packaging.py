@@ -21,6 +21,7 @@ SRC = REPO / 'src'
 
 # package -> executables `ros2 run <package> <exe>` finds in <prefix>/lib/<package>/
 EXECUTABLES = {
+    'mission_common': [],
     'task_server': ['task_server'],
     'agent_sim': ['agent'],
     'mission_planner': ['planner', 'mission'],

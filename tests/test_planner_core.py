@@ -10,7 +10,10 @@ import math
 import numpy as np
 import pytest
 
-from agent_sim.motion import step_toward, wander
+from mission_common.costs import cost_matrix, coupling_costs
+from mission_common.mission import random_mission
+from mission_common.motion import step_toward, wander
+from mission_common.progress import task_status, update_progress
 from mission_planner.planner_core import (
     AllocationError,
     check_allocation,
@@ -27,9 +30,6 @@ from mission_planner.planner_core import (
 from mission_planner.policies import Decision as PolicyDecision
 from mission_planner.policies import GreedyPolicy
 from mission_planner.policy_file import DEFAULT_ENCODING, load_policy, shipped_policy_path
-from task_server.costs import cost_matrix, coupling_costs
-from task_server.mission import random_mission
-from task_server.progress import task_status, update_progress
 
 AGENTS = ('robot1', 'robot2')
 TASKS = np.array([[1.0, 1.0], [3.0, 3.0], [3.0, 1.0]])

@@ -23,6 +23,8 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float32MultiArray, Int32MultiArray, MultiArrayDimension, UInt8MultiArray
 from visualization_msgs.msg import MarkerArray
 
+from mission_common import messages, qos
+from mission_common.node_params import read_config
 from mission_planner.planner_core import GREEDY_NO_POLICY, GREEDY_WATCHDOG
 from mission_planner.planner_node import main, Planner, PlannerParams, PlannerStartupError
 from mission_planner.policy_file import (
@@ -32,8 +34,6 @@ from mission_planner.policy_file import (
     shipped_policy_path,
 )
 from ros_helpers import spin_for, spin_until
-from task_server import messages, qos
-from task_server.node_params import read_config
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'src' / 'mission_planner' / 'config'

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
+from mission_common.mission import AgentSpec, Mission, random_mission, TaskSpec
 from mission_planner.evaluation import episode_mission, run_batch, run_sequential, wander_rng
 from mission_planner.policies import GreedyPolicy, optimal_plan, optimal_steps, RoutePolicy
 from mission_planner.simulator import BatchSim, count_dual, decision_step, MissionSim
-from task_server.mission import AgentSpec, Mission, random_mission, TaskSpec
 
 
 @pytest.mark.parametrize('n, m', [(2, 1), (2, 3), (3, 4)])

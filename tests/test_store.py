@@ -9,8 +9,8 @@ import textwrap
 
 import pytest
 
+from mission_common.mission import Coupling, TaskSpec
 import task_server
-from task_server.mission import Coupling, TaskSpec
 from task_server.store import MissionStore, StoreError, task_from_json, task_to_json, TaskRecord
 
 TASKS = [
@@ -84,7 +84,7 @@ def test_sigkill_loses_nothing(tmp_path):
     path = str(tmp_path / 'm.db')
     code = textwrap.dedent(f"""
         import os, signal
-        from task_server.mission import TaskSpec
+        from mission_common.mission import TaskSpec
         from task_server.store import MissionStore, TaskRecord
         store = MissionStore({path!r})
         store.ensure_start_time(5.0)

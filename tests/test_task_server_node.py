@@ -28,11 +28,11 @@ from std_msgs.msg import (
 )
 import yaml
 
+from mission_common import messages, qos
+from mission_common.costs import cost_matrix, CostWeights, coupling_costs
+from mission_common.mission import load_mission, Mission, mission_from_dict, save_mission
+from mission_common.node_params import read_config
 from ros_helpers import overrides, spin_until, wait_for_message
-from task_server import messages, qos
-from task_server.costs import cost_matrix, CostWeights, coupling_costs
-from task_server.mission import load_mission, Mission, mission_from_dict, save_mission
-from task_server.node_params import read_config
 from task_server.store import MissionStore
 from task_server.task_server_node import main, TaskServer, TaskServerConfig
 
@@ -139,7 +139,7 @@ def test_latched_topics_reach_a_late_joiner(spawn, executor, make_node):
     assert costs_of(costs).shape == (2, 4)
     assert status_of(status) == [0, 0, 0, 0]
     # The random mission is the seeded core one.
-    from task_server.mission import random_mission
+    from mission_common.mission import random_mission
     ref = random_mission(np.random.default_rng(7), 2, 4, world_size=4.0, radius=0.05,
                          agent_names=['robot1', 'robot2'])
     xy = np.array([[p.position.x, p.position.y] for p in poses.poses])

@@ -3,11 +3,11 @@
 <package format="3">
   <name>agent_sim</name>
   <version>0.1.0</version>
-  <description>Simulated agents for learned multi-robot task allocation: numpy motion model and the agent node.</description>
+  <description>Simulated agents for learned multi-robot task allocation: one agent node per robot (odometry out, goal poses in, wandering when unallocated).</description>
   <maintainer email="maintainer@example.com">Mission Planner Maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>task_server</exec_depend>
+  <exec_depend>mission_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

@@ -1,62 +1,29 @@
-import glob
-import os
+from glob import glob
 
 from setuptools import find_packages, setup
 
 package_name = 'agent_sim'
-here = os.path.dirname(os.path.abspath(__file__))
-
-# Executables `ros2 run` looks for in <prefix>/lib/<package>/. colcon puts the console scripts
-# there (setup.cfg install_scripts); plain pip puts them in <prefix>/bin only, so the same names
-# are also shipped as small wrapper scripts (scripts/<exe>) through data_files.
-executables = ['agent']
-wrappers = [os.path.join('scripts', exe) for exe in executables]
-for wrapper in wrappers:
-    # install_data copies the file mode and pip keeps the executable bit: make sure it is set
-    # even if a checkout lost it.
-    path = os.path.join(here, wrapper)
-    mode = os.stat(path).st_mode
-    if mode & 0o111 != 0o111:
-        os.chmod(path, mode | 0o111)
-
-
-def files(pattern):
-    return sorted(glob.glob(os.path.join(here, pattern)))
-
-
-def rel(paths):
-    return [os.path.relpath(p, here) for p in paths]
-
-
-data_files = [
-    ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
-    ('share/' + package_name, ['package.xml']),
-    ('lib/' + package_name, wrappers),
-]
-for dest, pattern in [
-    ('config', 'config/*.yaml'),
-    ('config/missions', 'config/missions/*.yaml'),
-    ('launch', 'launch/*.launch.py'),
-]:
-    found = rel(files(pattern))
-    if found:
-        data_files.append((os.path.join('share', package_name, dest), found))
 
 setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
-    data_files=data_files,
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        # `ros2 run` looks in lib/<package>; pip puts console scripts in bin only, so the
+        # executables are also shipped as wrapper scripts there.
+        ('lib/' + package_name, ['scripts/agent']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='Mission Planner Maintainers',
     maintainer_email='maintainer@example.com',
-    description='Simulated agents: numpy motion model and the agent node.',
+    description='Simulated agents: odometry, goal following, wandering.',
     license='Apache-2.0',
     tests_require=['pytest'],
-    entry_points={
-        'console_scripts': [
-            'agent = agent_sim.agent_node:main',
-        ],
-    },
+    entry_points={'console_scripts': [
+        'agent = agent_sim.agent_node:main',
+    ]},
 )

@@ -7,6 +7,8 @@
   <maintainer email="maintainer@example.com">Mission Planner Maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>mission_common</exec_depend>
+  <!-- only the one-process mission runner and the launch file start these two -->
   <exec_depend>task_server</exec_depend>
   <exec_depend>agent_sim</exec_depend>
   <exec_depend>rclpy</exec_depend>

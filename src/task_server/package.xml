@@ -3,10 +3,11 @@
 <package format="3">
   <name>task_server</name>
   <version>0.1.0</version>
-  <description>Task server for learned multi-robot task allocation: mission model, cost model, task progress bookkeeping, shared QoS profiles and the task_server node.</description>
+  <description>Task server of the mission stack: owns the tasks (a pure task board, SQLite persistence) and publishes task poses, the cost matrix and task status.</description>
   <maintainer email="maintainer@example.com">Mission Planner Maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>mission_common</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>

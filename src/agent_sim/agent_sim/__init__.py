@@ -1,1 +1,1 @@
-"""Simulated agents: numpy motion model and the agent node."""
+"""Simulated agents: the agent node (motion is in mission_common.motion)."""

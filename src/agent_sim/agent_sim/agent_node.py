@@ -1,10 +1,11 @@
 """A simulated agent: publishes odometry, drives to its goal, wanders when unallocated.
 
 One agent per node, run in the agent's namespace (e.g. ``/robot1``). A thin shell over
-:mod:`agent_sim.motion`: every odometry period it moves ``speed / odom_rate`` straight toward
-its goal (:func:`~agent_sim.motion.step_toward`, holding at the goal), or, when its allocation is
--1, along a random heading held for ``wander_period`` (:func:`~agent_sim.motion.wander`, inside the
-world square). It holds still until it has a goal or an allocation.
+:mod:`mission_common.motion`: every odometry period it moves ``speed / odom_rate`` straight
+toward its goal (:func:`~mission_common.motion.step_toward`, holding at the goal), or, when its
+allocation is -1, along a random heading held for ``wander_period``
+(:func:`~mission_common.motion.wander`, inside the world square). It holds still until it has a
+goal or an allocation.
 
 Topics (relative names, see docs/design.md):
 
@@ -29,11 +30,11 @@ from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from std_msgs.msg import Int32MultiArray
 
-from agent_sim.motion import step_toward, wander
-from task_server import messages, qos
-from task_server.input_guard import diagnostic_status, InputGuard, RateLimiter
-from task_server.node_main import run_node, setup_or_destroy
-from task_server.node_params import (
+from mission_common import messages, qos
+from mission_common.input_guard import diagnostic_status, InputGuard, RateLimiter
+from mission_common.motion import step_toward, wander
+from mission_common.node_main import run_node, setup_or_destroy
+from mission_common.node_params import (
     check_agent_names,
     declare_config,
     guard_updates,

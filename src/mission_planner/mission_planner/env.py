@@ -17,10 +17,10 @@ import gymnasium as gym
 from gymnasium import spaces
 import numpy as np
 
+from mission_common.mission import random_mission
 from mission_planner.encoding import ActionSpace, PaperEncoding
 from mission_planner.qlearning import QLearningConfig, step_reward
 from mission_planner.simulator import DEFAULT_MAX_STEPS, MissionSim
-from task_server.mission import random_mission
 
 
 class MissionEnv(gym.Env):

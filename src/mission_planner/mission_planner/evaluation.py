@@ -1,7 +1,7 @@
 """Paired evaluation of allocation policies (paper Table III, Fig. 3-4).
 
 Episode ``e`` of an evaluation seeded ``s`` draws its mission from ``default_rng([s, e, 0])``
-(:func:`task_server.mission.random_mission`) and its wander headings from
+(:func:`mission_common.mission.random_mission`) and its wander headings from
 ``default_rng([s, e, 1])``, so every policy meets the same start positions and the same random
 motion (paired comparison). :func:`run_sequential` runs any policy one episode at a time through
 :class:`~.simulator.MissionSim`; :func:`run_batch` runs all episodes at once through the same
@@ -14,9 +14,9 @@ import math
 
 import numpy as np
 
+from mission_common.mission import random_mission
 from mission_planner.policies import optimal_steps
 from mission_planner.simulator import decision_step, DEFAULT_MAX_STEPS, MissionSim, PAPER_SPEED
-from task_server.mission import random_mission
 
 
 def mission_rng(seed: int, episode: int) -> np.random.Generator:
@@ -86,7 +86,7 @@ def run_batch(policy, n_agents, n_tasks, episodes, seed=0, *, speed=PAPER_SPEED,
     headings are drawn up front from its own stream (the same numbers ``wander`` would draw
     step by step), and the dynamics are :func:`decision_step`.
     """
-    from task_server.costs import cost_matrix
+    from mission_common.costs import cost_matrix
 
     n, m = n_agents, n_tasks
     missions = [episode_mission(seed, e, n, m, speed) for e in range(episodes)]

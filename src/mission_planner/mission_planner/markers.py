@@ -19,7 +19,7 @@ import numpy as np
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from task_server.progress import DONE, IN_PROGRESS
+from mission_common.progress import DONE, IN_PROGRESS
 
 STATUS_COLOURS = {
     0: (0.6, 0.6, 0.6, 0.9),  # open

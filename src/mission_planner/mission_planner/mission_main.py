@@ -36,6 +36,11 @@ from std_msgs.msg import Int32MultiArray, UInt8MultiArray
 import yaml
 
 from agent_sim.agent_node import Agent
+from mission_common import qos
+from mission_common.mission import Mission, MissionError
+from mission_common.node_main import EXIT_STARTUP, split_args
+from mission_common.node_params import read_config
+from mission_common.progress import DONE
 from mission_planner.planner_node import (
     EXECUTORS,
     make_executor,
@@ -43,11 +48,6 @@ from mission_planner.planner_node import (
     PlannerStartupError,
     spin_until_done,
 )
-from task_server import qos
-from task_server.mission import Mission, MissionError
-from task_server.node_main import EXIT_STARTUP, split_args
-from task_server.node_params import read_config
-from task_server.progress import DONE
 from task_server.store import StoreError
 from task_server.task_server_node import build_mission, TaskServer, TaskServerConfig
 

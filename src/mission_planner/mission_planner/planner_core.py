@@ -55,8 +55,8 @@ import math
 
 import numpy as np
 
+from mission_common.progress import DONE
 from mission_planner.policies import GreedyPolicy
-from task_server.progress import DONE
 
 #: Labels of who decided (``Decision.decided_by``, ``/diagnostics``).
 LEARNED = 'learned'

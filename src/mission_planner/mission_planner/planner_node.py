@@ -1,9 +1,10 @@
 """The planner node: the learned (or greedy) task allocation over standard topics.
 
 A thin shell over :class:`~mission_planner.planner_core.PlannerCore`: messages are converted and
-validated by :mod:`task_server.messages` through an :class:`~task_server.input_guard.InputGuard`
-(a bad message is counted per reason and dropped; the last good state stays), parameters are a
-frozen dataclass (:class:`PlannerParams`, declared and guarded by :mod:`task_server.node_params`).
+validated by :mod:`mission_common.messages` through an
+:class:`~mission_common.input_guard.InputGuard` (a bad message is counted per reason and dropped;
+the last good state stays), parameters are a frozen dataclass (:class:`PlannerParams`, declared
+and guarded by :mod:`mission_common.node_params`).
 
 Decisions are made at ``decision_rate`` (timer, phased to the first decision: the simulator's
 step grid) and, event-driven, in the callback of the input that changed the reduced state
@@ -51,6 +52,18 @@ from rclpy.task import Future
 from std_msgs.msg import Float32MultiArray, Int32MultiArray, UInt8MultiArray
 from visualization_msgs.msg import MarkerArray
 
+from mission_common import messages, qos
+from mission_common.input_guard import diagnostic_status, InputGuard, RateLimiter
+from mission_common.node_main import EXIT_STARTUP, setup_or_destroy, split_args
+from mission_common.node_params import (
+    check_agent_names,
+    declare_config,
+    guard_updates,
+    param,
+    read_config,
+    require_positive,
+    usage_lines,
+)
 from mission_planner.encoding import make_encoding
 from mission_planner.markers import mission_markers
 from mission_planner.planner_core import (
@@ -67,18 +80,6 @@ from mission_planner.policy_file import (
     load_policy,
     PolicyFileError,
     shipped_policy_path,
-)
-from task_server import messages, qos
-from task_server.input_guard import diagnostic_status, InputGuard, RateLimiter
-from task_server.node_main import EXIT_STARTUP, setup_or_destroy, split_args
-from task_server.node_params import (
-    check_agent_names,
-    declare_config,
-    guard_updates,
-    param,
-    read_config,
-    require_positive,
-    usage_lines,
 )
 
 EXECUTORS = ('events', 'single')

@@ -248,8 +248,8 @@ class LearnedPolicy:
 def _route_steps(start, speed_step, order, task_xy, radius, dwell, window_open, dt):
     """Count the steps for one agent to do ``order`` alone, simulated like ``decision_step``.
 
-    The arithmetic is the scalar twin of ``agent_sim.motion.step_toward`` and
-    ``task_server.progress.update_progress`` (same operations in the same order), so the count
+    The arithmetic is the scalar twin of ``mission_common.motion.step_toward`` and
+    ``mission_common.progress.update_progress`` (same operations in the same order), so the count
     is the simulator's, including the last partial step of every leg.
     """
     x, y = start
@@ -314,7 +314,7 @@ def optimal_plan(mission, dt: float = 1.0, speeds=None) -> OptimalPlan:
     :param speeds: optional ``(n,)`` speeds overriding the mission's (robustness runs).
     :raises ValueError: when the problem is too big or some task cannot be done at all.
     """
-    from task_server.costs import coupling_costs
+    from mission_common.costs import coupling_costs
 
     n, m = len(mission.agents), len(mission.tasks)
     if n > 3 or m > 5:

@@ -404,7 +404,7 @@ def train_reference(cfg: QLearningConfig, progress=None) -> dict:
     """
     from collections import deque
 
-    from task_server.mission import random_mission
+    from mission_common.mission import random_mission
 
     rng = np.random.default_rng(cfg.seed)
     enc = cfg.make_encoding()

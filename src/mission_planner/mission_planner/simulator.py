@@ -1,10 +1,10 @@
 """The paper's system model (Fig. 2): one decision step of agents, tasks and progress.
 
 Two front ends share one code path, :func:`decision_step`, which calls the core functions of
-``task_server.costs``, ``task_server.progress`` and ``agent_sim.motion`` on arrays with a leading
-batch axis:
+``mission_common.costs``, ``mission_common.progress`` and ``mission_common.motion`` on arrays with
+a leading batch axis:
 
-* :class:`MissionSim` runs one :class:`~task_server.mission.Mission` (batch of one): evaluation,
+* :class:`MissionSim` runs one :class:`~mission_common.mission.Mission` (batch of one): evaluation,
   plots, ROS parity benchmarks, the gymnasium env.
 * :class:`BatchSim` runs thousands of random paper-setting episodes at once for the trainer.
 
@@ -21,10 +21,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agent_sim.motion import move_agents
-from task_server.costs import cost_matrix, CostWeights, coupling_costs, DISTANCE_ONLY
-from task_server.mission import Mission, TaskArrays
-from task_server.progress import update_progress
+from mission_common.costs import cost_matrix, CostWeights, coupling_costs, DISTANCE_ONLY
+from mission_common.mission import Mission, TaskArrays
+from mission_common.motion import move_agents
+from mission_common.progress import update_progress
 
 #: The paper setting: unit square, one decision per second, step 0.185 of the world side.
 PAPER_SPEED = 0.185
@@ -215,7 +215,7 @@ class BatchSim:
     """Many random paper-setting episodes stepped together (the trainer's simulator).
 
     Every env has ``n`` agents and ``m`` tasks placed uniformly in the world, drawn exactly as
-    :func:`task_server.mission.random_mission` draws them (agents first, then tasks), so a batch
+    :func:`mission_common.mission.random_mission` draws them (agents first, then tasks), so a batch
     of one seeded like a :class:`MissionSim` reproduces it step for step.
 
     :param speed: agent speed; the step is ``speed * dt``.

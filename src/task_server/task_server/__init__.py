@@ -1,1 +1,1 @@
-"""Task server: mission model, cost model, task progress, shared QoS and the task_server node."""
+"""Task server: the task board, its SQLite store and the task_server node."""

@@ -14,7 +14,7 @@ import json
 import math
 import sqlite3
 
-from task_server.mission import (
+from mission_common.mission import (
     AgentSpec,
     Mission,
     mission_from_dict,

@@ -1,9 +1,9 @@
 """The task server node: publishes the mission's tasks, costs and status, decides completion.
 
-A thin shell over the pure core: tasks come from :mod:`task_server.mission` (a mission file or
-a seeded random mission), costs from :func:`task_server.costs.cost_matrix`, completion (radius,
-dwell, time windows) from :func:`task_server.progress.update_progress`, messages from
-:mod:`task_server.messages`, and the mission is kept in :mod:`task_server.store` (SQLite) so a
+A thin shell over the pure core: tasks come from :mod:`mission_common.mission` (a mission file or
+a seeded random mission), costs from :func:`mission_common.costs.cost_matrix`, completion (radius,
+dwell, time windows) from :func:`mission_common.progress.update_progress`, messages from
+:mod:`mission_common.messages`, and the mission is kept in :mod:`task_server.store` (SQLite) so a
 restarted server resumes it. Time is seconds since the mission start, on the node clock.
 
 Topics (relative names, see docs/design.md):
@@ -32,10 +32,10 @@ from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from std_msgs.msg import Float32MultiArray, Int32MultiArray, UInt8MultiArray
 
-from task_server import messages, qos
-from task_server.costs import cost_matrix, CostWeights, coupling_costs
-from task_server.input_guard import diagnostic_status, InputGuard, RateLimiter
-from task_server.mission import (
+from mission_common import messages, qos
+from mission_common.costs import cost_matrix, CostWeights, coupling_costs
+from mission_common.input_guard import diagnostic_status, InputGuard, RateLimiter
+from mission_common.mission import (
     AgentSpec,
     load_mission,
     Mission,
@@ -43,8 +43,8 @@ from task_server.mission import (
     random_mission,
     TaskSpec,
 )
-from task_server.node_main import run_node, setup_or_destroy
-from task_server.node_params import (
+from mission_common.node_main import run_node, setup_or_destroy
+from mission_common.node_params import (
     check_agent_names,
     declare_config,
     guard_updates,
@@ -54,7 +54,7 @@ from task_server.node_params import (
     require_positive,
     usage_lines,
 )
-from task_server.progress import task_status, update_progress
+from mission_common.progress import task_status, update_progress
 from task_server.store import MissionStore, StoreError, TaskRecord
 
 DIAGNOSTICS_PERIOD = 1.0

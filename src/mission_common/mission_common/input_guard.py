@@ -10,7 +10,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
-from task_server.messages import RejectedInput
+from mission_common.messages import RejectedInput
 
 
 class InputGuard:

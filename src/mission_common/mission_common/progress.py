@@ -6,7 +6,7 @@ Broadcasts over leading batch dimensions.
 
 import numpy as np
 
-from task_server.mission import TaskArrays
+from mission_common.mission import TaskArrays
 
 OPEN, IN_PROGRESS, DONE = 0, 1, 2
 

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from task_server.mission import Mission, TaskArrays
+from mission_common.mission import Mission, TaskArrays
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,1 @@
+"""Shared mission domain (pure) and node helpers, below every node package."""
