@@ -172,8 +172,8 @@ TOPICS = {
     '/allocations': (Int32MultiArray, qos.LATCHED, bad_allocation,
                      [('task_server', 'allocations')] + [(f'agent {a}', 'allocations')
                                                          for a in faults.AGENTS]),
-    '/tasks/add': (PoseStamped, qos.COMMAND, bad_pose_stamped, [('task_server', 'tasks/add')]),
-    **{f'/{a}/goal_pose': (PoseStamped, qos.COMMAND, bad_pose_stamped,
+    '/tasks/add': (PoseStamped, qos.RELIABLE, bad_pose_stamped, [('task_server', 'tasks/add')]),
+    **{f'/{a}/goal_pose': (PoseStamped, qos.RELIABLE, bad_pose_stamped,
                            [(f'agent {a}', 'goal_pose')]) for a in faults.AGENTS},
     '/tasks/poses': (PoseArray, qos.LATCHED, bad_pose_array, [('planner', 'tasks/poses')]),
     '/tasks/costs': (Float32MultiArray, qos.LATCHED, bad_costs, [('planner', 'tasks/costs')]),
@@ -189,7 +189,7 @@ class DiagnosticsTap:
     def __init__(self, node):
         self.values = {}
         self.sub = node.create_subscription(DiagnosticArray, '/diagnostics', self._on,
-                                            qos.STATUS)
+                                            qos.RELIABLE)
 
     def _on(self, msg):
         for status in msg.status:
@@ -245,7 +245,7 @@ def malformed(executor, probe, workdir, per_topic, rate, seed, log):
             rows.append((topic, sent[topic], counted))
         # A normal mission still completes: a new task (4 tasks: a shipped policy covers it),
         # then every task done.
-        adder = probe.create_publisher(PoseStamped, '/tasks/add', qos.COMMAND)
+        adder = probe.create_publisher(PoseStamped, '/tasks/add', qos.RELIABLE)
         spin_until(executor, lambda: adder.get_subscription_count() > 0, faults.START_TIMEOUT)
         adder.publish(messages.pose_stamped_msg(0.5, 3.5, FRAME,
                                                 probe.get_clock().now().to_msg()))

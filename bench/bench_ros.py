@@ -174,7 +174,7 @@ class Player(Node):
             self.create_subscription(Int32MultiArray, 'allocations', self._on_alloc,
                                      qos.LATCHED),
             self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag,
-                                     qos.STATUS)]
+                                     qos.RELIABLE)]
         self.sent = [0, 0]
         #: stamp.sec of the next odometry published (0 = background); its DDS source timestamp.
         self.tag = 0

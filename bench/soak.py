@@ -111,7 +111,7 @@ def run_one(soak: Soak, seed: int, ros_args, params_file, executor_kind, timeout
                 if s.name.startswith('planner'):
                     ticks.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
 
-        monitor.create_subscription(DiagnosticArray, '/diagnostics', on_diag, qos.STATUS)
+        monitor.create_subscription(DiagnosticArray, '/diagnostics', on_diag, qos.RELIABLE)
         ex = make_executor(executor_kind, context)
         for node in nodes:
             ex.add_node(node)

@@ -66,7 +66,7 @@ def test_follows_goal_pose_straight_to_the_goal_and_holds(spawn, executor, make_
         speed=5.0, odom_rate=100.0))
     probe = make_node('probe')
     rec = Recorder(probe, '/robot1/odom')
-    pub = probe.create_publisher(PoseStamped, '/robot1/goal_pose', qos.COMMAND)
+    pub = probe.create_publisher(PoseStamped, '/robot1/goal_pose', qos.RELIABLE)
     # No allocations at all: a Nav2-style goal is followed.
     publish_when_matched(executor, pub, goal_msg(probe, 2.0, 1.5))
     start = len(rec.msgs)
@@ -117,7 +117,7 @@ def test_allocation_none_drops_the_goal(spawn, executor, make_node):
     agent = spawn(Agent, namespace='robot1', parameter_overrides=overrides(
         speed=1.0, odom_rate=100.0, start_x=0.5, start_y=0.5))
     probe = make_node('probe')
-    goals = probe.create_publisher(PoseStamped, '/robot1/goal_pose', qos.COMMAND)
+    goals = probe.create_publisher(PoseStamped, '/robot1/goal_pose', qos.RELIABLE)
     allocs = probe.create_publisher(Int32MultiArray, '/robot1/allocations', qos.LATCHED)
     allocs.publish(messages.allocation_msg([1, -1]))
     publish_when_matched(executor, goals, goal_msg(probe, 3.5, 3.5))
@@ -143,7 +143,7 @@ def test_another_agents_allocation_does_not_affect_it(spawn, executor, make_node
     spin_for(executor, 0.2)
     assert agent.mode == 'idle'
     np.testing.assert_array_equal(rec.xy()[-1], (0.0, 0.0))
-    goals = probe.create_publisher(PoseStamped, '/robot1/goal_pose', qos.COMMAND)
+    goals = probe.create_publisher(PoseStamped, '/robot1/goal_pose', qos.RELIABLE)
     publish_when_matched(executor, goals, goal_msg(probe, 1.0, 0.0))
     for alloc in ([2, 0, -1], [2, -1, 0], [2, 1, 0]):
         allocs.publish(messages.allocation_msg(alloc))
@@ -164,7 +164,7 @@ def test_parameter_overrides_take_effect(spawn, executor, make_node):
     rec = Recorder(probe, '/robot2/odom')
     assert spin_until(executor, lambda: len(rec.msgs) > 0)
     assert rec.xy()[0].tolist() == [0.25, 0.75]
-    pub = probe.create_publisher(PoseStamped, '/robot2/goal_pose', qos.COMMAND)
+    pub = probe.create_publisher(PoseStamped, '/robot2/goal_pose', qos.RELIABLE)
     publish_when_matched(executor, pub, goal_msg(probe, 3.25, 0.75))
     assert spin_until(executor, lambda: len(rec.msgs) > 3 and rec.msgs[-1].twist.twist.linear.x
                       > 0)
@@ -191,7 +191,7 @@ def test_parameter_updates_are_validated_and_take_effect(spawn, executor, make_n
 
     probe = make_node('probe')
     rec = Recorder(probe, '/robot1/odom')
-    pub = probe.create_publisher(PoseStamped, '/robot1/goal_pose', qos.COMMAND)
+    pub = probe.create_publisher(PoseStamped, '/robot1/goal_pose', qos.RELIABLE)
     publish_when_matched(executor, pub, goal_msg(probe, 4.0, 0.0))
     assert agent.set_parameters([Parameter('speed', value=2.0)])[0].successful
     assert agent.set_parameters([Parameter('odom_rate', value=40.0)])[0].successful
@@ -230,7 +230,7 @@ def test_bad_inputs_are_counted_and_the_goal_is_kept(spawn, executor, make_node)
     agent = spawn(Agent, namespace='robot1', parameter_overrides=overrides(
         speed=0.5, odom_rate=100.0))
     probe = make_node('probe')
-    goals = probe.create_publisher(PoseStamped, '/robot1/goal_pose', qos.COMMAND)
+    goals = probe.create_publisher(PoseStamped, '/robot1/goal_pose', qos.RELIABLE)
     allocs = probe.create_publisher(Int32MultiArray, '/robot1/allocations', qos.LATCHED)
     publish_when_matched(executor, goals, goal_msg(probe, 3.0, 3.0))
     assert spin_until(executor, lambda: agent.goal is not None)
@@ -269,7 +269,7 @@ def test_bad_inputs_are_counted_and_the_goal_is_kept(spawn, executor, make_node)
             'rejected/goal_pose:empty_frame_id', 'rejected/allocations:unknown_agent',
             'rejected/allocations:unknown_task', 'rejected/allocations:dual_allocation',
             'rejected/allocations:wrong_layout']
-    msg = wait_for_message(executor, probe, DiagnosticArray, '/diagnostics', qos.STATUS,
+    msg = wait_for_message(executor, probe, DiagnosticArray, '/diagnostics', qos.RELIABLE,
                            lambda m: all(k in values(m) for k in keys), timeout_sec=4.0)
     assert msg is not None
     got = values(msg)
@@ -282,7 +282,7 @@ def test_flood_is_rejected(spawn, executor, make_node):
     agent = spawn(Agent, namespace='robot1', parameter_overrides=overrides(
         max_message_rate=5.0))
     probe = make_node('probe')
-    goals = probe.create_publisher(PoseStamped, '/robot1/goal_pose', qos.COMMAND)
+    goals = probe.create_publisher(PoseStamped, '/robot1/goal_pose', qos.RELIABLE)
     publish_when_matched(executor, goals, goal_msg(probe, 1.0, 1.0))
 
     def flood():

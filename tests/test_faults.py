@@ -106,7 +106,7 @@ class Stack:
             probe.create_subscription(PoseArray, '/tasks/poses',
                                       lambda m: self.poses.add(len(m.poses)), qos.LATCHED),
             probe.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
-                                      qos.STATUS),
+                                      qos.RELIABLE),
         ]
         self.planner_diag = Timeline()
 

@@ -258,7 +258,7 @@ def diagnostics_values(executor, probe, name_prefix, want, timeout_sec=5.0):
         got = {k[len('rejected/'):]: int(x) for k, x in v.items() if k.startswith('rejected/')}
         return bool(v) and got == dict(want)
 
-    msg = wait_for_message(executor, probe, DiagnosticArray, '/diagnostics', qos.STATUS,
+    msg = wait_for_message(executor, probe, DiagnosticArray, '/diagnostics', qos.RELIABLE,
                            matches, timeout_sec)
     assert msg is not None, f'no /diagnostics of {name_prefix} counting {dict(want)}'
     return values(msg)
@@ -303,7 +303,7 @@ def test_task_server_rejects_fuzzed_input_and_keeps_its_state(spawn, executor, m
     pubs = {f'{a}/odom': probe.create_publisher(Odometry, f'/{a}/odom', qos.SENSOR)
             for a in AGENTS}
     pubs['allocations'] = probe.create_publisher(Int32MultiArray, '/allocations', qos.LATCHED)
-    pubs['tasks/add'] = probe.create_publisher(PoseStamped, '/tasks/add', qos.COMMAND)
+    pubs['tasks/add'] = probe.create_publisher(PoseStamped, '/tasks/add', qos.RELIABLE)
     fuzzer = Fuzzer(executor, server, pubs)
     fuzzer.wait_matched()
     status = Latest(probe, UInt8MultiArray, '/tasks/status')
@@ -373,7 +373,7 @@ def test_agent_rejects_fuzzed_input_and_keeps_its_goal(spawn, executor, make_nod
         '--ros-args', '-r', 'allocations:=/allocations'], parameter_overrides=overrides(
         start_x=1.0, start_y=1.0, max_message_rate=NO_FLOOD))
     probe = make_node('fuzzer')
-    pubs = {'goal_pose': probe.create_publisher(PoseStamped, '/robot1/goal_pose', qos.COMMAND),
+    pubs = {'goal_pose': probe.create_publisher(PoseStamped, '/robot1/goal_pose', qos.RELIABLE),
             'allocations': probe.create_publisher(Int32MultiArray, '/allocations',
                                                   qos.LATCHED)}
     fuzzer = Fuzzer(executor, agent, pubs)

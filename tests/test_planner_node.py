@@ -78,11 +78,11 @@ class FakeStack(Node):
             self.create_subscription(Int32MultiArray, 'allocations',
                                      lambda m: self.allocs.append(list(m.data)), qos.LATCHED),
             self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag,
-                                     qos.STATUS),
+                                     qos.RELIABLE),
             self.create_subscription(MarkerArray, 'mission/markers', self.markers.append,
-                                     qos.STATUS),
+                                     qos.RELIABLE),
         ] + [self.create_subscription(PoseStamped, f'{a}/goal_pose',
-                                      lambda m, a=a: self.goals[a].append(m), qos.COMMAND)
+                                      lambda m, a=a: self.goals[a].append(m), qos.RELIABLE)
              for a in self.agents]
         self._odom_timer = self.create_timer(0.02, self._tick)
 

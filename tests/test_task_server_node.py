@@ -55,7 +55,7 @@ class FakeFleet(Node):
         self.odom_pubs = {a: self.create_publisher(Odometry, f'{a}/odom', qos.SENSOR)
                           for a in agents}
         self.alloc_pub = self.create_publisher(Int32MultiArray, 'allocations', qos.LATCHED)
-        self.add_pub = self.create_publisher(PoseStamped, 'tasks/add', qos.COMMAND)
+        self.add_pub = self.create_publisher(PoseStamped, 'tasks/add', qos.RELIABLE)
         self.create_timer(0.01, self.tick)
 
     def tick(self):
@@ -115,7 +115,7 @@ def diagnostics_values(executor, node, predicate, timeout_sec=4.0):
                 for kv in s.values}
 
     msg = latest(executor, node, DiagnosticArray, '/diagnostics',
-                 lambda m: bool(values(m)) and predicate(values(m)), timeout_sec, qos.STATUS)
+                 lambda m: bool(values(m)) and predicate(values(m)), timeout_sec, qos.RELIABLE)
     return values(msg)
 
 

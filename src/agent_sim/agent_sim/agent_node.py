@@ -119,9 +119,9 @@ class Agent(Node):
         self._heading_ticks = 0
 
         self._pub_odom = self.create_publisher(Odometry, 'odom', qos.SENSOR)
-        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.STATUS)
+        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.RELIABLE)
         self._goal_sub = self.create_subscription(PoseStamped, 'goal_pose', self._on_goal,
-                                                  qos.COMMAND)
+                                                  qos.RELIABLE)
         self._alloc_sub = self.create_subscription(Int32MultiArray, 'allocations',
                                                    self._on_allocations, qos.LATCHED)
         self._odom_timer = self.create_timer(1.0 / cfg.odom_rate, self._on_tick)

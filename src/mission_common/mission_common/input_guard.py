@@ -8,7 +8,7 @@ so the node keeps its last good state.
 from collections import Counter
 import time
 
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from mission_common.messages import RejectedInput
 
@@ -40,6 +40,21 @@ class InputGuard:
         except RejectedInput as exc:
             self.reject(topic, exc.reason, exc.detail)
             return None
+
+    def admit(self, topic: str, limiter: 'RateLimiter') -> bool:
+        """Whether a message on ``topic`` is within ``limiter``'s rate; else count a flood."""
+        if limiter.allow(topic):
+            return True
+        self.reject(topic, 'flood')
+        return False
+
+    def annotate(self, status: DiagnosticStatus) -> DiagnosticStatus:
+        """Add the rejection counters to ``status``; any rejection makes it at least WARN."""
+        status.values += self.key_values()
+        if self.total:
+            status.level = max(status.level, DiagnosticStatus.WARN)
+            status.message += f'{"; " if status.message else ""}{self.total} inputs rejected'
+        return status
 
     @property
     def total(self) -> int:
@@ -78,3 +93,11 @@ def diagnostic_status(name: str, hardware_id: str, values, *, level=DiagnosticSt
         values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
     status.values = list(values)
     return status
+
+
+def diagnostic_array(stamp, *statuses: DiagnosticStatus) -> DiagnosticArray:
+    """Build a ``/diagnostics`` message holding ``statuses``."""
+    msg = DiagnosticArray()
+    msg.header.stamp = stamp
+    msg.status = list(statuses)
+    return msg

@@ -147,6 +147,11 @@ def usage_lines(cls) -> list[str]:
     return lines
 
 
+def agent_names(agents) -> tuple[str, ...]:
+    """Return the ``agents`` entries as plain names (``/robot1/`` -> ``robot1``)."""
+    return tuple(a.strip('/') for a in agents)
+
+
 def check_agent_names(agents) -> None:
     """Raise ValueError unless ``agents`` is a non-empty list of unique, valid namespaces."""
     if not agents:

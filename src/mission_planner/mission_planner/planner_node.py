@@ -208,9 +208,9 @@ class Planner(Node):
 
         self._pub_alloc = self.create_publisher(Int32MultiArray, 'allocations', qos.LATCHED)
         self._pub_goal = [self.create_publisher(PoseStamped, f'{a.rstrip("/")}/goal_pose',
-                                                qos.COMMAND) for a in cfg.agents]
-        self._pub_markers = self.create_publisher(MarkerArray, 'mission/markers', qos.STATUS)
-        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.STATUS)
+                                                qos.RELIABLE) for a in cfg.agents]
+        self._pub_markers = self.create_publisher(MarkerArray, 'mission/markers', qos.RELIABLE)
+        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.RELIABLE)
         self._odom_topics = [f'{a.rstrip("/")}/odom' for a in cfg.agents]
         self._odom_subs = [
             self.create_subscription(Odometry, topic, lambda msg, i=i: self._on_odom(i, msg),

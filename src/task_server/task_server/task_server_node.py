@@ -212,7 +212,7 @@ class TaskServer(Node):
         self._pub_poses = self.create_publisher(PoseArray, 'tasks/poses', qos.LATCHED)
         self._pub_costs = self.create_publisher(Float32MultiArray, 'tasks/costs', qos.LATCHED)
         self._pub_status = self.create_publisher(UInt8MultiArray, 'tasks/status', qos.LATCHED)
-        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.STATUS)
+        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.RELIABLE)
         self._odom_topics = [f'{name.rstrip("/")}/odom' for name in cfg.agents]
         self._odom_subs = [
             self.create_subscription(Odometry, topic,
@@ -221,7 +221,7 @@ class TaskServer(Node):
         self._alloc_sub = self.create_subscription(Int32MultiArray, 'allocations',
                                                    self._on_allocations, qos.LATCHED)
         self._add_sub = self.create_subscription(PoseStamped, 'tasks/add', self._on_add,
-                                                 qos.COMMAND)
+                                                 qos.RELIABLE)
         self._cost_timer = self.create_timer(1.0 / cfg.cost_rate, self._on_cost_timer)
         self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics)
         guard_updates(self, TaskServerConfig, self._on_config)

@@ -1,0 +1,72 @@
+"""Every topic of the stack (name, message type, QoS, meaning), defined once.
+
+Nodes create their publishers and subscriptions from these constants and build the topic part
+of ``--help`` from them; docs/design.md holds the same table for readers (a test keeps the two
+in agreement). Names are relative; a per-agent topic lives in the agent's namespace.
+"""
+
+from dataclasses import dataclass
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseArray, PoseStamped
+from nav_msgs.msg import Odometry
+from rclpy.qos import QoSProfile
+from std_msgs.msg import Float32MultiArray, Int32MultiArray, UInt8MultiArray
+from visualization_msgs.msg import MarkerArray
+
+from mission_common import qos
+
+
+@dataclass(frozen=True)
+class Topic:
+    """One topic of the contract.
+
+    :ivar name: relative name (inside the agent's namespace when ``per_agent``).
+    :ivar qos_name: a key of :data:`mission_common.qos.PROFILES`.
+    """
+
+    name: str
+    msg_type: type
+    qos_name: str
+    meaning: str
+    per_agent: bool = False
+
+    @property
+    def qos(self) -> QoSProfile:
+        return qos.PROFILES[self.qos_name]
+
+    @property
+    def type_name(self) -> str:
+        """``package/Type`` as ``ros2 topic`` prints it."""
+        return f'{self.msg_type.__module__.split(".")[0]}/{self.msg_type.__name__}'
+
+    @property
+    def shown(self) -> str:
+        """The name as docs and ``--help`` show it (``<agent>/odom`` for a per-agent topic)."""
+        return f'<agent>/{self.name}' if self.per_agent else self.name
+
+    def of(self, agent: str) -> str:
+        """Return this per-agent topic of ``agent`` (an entry of the ``agents`` parameter)."""
+        return f'{agent.rstrip("/")}/{self.name}'
+
+
+TASK_POSES = Topic('tasks/poses', PoseArray, 'latched',
+                   'task poses in frame_id; task index = array index')
+TASK_COSTS = Topic('tasks/costs', Float32MultiArray, 'latched',
+                   'agents x tasks cost matrix, row-major, dims agents, tasks; inf = forbidden')
+TASK_STATUS = Topic('tasks/status', UInt8MultiArray, 'latched',
+                    'per task 0 open, 1 in progress, 2 done')
+TASK_ADD = Topic('tasks/add', PoseStamped, 'reliable', 'appends a task (RViz goal tool)')
+ODOM = Topic('odom', Odometry, 'sensor', 'agent pose in frame_id', per_agent=True)
+GOAL_POSE = Topic('goal_pose', PoseStamped, 'reliable',
+                  "the agent's goal (the Nav2 convention)", per_agent=True)
+ALLOCATIONS = Topic('allocations', Int32MultiArray, 'latched',
+                    'task per agent in agents order, -1 = none')
+MARKERS = Topic('mission/markers', MarkerArray, 'reliable',
+                'tasks by status, agents, allocation lines (RViz)')
+DIAGNOSTICS = Topic('/diagnostics', DiagnosticArray, 'reliable',
+                    'state, counters, rejected inputs per reason')
+
+#: Every topic, in the order of the table in docs/design.md.
+ALL = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_ADD, ODOM, GOAL_POSE, ALLOCATIONS, MARKERS,
+       DIAGNOSTICS)
