@@ -32,15 +32,16 @@ SOURCES := $(shell find $(addprefix src/,$(PACKAGES)) \
 VENV_STAMP := $(VENV)/.requirements.stamp
 INSTALL_STAMP := $(VENV)/.install.stamp
 
-.PHONY: help venv install demo test lint bench policies clean
+.PHONY: help venv install demo test lint bench policies params clean
 
 help:
 	@echo 'make venv      create $(VENV) ($(PYTHON)) and install requirements.txt'
-	@echo 'make install   pip-install the three packages into $(VENV)'
+	@echo 'make install   pip-install the four packages into $(VENV)'
 	@echo 'make demo      run the one-process mission stack (mission) with default parameters'
 	@echo 'make test      ruff check + the whole pytest suite'
 	@echo 'make bench     run bench/*.py'
 	@echo 'make policies  regenerate the shipped policies'
+	@echo 'make params    regenerate the per-node params files from the parameter dataclasses'
 	@echo 'make clean     remove build output (keeps $(VENV))'
 
 venv: $(VENV_STAMP)
@@ -76,9 +77,12 @@ bench: install
 		echo "== $$f"; $(BIN)/python "$$f"; \
 	done
 
-# TODO(policies): the exact command is defined with mission_planner/cli.py.
 policies: install
 	$(BIN)/mission-planner ship --out src/mission_planner/mission_planner/policies
+
+# The per-node params files are generated from the parameter dataclasses.
+params: install
+	$(BIN)/python tools/write_params_files.py
 
 clean:
 	rm -rf build install log $(INSTALL_STAMP) \

@@ -1,4 +1,4 @@
-"""Fault and bad-input benchmark (issue 4 figures).
+"""Fault and bad-input benchmark: faults survived, tasks lost, malformed messages.
 
 1. **Faults survived**: each fault scenario of ``tests/test_faults.py`` (agent SIGKILL, planner
    SIGKILL + restart, task server SIGKILL + restart on its database), ``--runs`` times on seeded
@@ -28,8 +28,8 @@ import time
 import traceback
 
 ROOT = Path(__file__).resolve().parents[1]
-for _path in [ROOT / 'tests'] + [ROOT / 'src' / p for p in ('task_server', 'agent_sim',
-                                                           'mission_planner')]:
+for _path in [ROOT / 'tests'] + [ROOT / 'src' / p for p in ('mission_common', 'task_server',
+                                                           'agent_sim', 'mission_planner')]:
     if str(_path) not in sys.path:
         sys.path.insert(0, str(_path))
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')

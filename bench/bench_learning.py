@@ -1,14 +1,15 @@
-"""Training throughput and live decision latency (issue 2 targets; not a timed test).
+"""Training throughput and live decision latency (a benchmark, not a timed test).
 
 * Throughput: env steps per second of the batched trainer (``qlearning.train``) against the
-  plain one-step-at-a-time Python Q-learning loop (``qlearning.train_reference``) on the same
-  problem (same encoding, masks, rewards, schedule), measured in this run; the ratio is printed.
+  plain one-step-at-a-time Python Q-learning loop (``qlearning_reference.train_reference``) on
+  the same problem (same encoding, masks, rewards, schedule), measured in this run; the ratio
+  is printed.
 * Latency: one live ``LearnedPolicy.decide`` (encode + lookup + relabel) on the shipped
   policies, over the decisions of 200 real episodes in order, median and 99th percentile.
 
 Run (from the repository root)::
 
-    PYTHONPATH=src/task_server:src/agent_sim:src/mission_planner python bench/bench_learning.py
+    PYTHONPATH=src/mission_common:src/mission_planner python bench/bench_learning.py
 """
 
 import argparse
@@ -20,7 +21,8 @@ import numpy as np
 from mission_planner.evaluation import episode_mission, wander_rng
 from mission_planner.policies import GreedyPolicy
 from mission_planner.policy_file import load_policy, SHIPPED_ENCODINGS, shipped_policy_path
-from mission_planner.qlearning import recipe, train, train_reference
+from mission_planner.qlearning import recipe, train
+from mission_planner.qlearning_reference import train_reference
 from mission_planner.simulator import MissionSim
 
 

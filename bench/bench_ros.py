@@ -1,4 +1,4 @@
-r"""ROS stack benchmarks (issue 3 targets).
+r"""ROS stack benchmarks: sim-to-ROS parity, odometry-to-allocation latency, throughput.
 
 1. **Sim-to-ROS parity**: >= 20 seeded random 2 x 3 missions, each run through the whole ROS
    stack in one process (``mission_main.run_mission``) and in the abstract simulator
@@ -41,9 +41,10 @@ import time
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-for _pkg in ('task_server', 'agent_sim', 'mission_planner'):
-    if str(ROOT / 'src' / _pkg) not in sys.path:
-        sys.path.insert(0, str(ROOT / 'src' / _pkg))
+for _path in [ROOT / 'tests'] + [ROOT / 'src' / p for p in ('mission_common', 'task_server',
+                                                           'agent_sim', 'mission_planner')]:
+    if str(_path) not in sys.path:
+        sys.path.insert(0, str(_path))
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
 from builtin_interfaces.msg import Time  # noqa: E402
@@ -57,9 +58,9 @@ from std_msgs.msg import Float32MultiArray, Int32MultiArray, UInt8MultiArray  # 
 
 from mission_common import messages, qos  # noqa: E402
 from mission_common.mission import random_mission  # noqa: E402
+from mission_common.node_main import make_executor  # noqa: E402
 from mission_planner.mission_main import run_mission  # noqa: E402
 from mission_planner.planner_core import CoreSettings, PlannerCore  # noqa: E402
-from mission_planner.planner_node import make_executor  # noqa: E402
 from mission_planner.policies import GreedyPolicy  # noqa: E402
 from mission_planner.policy_file import (  # noqa: E402
     DEFAULT_ENCODING,
@@ -67,6 +68,7 @@ from mission_planner.policy_file import (  # noqa: E402
     shipped_policy_path,
 )
 from mission_planner.simulator import MissionSim  # noqa: E402
+from ros_helpers import child_env  # noqa: E402
 
 AGENTS = ('robot1', 'robot2')
 
@@ -211,9 +213,7 @@ class Player(Node):
 
 
 def start_planner(executor_kind, params, policy_path, log_path):
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [str(ROOT / 'src' / p) for p in ('task_server', 'agent_sim', 'mission_planner')]
-        + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]))
+    env = child_env()
     if policy_path is None:  # the echo node: the floor of this machine
         args = [sys.executable, str(Path(__file__).resolve()), '--echo-node', executor_kind]
     else:

@@ -2,7 +2,7 @@
 
 Run (from the repository root)::
 
-    PYTHONPATH=src/task_server:src/agent_sim:src/mission_planner python bench/bench_table3.py
+    PYTHONPATH=src/mission_common:src/mission_planner python bench/bench_table3.py
 
 (extra arguments go to ``table3``, e.g. ``--shipped`` or ``--episodes 200``).
 """

@@ -1,4 +1,4 @@
-"""Soak: back-to-back missions in one process, memory and decision timing (issue 4 figures).
+"""Soak: back-to-back missions in one process, memory and decision timing.
 
 Runs the one-process stack of ``mission`` (task server, one agent per name, planner, from
 ``config/mission.yaml``) on a new seeded random mission (seed 0, 1, 2, ...) again and again for
@@ -28,20 +28,17 @@ import sys
 import time
 
 ROOT = Path(__file__).resolve().parents[1]
-for _pkg in ('task_server', 'agent_sim', 'mission_planner'):
+for _pkg in ('mission_common', 'task_server', 'agent_sim', 'mission_planner'):
     if str(ROOT / 'src' / _pkg) not in sys.path:
         sys.path.insert(0, str(ROOT / 'src' / _pkg))
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-import rclpy  # noqa: E402
-from rclpy.context import Context  # noqa: E402
 from rclpy.logging import LoggingSeverity  # noqa: E402
 from rclpy.task import Future  # noqa: E402
 
 from mission_common import qos  # noqa: E402
-from mission_planner.mission_main import create_stack, find_config  # noqa: E402
-from mission_planner.planner_node import make_executor  # noqa: E402
+from mission_planner.mission_main import find_config, running_stack  # noqa: E402
 
 
 def rss_mb() -> float:
@@ -95,12 +92,8 @@ def run_one(soak: Soak, seed: int, ros_args, params_file, executor_kind, timeout
     """One mission in a fresh context; returns whether every task was done."""
     args = ['soak', '--ros-args', '--log-level', 'warn', '--params-file', str(params_file),
             '-p', f'seed:={seed}', *ros_args]
-    context = Context()
-    rclpy.init(args=args, context=context)
-    nodes, ex = [], None
     ticks = []
-    try:
-        stack = create_stack(context)
+    with running_stack(args, executor_kind) as (stack, ex):
         nodes, planner, monitor = stack.nodes, stack.planner, stack.monitor
         created = stack.planner_created  # its decision timer started then (system-time clock)
         for node in nodes:
@@ -112,9 +105,6 @@ def run_one(soak: Soak, seed: int, ros_args, params_file, executor_kind, timeout
                     ticks.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
 
         monitor.create_subscription(DiagnosticArray, '/diagnostics', on_diag, qos.RELIABLE)
-        ex = make_executor(executor_kind, context)
-        for node in nodes:
-            ex.add_node(node)
         deadline = time.monotonic() + timeout
         finished = stack.finished
         while not finished.done():
@@ -126,28 +116,22 @@ def run_one(soak: Soak, seed: int, ros_args, params_file, executor_kind, timeout
         end = time.time()
         # Ticks up to `end` may still be in flight: take them in, count only those.
         ex.spin_until_future_complete(Future(), timeout_sec=0.1)
-        ticks = [t for t in ticks if t <= end]
-        lifetime = end - created
         complete = monitor.finished.done()
         period = 1.0 / planner.config.decision_rate
-        k = soak.minute()
-        gaps = [b - a for a, b in zip(ticks, ticks[1:])]
-        late = [g for g in gaps if g > 2.0 * period]
-        soak.late[k] = soak.late.get(k, 0) + len(late)
-        soak.missed[k] = soak.missed.get(k, 0) + sum(round(g / period) - 1 for g in late)
-        soak.ticks += len(ticks)
-        soak.expected_ticks += math.floor(lifetime / period)
-        soak.started += 1
-        if complete:
-            soak.completed += 1
-            soak.done[k] = soak.done.get(k, 0) + 1
-        return complete
-    finally:
-        if ex is not None:
-            ex.shutdown()
-        for node in reversed(nodes):
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
+    ticks = [t for t in ticks if t <= end]
+    lifetime = end - created
+    k = soak.minute()
+    gaps = [b - a for a, b in zip(ticks, ticks[1:])]
+    late = [g for g in gaps if g > 2.0 * period]
+    soak.late[k] = soak.late.get(k, 0) + len(late)
+    soak.missed[k] = soak.missed.get(k, 0) + sum(round(g / period) - 1 for g in late)
+    soak.ticks += len(ticks)
+    soak.expected_ticks += math.floor(lifetime / period)
+    soak.started += 1
+    if complete:
+        soak.completed += 1
+        soak.done[k] = soak.done.get(k, 0) + 1
+    return complete
 
 
 def main(argv=None):

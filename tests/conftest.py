@@ -49,30 +49,6 @@ def executor(ros_context):
 
 
 @pytest.fixture
-def make_node(ros_context, executor):
-    """Return a factory `make_node(name, **kwargs)` for nodes in `ros_context`.
-
-    Each node is added to `executor` and destroyed at teardown.
-    """
-    from rclpy.node import Node
-
-    nodes = []
-
-    def factory(name, **kwargs):
-        node = Node(name, context=ros_context, **kwargs)
-        nodes.append(node)
-        executor.add_node(node)
-        return node
-
-    try:
-        yield factory
-    finally:
-        for node in reversed(nodes):
-            executor.remove_node(node)
-            node.destroy_node()
-
-
-@pytest.fixture
 def spawn(ros_context, executor):
     """Return a factory ``spawn(cls, **kwargs)`` for nodes of class ``cls`` in the test context.
 
@@ -99,3 +75,14 @@ def spawn(ros_context, executor):
         for node in reversed(nodes):
             executor.remove_node(node)
             node.destroy_node()
+
+
+@pytest.fixture
+def make_node(spawn):
+    """Return a factory `make_node(name, **kwargs)` for plain nodes in `ros_context`.
+
+    Each node is added to `executor` and destroyed at teardown (see `spawn`).
+    """
+    from rclpy.node import Node
+
+    return lambda name, **kwargs: spawn(Node, node_name=name, **kwargs)

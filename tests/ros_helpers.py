@@ -1,8 +1,23 @@
 """Helpers for tests that talk to ROS nodes (use with the fixtures in conftest.py)."""
 
+import os
+from pathlib import Path
 import time
 
 from rclpy.task import Future
+
+SRC = Path(__file__).resolve().parents[1] / 'src'
+#: Module of each node executable (``python -m <module>`` in a child process).
+NODE_MODULES = {'task_server': 'task_server.task_server_node', 'agent': 'agent_sim.agent_node',
+                'planner': 'mission_planner.planner_node'}
+
+
+def child_env():
+    """Return the test environment, with the packages imported from the source tree."""
+    paths = [str(SRC / p) for p in ('mission_common', 'task_server', 'agent_sim',
+                                    'mission_planner')]
+    paths += [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]
+    return dict(os.environ, PYTHONPATH=os.pathsep.join(paths), PYTHONUNBUFFERED='1')
 
 
 def wait_for_message(executor, node, msg_type, topic, qos, predicate=None, timeout_sec=5.0):

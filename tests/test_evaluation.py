@@ -15,6 +15,7 @@ from mission_planner.evaluation import (
     table3,
 )
 from mission_planner.policies import GreedyPolicy
+from mission_planner.policy_protocol import NO_TRACE
 from mission_planner.qlearning import recipe, train
 
 TABLE3_KEYS = {'agents', 'tasks', 'encoding', 'states', 'actions', 'train_steps',
@@ -26,6 +27,8 @@ class Idle:
     """Never allocates: every episode is a live-lock."""
 
     name = 'idle'
+    enc = None
+    last = NO_TRACE
 
     def decide(self, alloc, costs, done, available=None):
         return np.full(len(alloc), -1, dtype=np.int64)

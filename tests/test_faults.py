@@ -1,4 +1,4 @@
-"""Faults (issue 4): agent loss, planner restart, task-server restart; parameter refusal.
+"""Faults: agent loss, planner restart, task-server restart; parameter refusal.
 
 The fault scenarios run every node in its own process (``python -m <module> --ros-args ...``,
 from the source tree) and watch the mission through a probe node in the test process: task status
@@ -29,26 +29,17 @@ from agent_sim.agent_node import Agent
 from mission_common import qos
 from mission_common.mission import random_mission, save_mission
 from mission_planner.policy_file import DEFAULT_ENCODING, shipped_policy_path
-from ros_helpers import spin_until
+from ros_helpers import child_env, NODE_MODULES, spin_until
 from task_server.store import MissionStore
 from task_server.task_server_node import TaskServer
 
 ROOT = Path(__file__).resolve().parents[1]
-SOURCES = [ROOT / 'src' / p for p in ('task_server', 'agent_sim', 'mission_planner')]
-MODULES = {'task_server': 'task_server.task_server_node', 'agent': 'agent_sim.agent_node',
-           'planner': 'mission_planner.planner_node'}
+
 AGENTS = ('robot1', 'robot2')
 DONE = 2
 #: Seconds a child process may take to start and publish (imports on a busy 2-core machine).
 START_TIMEOUT = 30.0
 MISSION_TIMEOUT = 40.0
-
-
-def child_env():
-    """Return the test environment, with the packages imported from the source tree."""
-    paths = [str(p) for p in SOURCES] + [p for p in os.environ.get('PYTHONPATH', '').split(
-        os.pathsep) if p]
-    return dict(os.environ, PYTHONPATH=os.pathsep.join(paths), PYTHONUNBUFFERED='1')
 
 
 @dataclass
@@ -132,7 +123,7 @@ class Stack:
     def start(self, name):
         """Start ``name`` (``task_server``, ``planner`` or an agent name) in a new process."""
         assert name not in self.procs, name
-        module = MODULES.get(name, MODULES['agent'])
+        module = NODE_MODULES.get(name, NODE_MODULES['agent'])
         self.starts[name] += 1
         log = self.workdir / f'{name}.{len(self.logs.get(name, []))}.log'
         self.logs.setdefault(name, []).append(log)

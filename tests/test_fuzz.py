@@ -1,4 +1,4 @@
-"""Property-based fuzzing of every subscribed topic of every node (issue 4, bad input).
+"""Property-based fuzzing of every subscribed topic of every node (bad input).
 
 Each test sets up one node, puts it in a known good state, then lets hypothesis publish batches of
 random malformed messages to each of its subscribed topics. Every message is sent on its own and

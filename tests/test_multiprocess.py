@@ -8,7 +8,6 @@ itself cannot run here (no launch packages): it is executed against small stand-
 launch API and must describe exactly the processes this test starts.
 """
 
-import os
 from pathlib import Path
 import subprocess
 import sys
@@ -21,17 +20,16 @@ from rcl_interfaces.srv import GetParameters
 from std_msgs.msg import Int32MultiArray, UInt8MultiArray
 
 from mission_common import qos
+from mission_common.node_params import agent_names
 from mission_planner.mission_main import agent_parameters, task_server_config_from_file
-from ros_helpers import spin_until
+from ros_helpers import child_env, NODE_MODULES, spin_until
 from task_server.task_server_node import build_mission
 
 ROOT = Path(__file__).resolve().parents[1]
-SOURCES = [ROOT / 'src' / p for p in ('task_server', 'agent_sim', 'mission_planner')]
 CONFIG = ROOT / 'src' / 'mission_planner' / 'config'
 MISSION_YAML = CONFIG / 'mission.yaml'
 LAUNCH_FILE = ROOT / 'src' / 'mission_planner' / 'launch' / 'mission.launch.py'
-MODULES = {'task_server': 'task_server.task_server_node', 'agent': 'agent_sim.agent_node',
-           'planner': 'mission_planner.planner_node'}
+
 SCALE = 4.0
 #: Time scaled by 4 for every node (the step per decision stays 0.74 m).
 FAST = ['-p', f'decision_rate:={2.0 * SCALE}', '-p', f'speed:={1.48 * SCALE}',
@@ -39,12 +37,6 @@ FAST = ['-p', f'decision_rate:={2.0 * SCALE}', '-p', f'speed:={1.48 * SCALE}',
         '-p', f'wander_period:={0.5 / SCALE}']
 START_TIMEOUT = 30.0
 MISSION_TIMEOUT = 60.0
-
-
-def child_env():
-    paths = [str(p) for p in SOURCES] + [p for p in os.environ.get('PYTHONPATH', '').split(
-        os.pathsep) if p]
-    return dict(os.environ, PYTHONPATH=os.pathsep.join(paths), PYTHONUNBUFFERED='1')
 
 
 def process_commands(params_file=MISSION_YAML, extra=()):
@@ -55,13 +47,13 @@ def process_commands(params_file=MISSION_YAML, extra=()):
     server = task_server_config_from_file(params_file)
     mission = build_mission(server)
     common = ['--params-file', str(params_file), *extra]
-    commands = {'task_server': [MODULES['task_server'], '--ros-args', *common]}
-    for i, name in enumerate(a.strip('/') for a in server.agents):
+    commands = {'task_server': [NODE_MODULES['task_server'], '--ros-args', *common]}
+    for i, name in enumerate(agent_names(server.agents)):
         per_agent = [x for k, v in agent_parameters(mission, i, server.seed).items()
                      for x in ('-p', f'{k}:={v!r}')]
-        commands[name] = [MODULES['agent'], '--ros-args', '-r', f'__ns:=/{name}',
+        commands[name] = [NODE_MODULES['agent'], '--ros-args', '-r', f'__ns:=/{name}',
                           '-r', 'allocations:=/allocations', *common, *per_agent]
-    commands['planner'] = [MODULES['planner'], '--ros-args', *common]
+    commands['planner'] = [NODE_MODULES['planner'], '--ros-args', *common]
     return commands
 
 
@@ -229,7 +221,7 @@ def test_the_launch_file_starts_these_processes_with_the_same_parameters(monkeyp
         argv = commands[name]
         module = {'task_server': 'task_server', 'agent_sim': 'agent',
                   'mission_planner': 'planner'}[kw['package']]
-        assert MODULES[module] == argv[0] and kw['executable'] == module
+        assert NODE_MODULES[module] == argv[0] and kw['executable'] == module
         assert str(kw['parameters'][0]) == str(MISSION_YAML)
         if module == 'agent':
             assert kw['remappings'] == [('allocations', '/allocations')]

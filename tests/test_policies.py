@@ -1,4 +1,4 @@
-"""Greedy, learned and route policies: the decide contract, masks, fallback, batch parity."""
+"""Greedy, learned and route policies: the protocol, decide contract, masks, fallback, batch."""
 
 import math
 
@@ -7,12 +7,13 @@ import pytest
 
 from mission_planner.encoding import make_encoding
 from mission_planner.policies import (
-    Decision,
     greedy_allocation,
     greedy_allocation_batch,
     GreedyPolicy,
     LearnedPolicy,
+    RoutePolicy,
 )
+from mission_planner.policy_protocol import BatchPolicy, DecisionTrace, NO_TRACE, Policy
 from mission_planner.qlearning import recipe, train
 
 RULES = {'no_done': True, 'no_dual': True, 'work_conserving': True}
@@ -53,6 +54,17 @@ def test_batched_greedy_matches_greedy():
             np.testing.assert_array_equal(batch[k], greedy_allocation(costs[k], done[k]))
 
 
+def test_every_shipped_policy_class_implements_the_protocol(learned_2x3):
+    greedy, route = GreedyPolicy(), RoutePolicy([(0,), (1,)])
+    for policy in (greedy, learned_2x3, route):
+        assert isinstance(policy, Policy)
+        assert isinstance(policy.last, DecisionTrace)
+    assert isinstance(greedy, BatchPolicy) and isinstance(learned_2x3, BatchPolicy)
+    assert not isinstance(route, BatchPolicy)
+    assert greedy.enc is None and route.enc is None and learned_2x3.enc.name == 'order'
+    assert greedy.last == NO_TRACE and route.last == NO_TRACE
+
+
 def test_greedy_policy_reports_like_a_learned_one():
     g = GreedyPolicy()
     out = g.decide(np.array([-1, -1]), np.array([[0.1, 0.2], [0.3, 0.4]]), np.zeros(2, bool))
@@ -72,7 +84,7 @@ def test_learned_decide_contract(learned_2x3):
         assert len(set(chosen.tolist())) == len(chosen)          # no dual allocation
         assert not done[chosen].any()                            # no done task
         assert (out >= 0).sum() == min(2, int((~done).sum()))    # nobody idles
-        assert isinstance(pol.last, Decision)
+        assert isinstance(pol.last, DecisionTrace)
         code, _ = pol.enc.encode(alloc.tolist(), costs.tolist(), done.tolist())
         assert pol.last.state_index == code
         if not pol.last.fallback:

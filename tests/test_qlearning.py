@@ -3,17 +3,19 @@
 import numpy as np
 import pytest
 
-from mission_planner.evaluation import run_batch
+from mission_planner.evaluation import episode_mission, run_batch, wander_rng
 from mission_planner.policies import GreedyPolicy
 from mission_planner.qlearning import (
     epsilon_at,
+    NStepRing,
     QLearningConfig,
-    QTable,
     recipe,
     step_reward,
     train,
-    train_reference,
 )
+from mission_planner.qlearning_reference import reference_policy, train_reference
+from mission_planner.qtable import QTable
+from mission_planner.simulator import MissionSim
 
 
 def test_config_validates_and_round_trips():
@@ -116,9 +118,6 @@ def test_paper_schedule_literal_run():
 
 
 def test_masks_are_never_violated_by_the_learned_policy():
-    from mission_planner.evaluation import episode_mission, wander_rng
-    from mission_planner.simulator import MissionSim
-
     pol = train(recipe('paper', 2, 3, seed=0, total_steps=200_000)).policy()
     sim = MissionSim()
     for e in range(100):
@@ -134,8 +133,6 @@ def test_masks_are_never_violated_by_the_learned_policy():
 
 
 def test_reference_loop_learns_the_same_problem():
-    from mission_planner.qlearning import reference_policy
-
     cfg = recipe('order', 2, 1, seed=0, total_steps=30_000)
     out = train_reference(cfg)
     assert out['env_steps'] == 30_000 and out['episodes'] > 1000
@@ -146,9 +143,7 @@ def test_reference_loop_learns_the_same_problem():
 
 def test_n_step_returns():
     # The ring gives the n-step discounted return, shorter at the end of an episode.
-    from mission_planner.qlearning import _NStepRing
-
-    ring = _NStepRing(3, 1, 0.5)
+    ring = NStepRing(3, 1, 0.5)
     no, one = np.array([False]), np.array([True])
     out = ring.push(np.array([10]), np.array([1]), np.array([1.0]), no, no, np.array([8.0]), 1)
     assert out[0].size == 0

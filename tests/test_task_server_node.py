@@ -1,112 +1,41 @@
 """The task server node against its topic contract (docs/design.md), in process.
 
-A fake fleet node stands in for the agents and the planner: it publishes odometry for every agent
-at 100 Hz from positions the test sets, allocations (latched) and tasks/add.
+The fake fleet (``task_server_support``) stands in for the agents and the planner; persistence
+and restarts are in test_task_server_restart.py.
 """
 
-from dataclasses import replace
 import math
-import os
 from pathlib import Path
 import re
-import signal
-import subprocess
-import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseArray, PoseStamped
-from nav_msgs.msg import Odometry
+from geometry_msgs.msg import PoseArray
 import numpy as np
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from std_msgs.msg import (
-    Float32MultiArray,
-    Int32MultiArray,
-    MultiArrayDimension,
-    UInt8MultiArray,
-)
+from std_msgs.msg import Float32MultiArray, MultiArrayDimension, UInt8MultiArray
 import yaml
 
 from mission_common import messages, qos
-from mission_common.costs import cost_matrix, CostWeights, coupling_costs
-from mission_common.mission import load_mission, Mission, mission_from_dict, save_mission
+from mission_common.costs import CostWeights, coupling_costs
+from mission_common.mission import load_mission, Mission
 from mission_common.node_params import read_config
-from ros_helpers import overrides, spin_until, wait_for_message
+from ros_helpers import overrides, spin_until
 from task_server.store import MissionStore
 from task_server.task_server_node import main, TaskServer, TaskServerConfig
-
-ROOT = Path(__file__).resolve().parents[1]
-CONFIG = ROOT / 'src' / 'task_server' / 'config'
-MISSIONS = CONFIG / 'missions'
-
-
-
-
-class FakeFleet(Node):
-    """Agents' odometry (100 Hz, from ``xy``) and the planner's allocations, for tests."""
-
-    def __init__(self, agents, xy, frame_id='map', **kwargs):
-        super().__init__('fake_fleet', **kwargs)
-        self.agents = list(agents)
-        self.xy = {name: tuple(p) for name, p in zip(agents, xy)}
-        self.frame = frame_id
-        self.running = True
-        self.odom_pubs = {a: self.create_publisher(Odometry, f'{a}/odom', qos.SENSOR)
-                          for a in agents}
-        self.alloc_pub = self.create_publisher(Int32MultiArray, 'allocations', qos.LATCHED)
-        self.add_pub = self.create_publisher(PoseStamped, 'tasks/add', qos.RELIABLE)
-        self.create_timer(0.01, self.tick)
-
-    def tick(self):
-        if self.running:
-            for a in self.agents:
-                self.send_odom(a, *self.xy[a])
-
-    def send_odom(self, agent, x, y, frame=None):
-        self.odom_pubs[agent].publish(messages.odometry_msg(
-            x, y, 0.0, 0.0, self.frame if frame is None else frame, 'base_link',
-            self.get_clock().now().to_msg()))
-
-    def allocate(self, alloc):
-        self.alloc_pub.publish(messages.allocation_msg(alloc))
-
-
-def write_mission(path, agents, tasks, world_size=4.0):
-    save_mission(mission_from_dict({'world_size': world_size, 'agents': agents,
-                                    'tasks': tasks}), path)
-    return str(path)
-
-
-def expected_costs(mission: Mission, agent_xy, *, radius=0.05, done=None, t=0.0,
-                   dwell_done=None, weights=CostWeights()):
-    """Compute the core cost model for a mission as the server sees it (minimum radius)."""
-    mission = mission.with_tasks(replace(k, radius=max(k.radius, radius))
-                                 for k in mission.tasks)
-    m = len(mission.tasks)
-    done = np.zeros(m, bool) if done is None else np.asarray(done)
-    return cost_matrix(np.asarray(agent_xy, float), mission.task_arrays(), done, t=t,
-                       dwell_done=dwell_done, coupling=coupling_costs(mission), weights=weights)
-
-
-def costs_of(msg):
-    n, m = msg.layout.dim[0].size, msg.layout.dim[1].size
-    return np.asarray(msg.data, dtype=float).reshape(n, m)
-
-
-def status_of(msg):
-    return list(bytes(msg.data))
-
-
-def latest(executor, node, msg_type, topic, predicate=None, timeout_sec=5.0, q=qos.LATCHED):
-    msg = wait_for_message(executor, node, msg_type, topic, q, predicate, timeout_sec)
-    assert msg is not None, f'no {topic} message' + (' matching' if predicate else '')
-    return msg
-
-
-def wait_status(executor, node, predicate, timeout_sec=5.0):
-    return status_of(latest(executor, node, UInt8MultiArray, 'tasks/status',
-                            lambda m: predicate(status_of(m)), timeout_sec))
+from task_server_support import (
+    CONFIG,
+    costs_of,
+    expected_costs,
+    FakeFleet,
+    latest,
+    MISSIONS,
+    status_of,
+    wait_status,
+    write_mission,
+    write_plain_mission,
+)
 
 
 def diagnostics_values(executor, node, predicate, timeout_sec=4.0):
@@ -121,10 +50,7 @@ def diagnostics_values(executor, node, predicate, timeout_sec=4.0):
 
 @pytest.fixture
 def plain_mission(tmp_path):
-    return write_mission(tmp_path / 'plain.yaml',
-                         [{'name': 'robot1', 'x': 0.0, 'y': 0.0},
-                          {'name': 'robot2', 'x': 4.0, 'y': 4.0}],
-                         [{'x': 1.0, 'y': 1.0}, {'x': 3.0, 'y': 3.0}, {'x': 2.0, 'y': 0.5}])
+    return write_plain_mission(tmp_path)
 
 
 def test_latched_topics_reach_a_late_joiner(spawn, executor, make_node):
@@ -237,31 +163,6 @@ def test_status_open_in_progress_done_with_dwell_and_window(spawn, executor, mak
     assert costs_of(costs).shape == (2, 3)
 
 
-def test_tasks_add_appends_persists_and_republishes(spawn, executor, make_node, plain_mission,
-                                                    tmp_path):
-    db = tmp_path / 'mission.db'
-    fleet = spawn(FakeFleet, agents=['robot1', 'robot2'], xy=[(0.0, 0.0), (4.0, 4.0)])
-    spawn(TaskServer, parameter_overrides=overrides(mission_file=plain_mission,
-                                                    database=str(db)))
-    probe = make_node('probe')
-    assert spin_until(executor, lambda: fleet.add_pub.get_subscription_count() > 0)
-    fleet.add_pub.publish(messages.pose_stamped_msg(0.5, 3.5, 'map', probe.get_clock().now()
-                                                    .to_msg()))
-    poses = latest(executor, probe, PoseArray, 'tasks/poses', lambda m: len(m.poses) == 4)
-    assert (poses.poses[3].position.x, poses.poses[3].position.y) == (0.5, 3.5)
-    status = wait_status(executor, probe, lambda s: len(s) == 4)
-    assert status == [0, 0, 0, 0]
-    mission = load_mission(plain_mission)
-    mission = mission.with_tasks(mission.tasks + (replace(mission.tasks[0], x=0.5, y=3.5),))
-    want = expected_costs(mission, [(0.0, 0.0), (4.0, 4.0)])
-    latest(executor, probe, Float32MultiArray, 'tasks/costs',
-           lambda m: costs_of(m).shape == (2, 4) and np.allclose(costs_of(m), want))
-    with MissionStore(str(db)) as store:
-        records = store.tasks()
-    assert [r.source for r in records] == ['mission'] * 3 + ['added']
-    assert (records[3].spec.x, records[3].spec.y, records[3].spec.radius) == (0.5, 3.5, 0.05)
-
-
 def _send_until_counted(executor, server, key, publish, timeout_sec=3.0):
     before = server.rejected.get(key, 0)
 
@@ -368,65 +269,6 @@ def test_parameter_updates_are_validated_and_take_effect(spawn, executor, make_n
     assert server._cost_timer.timer_period_ns == 25_000_000
 
 
-def test_store_resume_on_a_second_server(spawn, executor, make_node, plain_mission, tmp_path):
-    db = str(tmp_path / 'mission.db')
-    fleet = spawn(FakeFleet, agents=['robot1', 'robot2'], xy=[(0.0, 0.0), (4.0, 4.0)])
-    params = overrides(mission_file=plain_mission, database=db)
-    first = spawn(TaskServer, parameter_overrides=params)
-    probe = make_node('probe')
-    t0 = first.mission_time
-    assert spin_until(executor, lambda: fleet.add_pub.get_subscription_count() > 0)
-    fleet.add_pub.publish(messages.pose_stamped_msg(0.5, 3.5, 'map',
-                                                    probe.get_clock().now().to_msg()))
-    wait_status(executor, probe, lambda s: len(s) == 4)
-    fleet.allocate([0, -1])
-    fleet.xy['robot1'] = (1.0, 1.0)
-    assert wait_status(executor, probe, lambda s: s[0] == 2) == [2, 0, 0, 0]
-    spawn.stop(first)
-    fleet.allocate([-1, -1])
-
-    second = spawn(TaskServer, parameter_overrides=params)
-    late = make_node('late_joiner')
-    assert second.mission_time >= t0  # the mission clock continues
-    assert status_of(latest(executor, late, UInt8MultiArray, 'tasks/status')) == [2, 0, 0, 0]
-    assert len(latest(executor, late, PoseArray, 'tasks/poses').poses) == 4
-    costs = costs_of(latest(executor, late, Float32MultiArray, 'tasks/costs'))
-    assert costs.shape == (2, 4) and not costs[:, 0].any() and costs[:, 1:].all()
-    with MissionStore(db) as store:
-        assert len(store.tasks()) == 4
-
-
-@pytest.mark.multiprocess
-def test_sigkilled_server_resumes_from_its_database(spawn, executor, make_node, plain_mission,
-                                                    tmp_path):
-    db = str(tmp_path / 'mission.db')
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        str(ROOT / 'src' / p) for p in ('task_server', 'agent_sim', 'mission_planner')))
-    proc = subprocess.Popen(
-        [sys.executable, '-m', 'task_server.task_server_node', '--ros-args', '-p',
-         f'mission_file:={plain_mission}', '-p', f'database:={db}', '--log-level', 'warn'],
-        env=env)
-    try:
-        fleet = spawn(FakeFleet, agents=['robot1', 'robot2'], xy=[(1.0, 1.0), (4.0, 4.0)])
-        probe = make_node('probe')
-        wait_status(executor, probe, lambda s: s == [0, 0, 0], timeout_sec=15.0)
-        fleet.allocate([0, -1])
-        assert wait_status(executor, probe, lambda s: s[0] == 2) == [2, 0, 0]
-        proc.send_signal(signal.SIGKILL)
-        assert proc.wait(timeout=10) == -signal.SIGKILL
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    fleet.allocate([-1, -1])
-    server = spawn(TaskServer, parameter_overrides=overrides(mission_file=plain_mission,
-                                                             database=db))
-    assert list(server.task_status) == [2, 0, 0]
-    with MissionStore(db) as store:
-        records = store.tasks()
-    assert len(records) == 3 and records[0].completed_by == 'robot1'
-
-
 def test_params_file_takes_effect(spawn, executor, make_node, tmp_path):
     path = tmp_path / 'params.yaml'
     path.write_text(yaml.safe_dump({'task_server': {'ros__parameters': {
@@ -444,7 +286,7 @@ def test_shipped_params_file_is_the_defaults(spawn):
     assert read_config(server, TaskServerConfig) == TaskServerConfig()
     data = yaml.safe_load((CONFIG / 'task_server.yaml').read_text())
     fields = set(TaskServerConfig.__dataclass_fields__)
-    assert set(data['task_server']['ros__parameters']) == fields
+    assert set(data['/**/task_server']['ros__parameters']) == fields
 
 
 def test_shipped_missions_load():

@@ -7,11 +7,8 @@ allocation is -1, along a random heading held for ``wander_period``
 (:func:`~mission_common.motion.wander`, inside the world square). It holds still until it has a
 goal or an allocation.
 
-Topics (relative names, see docs/design.md):
-
-- publishes ``odom`` (nav_msgs/Odometry, sensor QoS) at ``odom_rate``; ``/diagnostics``.
-- subscribes ``goal_pose`` (geometry_msgs/PoseStamped, the Nav2 convention) and ``allocations``
-  (std_msgs/Int32MultiArray, latched; remap it to the planner's, ``allocations:=/allocations``).
+Topics: see docs/design.md; ``--help`` lists them. Remap ``allocations`` to the planner's
+(``allocations:=/allocations``).
 
 A goal_pose is followed whatever the allocation says (a Nav2-style robot never reads
 ``allocations``); an allocations message whose entry for this agent is -1 drops the goal, and one
@@ -22,35 +19,39 @@ from dataclasses import dataclass
 import math
 import sys
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
-from std_msgs.msg import Int32MultiArray
 
-from mission_common import messages, qos
-from mission_common.input_guard import diagnostic_status, InputGuard, RateLimiter
+from mission_common import messages
+from mission_common.input_guard import (
+    diagnostic_array,
+    diagnostic_status,
+    InputGuard,
+    RateLimiter,
+)
 from mission_common.motion import step_toward, wander
-from mission_common.node_main import run_node, setup_or_destroy
+from mission_common.node_main import help_text, run_node, setup_or_destroy
 from mission_common.node_params import (
+    agent_names,
     check_agent_names,
     declare_config,
     guard_updates,
     param,
     read_config,
+    require_non_negative,
     require_positive,
-    usage_lines,
 )
+from mission_common.topics import ALLOCATIONS, DIAGNOSTICS, GOAL_POSE, ODOM
 
 DIAGNOSTICS_PERIOD = 1.0
-
-TOPICS = """topics (relative names; run the node in the agent's namespace):
-  publishes  odom          nav_msgs/Odometry                sensor QoS, at odom_rate
-  publishes  /diagnostics  diagnostic_msgs/DiagnosticArray  1 Hz: mode, pose, rejected inputs
-  subscribes goal_pose     geometry_msgs/PoseStamped        the goal to drive to (Nav2 convention)
-  subscribes allocations   std_msgs/Int32MultiArray         latched; remap to /allocations"""
+PUBLISHES = (ODOM, DIAGNOSTICS)
+SUBSCRIBES = (GOAL_POSE, ALLOCATIONS)
+SUMMARY = """
+Simulated agent: publishes odometry, drives straight to its goal_pose, wanders when
+its allocation is -1. Run it in the agent's namespace."""
+ROS_ARGS = ('[--ros-args -r __ns:=/robot1 -p NAME:=VALUE --params-file FILE '
+            '-r allocations:=/allocations ...]')
 
 
 @dataclass(frozen=True)
@@ -78,20 +79,23 @@ class AgentConfig:
     def validate(self) -> None:
         for name in ('speed', 'odom_rate', 'world_size', 'wander_period', 'max_message_rate'):
             require_positive(name, getattr(self, name))
-        if not math.isfinite(self.position_noise) or self.position_noise < 0:
-            raise ValueError(f'position_noise must be finite and >= 0, got {self.position_noise}')
+        require_non_negative('position_noise', self.position_noise)
         if not (math.isfinite(self.start_x) and math.isfinite(self.start_y)):
             raise ValueError('start_x and start_y must be finite')
         if not self.frame_id or not self.child_frame_id:
             raise ValueError('frame_id and child_frame_id must not be empty')
         check_agent_names(self.agents)
-        names = [a.strip('/') for a in self.agents]
-        if self.agent_name and self.agent_name.strip('/') not in names:
+        names = list(agent_names(self.agents))
+        if self.agent_name and self.own_name('') not in names:
             raise ValueError(f'agent_name {self.agent_name!r} is not in agents {names}')
+
+    def own_name(self, namespace: str) -> str:
+        """Return this agent's name: ``agent_name``, else ``namespace``, without slashes."""
+        return agent_names([self.agent_name or namespace])[0]
 
 
 class Agent(Node):
-    """Simulated agent node (see the module docstring for its topics)."""
+    """Simulated agent node (``--help`` lists its parameters and topics)."""
 
     def __init__(self, **kwargs):
         super().__init__('agent', **kwargs)
@@ -100,8 +104,8 @@ class Agent(Node):
     def _setup(self):
         declare_config(self, AgentConfig)
         self._cfg = cfg = read_config(self, AgentConfig)
-        names = [a.strip('/') for a in cfg.agents]
-        self._name = (cfg.agent_name or self.get_namespace()).strip('/')
+        names = list(agent_names(cfg.agents))
+        self._name = cfg.own_name(self.get_namespace())
         if self._name not in names:
             raise ValueError(f'agent name {self._name!r} (from '
                              f'{"agent_name" if cfg.agent_name else "the namespace"}) is not in '
@@ -110,7 +114,7 @@ class Agent(Node):
         self._n_agents = len(names)
         self._rng = np.random.default_rng(cfg.seed)
         self._guard = InputGuard(self.get_logger())
-        self._limiter = RateLimiter(cfg.max_message_rate, cfg.max_message_rate)
+        self._set_limit(cfg)
         self._xy = np.array([cfg.start_x, cfg.start_y], dtype=float)
         self._yaw = 0.0
         self._goal = None
@@ -118,12 +122,12 @@ class Agent(Node):
         self._heading = 0.0
         self._heading_ticks = 0
 
-        self._pub_odom = self.create_publisher(Odometry, 'odom', qos.SENSOR)
-        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.RELIABLE)
-        self._goal_sub = self.create_subscription(PoseStamped, 'goal_pose', self._on_goal,
-                                                  qos.RELIABLE)
-        self._alloc_sub = self.create_subscription(Int32MultiArray, 'allocations',
-                                                   self._on_allocations, qos.LATCHED)
+        self._pubs = {topic: self.create_publisher(topic.msg_type, topic.name, topic.qos)
+                      for topic in PUBLISHES}
+        self._goal_sub = self.create_subscription(GOAL_POSE.msg_type, GOAL_POSE.name,
+                                                  self._on_goal, GOAL_POSE.qos)
+        self._alloc_sub = self.create_subscription(ALLOCATIONS.msg_type, ALLOCATIONS.name,
+                                                   self._on_allocations, ALLOCATIONS.qos)
         self._odom_timer = self.create_timer(1.0 / cfg.odom_rate, self._on_tick)
         self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics)
         guard_updates(self, AgentConfig, self._on_config)
@@ -190,31 +194,25 @@ class Agent(Node):
         x, y = self._xy
         if cfg.position_noise > 0:
             x, y = (x, y) + self._rng.normal(0.0, cfg.position_noise, 2)
-        self._pub_odom.publish(messages.odometry_msg(
+        self._pubs[ODOM].publish(messages.odometry_msg(
             x, y, self._yaw, speed, cfg.frame_id, cfg.child_frame_id,
             self.get_clock().now().to_msg(), yaw_rate=yaw_rate,
             position_variance=cfg.position_noise ** 2))
 
     # -- subscriptions ---------------------------------------------------------------------
 
-    def _flooded(self, topic) -> bool:
-        if self._limiter.allow(topic):
-            return False
-        self._guard.reject(topic, 'flood')
-        return True
-
-    def _on_goal(self, msg: PoseStamped):
-        if self._flooded('goal_pose'):
+    def _on_goal(self, msg):
+        if not self._guard.admit(GOAL_POSE.name, self._limiter):
             return
-        xy = self._guard.check('goal_pose', messages.xy_from_pose_stamped, msg,
+        xy = self._guard.check(GOAL_POSE.name, messages.xy_from_pose_stamped, msg,
                                self._cfg.frame_id)
         if xy is not None:
             self._goal = np.array(xy, dtype=float)
 
-    def _on_allocations(self, msg: Int32MultiArray):
-        if self._flooded('allocations'):
+    def _on_allocations(self, msg):
+        if not self._guard.admit(ALLOCATIONS.name, self._limiter):
             return
-        alloc = self._guard.check('allocations', messages.allocation_from_msg, msg,
+        alloc = self._guard.check(ALLOCATIONS.name, messages.allocation_from_msg, msg,
                                   self._n_agents)
         if alloc is None:
             return
@@ -225,13 +223,17 @@ class Agent(Node):
             self._goal = None
         self._allocation = own
 
+    def _set_limit(self, config: AgentConfig, old=None):
+        """Build the flood limiter if its rate is new (always at startup)."""
+        if old is None or config.max_message_rate != old.max_message_rate:
+            self._limiter = RateLimiter(config.max_message_rate, config.max_message_rate)
+
     def _on_config(self, config: AgentConfig):
         old, self._cfg = self._cfg, config
+        self._set_limit(config, old)
         if config.odom_rate != old.odom_rate:
             self.destroy_timer(self._odom_timer)
             self._odom_timer = self.create_timer(1.0 / config.odom_rate, self._on_tick)
-        if config.max_message_rate != old.max_message_rate:
-            self._limiter = RateLimiter(config.max_message_rate, config.max_message_rate)
 
     def _publish_diagnostics(self):
         values = {
@@ -242,33 +244,18 @@ class Agent(Node):
         }
         status = diagnostic_status(f'agent {self._name}', self._name, values,
                                    message=self.mode)
-        status.values += self._guard.key_values()
-        if self._guard.total:
-            status.level = DiagnosticStatus.WARN
-            status.message += f', {self._guard.total} inputs rejected'
-        msg = DiagnosticArray()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.status = [status]
-        self._pub_diag.publish(msg)
+        self._pubs[DIAGNOSTICS].publish(diagnostic_array(self.get_clock().now().to_msg(),
+                                                         self._guard.annotate(status)))
 
 
-def usage(prog: str = 'agent') -> str:
-    return '\n'.join([
-        f'usage: {prog} [--help] [--ros-args -r __ns:=/robot1 -p NAME:=VALUE '
-        '--params-file FILE -r allocations:=/allocations ...]',
-        '',
-        'Simulated agent: publishes odometry, drives straight to its goal_pose, wanders when',
-        'its allocation is -1.',
-        '',
-        'parameters:',
-        *usage_lines(AgentConfig),
-        '',
-        TOPICS,
-    ])
+def describe(prog: str) -> str:
+    """Return the ``--help`` text of the agent."""
+    return help_text(prog, SUMMARY, AgentConfig, publishes=PUBLISHES, subscribes=SUBSCRIBES,
+                     ros_args=ROS_ARGS)
 
 
 def main(args=None):
-    return run_node('agent', Agent, usage, (ParameterException, ValueError), args)
+    return run_node('agent', Agent, describe, (ParameterException, ValueError), args)
 
 
 if __name__ == '__main__':

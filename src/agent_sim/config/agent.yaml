@@ -1,26 +1,36 @@
-# Default parameters of the agent node (ROS 2 params-file format). The key matches an `agent`
-# node in any namespace (/robot1/agent, /robot2/agent, ...); per-agent values (start_x, start_y,
-# seed, agent_name) are given with -p or in a `/robot1/agent:` section of their own.
-# ros2 run agent_sim agent --ros-args -r __ns:=/robot1 -r allocations:=/allocations \
-#   --params-file agent.yaml -p start_x:=0.5 -p start_y:=0.5
+# Default parameters of the agent node, generated from AgentConfig by
+# tools/write_params_files.py (`make params`): edit the dataclass, not this file.
+# The section is a wildcard, so it matches the node in any namespace.
+#   ros2 run agent_sim agent --ros-args --params-file \
+#     $(ros2 pkg prefix agent_sim)/share/agent_sim/config/agent.yaml
+# Run it in the agent's namespace: add -r __ns:=/robot1 -r allocations:=/allocations;
+# per-agent values (start_x, start_y, seed, agent_name) go after the file with -p.
 /**/agent:
   ros__parameters:
-    # Speed (m/s) driving to the goal and wandering: the paper's 0.185 step x 4 m at 2 Hz.
+    # speed (m/s) when driving to the goal and when wandering
     speed: 1.48
+    # start position x (m) (read-only: set at startup)
     start_x: 0.0
+    # start position y (m) (read-only: set at startup)
     start_y: 0.0
-    # Hz at which the agent moves (speed / odom_rate per tick) and publishes odom.
+    # Hz at which the agent moves and publishes odom
     odom_rate: 50.0
+    # odom header frame; goal_pose must be in this frame
     frame_id: map
+    # odom child frame (the twist is in it)
     child_frame_id: base_link
-    # Std dev (m) of the noise on the published position (0 = exact).
+    # std dev (m) of the noise on the published position
     position_noise: 0.0
+    # seed of the wander headings and the position noise (read-only: set at startup)
     seed: 0
-    # Side (m) of the square world the agent wanders in.
+    # side (m) of the square world the agent wanders in
     world_size: 4.0
-    # Seconds a random wander heading is held (one planner decision period at 2 Hz).
+    # seconds a random wander heading is held
     wander_period: 0.5
-    # All agent names in allocations order; this agent is agent_name, or its namespace.
+    # all agent names, in allocations order (read-only: set at startup)
     agents: [robot1, robot2]
+    # this agent in agents; empty = the node namespace without the leading / (read-only: set at
+    # startup)
     agent_name: ''
+    # per-topic limit (Hz) on goal_pose and allocations; excess is rejected as flood
     max_message_rate: 1000.0

@@ -18,13 +18,25 @@ import time
 import numpy as np
 from tqdm import tqdm
 
+from mission_planner.encoding import ENCODING_NAMES
+from mission_planner.evaluation import episode_mission, table3, wander_rng
+from mission_planner.policy_file import (
+    DEFAULT_ENCODING,
+    load_policy,
+    PolicyFileError,
+    save_policy,
+    SHIPPED_ENCODINGS,
+    shipped_filename,
+    shipped_policy_path,
+)
+from mission_planner.qlearning import recipe, train
+from mission_planner.simulator import MissionSim
+
 TASK_COUNTS = (1, 2, 3, 4)
 ROBUSTNESS_SPEED = 0.25
 
 
 def _train(cfg, quiet, label=''):
-    from mission_planner.qlearning import train
-
     with tqdm(total=cfg.total_steps, unit='step', unit_scale=True, disable=quiet,
               desc=label or f'train {cfg.encoding} {cfg.n_agents}x{cfg.n_tasks}',
               leave=False) as bar:
@@ -69,9 +81,6 @@ def print_rows(rows, out=None, title=''):
 
 
 def cmd_train(args) -> int:
-    from mission_planner.policy_file import save_policy
-    from mission_planner.qlearning import recipe
-
     cfg = recipe(args.encoding, args.agents, args.tasks, args.seed, faithful=args.faithful,
                  total_steps=args.steps)
     result = _train(cfg, args.quiet)
@@ -82,7 +91,9 @@ def cmd_train(args) -> int:
           f'{policy.n_states_visited} states visited -> {path} '
           f'({path.stat().st_size / 1024:.0f} KiB)')
     if args.plots:
+        # Deferred: matplotlib loads only when plots are asked for.
         from mission_planner import plots
+
         label = f'{cfg.encoding} {cfg.n_agents}x{cfg.n_tasks}'
         plots.plot_bellman({label: result}, Path(args.plots) / 'bellman.png')
         plots.plot_learning_curve({label: result}, Path(args.plots) / 'learning_curve.png')
@@ -90,9 +101,6 @@ def cmd_train(args) -> int:
 
 
 def cmd_evaluate(args) -> int:
-    from mission_planner.evaluation import table3
-    from mission_planner.policy_file import load_policy
-
     policies = [load_policy(p) for p in args.policy]
     with tqdm(total=len(policies), desc='evaluate', disable=args.quiet, leave=False) as bar:
         rows = table3(policies, args.episodes, args.seed, speed=args.speed,
@@ -119,10 +127,6 @@ def _json_default(value):
 
 
 def cmd_table3(args) -> int:
-    from mission_planner.evaluation import table3
-    from mission_planner.policy_file import load_policy, SHIPPED_ENCODINGS, shipped_policy_path
-    from mission_planner.qlearning import recipe
-
     start = time.perf_counter()
     encodings = args.encodings or list(SHIPPED_ENCODINGS)
     policies, training, results_2x2 = [], {}, {}
@@ -169,11 +173,8 @@ def cmd_table3(args) -> int:
 
 
 def _table3_plots(out, rows, policies, results_2x2, args):
+    # Deferred: matplotlib loads only when plots are asked for.
     from mission_planner import plots
-    from mission_planner.evaluation import episode_mission, wander_rng
-    from mission_planner.policy_file import DEFAULT_ENCODING
-    from mission_planner.qlearning import recipe, train
-    from mission_planner.simulator import MissionSim
 
     plots.plot_steps_by_tasks(rows, out / 'fig4_steps_by_tasks.png')
     best = next((p for p in policies if p.n_tasks == 2 and p.encoding == DEFAULT_ENCODING),
@@ -194,9 +195,6 @@ def _table3_plots(out, rows, policies, results_2x2, args):
 
 
 def cmd_ship(args) -> int:
-    from mission_planner.policy_file import save_policy, SHIPPED_ENCODINGS, shipped_filename
-    from mission_planner.qlearning import recipe
-
     out = Path(args.out)
     for m in TASK_COUNTS:
         for enc in args.encodings or SHIPPED_ENCODINGS:
@@ -209,8 +207,6 @@ def cmd_ship(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from mission_planner.encoding import ENCODING_NAMES
-
     parser = argparse.ArgumentParser(
         prog='mission-planner',
         description='Q-learning mission planner (2-agent paper experiments): train, evaluate, '
@@ -263,8 +259,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    from mission_planner.policy_file import PolicyFileError
-
     try:
         return args.func(args)
     except PolicyFileError as exc:

@@ -6,7 +6,7 @@ Episode ``e`` of an evaluation seeded ``s`` draws its mission from ``default_rng
 motion (paired comparison). :func:`run_sequential` runs any policy one episode at a time through
 :class:`~.simulator.MissionSim`; :func:`run_batch` runs all episodes at once through the same
 :func:`~.simulator.decision_step`, replaying each episode's heading stream, and gives the same
-numbers (tested) much faster for policies with ``decide_batch`` (greedy, learned).
+numbers (tested) much faster for a :class:`~.policy_protocol.BatchPolicy` (greedy, learned).
 """
 
 from dataclasses import dataclass, field
@@ -14,8 +14,10 @@ import math
 
 import numpy as np
 
+from mission_common.costs import cost_matrix
 from mission_common.mission import random_mission
-from mission_planner.policies import optimal_steps
+from mission_planner.policies import GreedyPolicy, optimal_steps
+from mission_planner.policy_protocol import BatchPolicy
 from mission_planner.simulator import decision_step, DEFAULT_MAX_STEPS, MissionSim, PAPER_SPEED
 
 
@@ -74,20 +76,17 @@ def run_sequential(policy, n_agents, n_tasks, episodes, seed=0, *, speed=PAPER_S
         res = sim.run_episode(policy, mission, wander_rng(seed, e), max_steps=max_steps)
         steps[e], livelock[e] = res.steps, res.livelock
         fallbacks += res.fallbacks
-    return PolicyResult(name or getattr(policy, 'name', type(policy).__name__), steps, livelock,
-                        fallbacks, int(steps.sum()))
+    return PolicyResult(name or policy.name, steps, livelock, fallbacks, int(steps.sum()))
 
 
 def run_batch(policy, n_agents, n_tasks, episodes, seed=0, *, speed=PAPER_SPEED,
               max_steps=DEFAULT_MAX_STEPS, name=None) -> PolicyResult:
-    """All episodes at once; ``policy.decide_batch(alloc, costs, done) -> (alloc, fallback)``.
+    """All episodes at once through ``policy.decide_batch`` (a :class:`BatchPolicy`).
 
     Identical to :func:`run_sequential`: the missions are drawn the same way, each episode's
     headings are drawn up front from its own stream (the same numbers ``wander`` would draw
     step by step), and the dynamics are :func:`decision_step`.
     """
-    from mission_common.costs import cost_matrix
-
     n, m = n_agents, n_tasks
     missions = [episode_mission(seed, e, n, m, speed) for e in range(episodes)]
     xy = np.stack([mis.agent_xy() for mis in missions])
@@ -115,8 +114,7 @@ def run_batch(policy, n_agents, n_tasks, episodes, seed=0, *, speed=PAPER_SPEED,
         xy[idx], done[idx], dwell[idx], alloc[idx], t[idx], _ = out
         steps[idx] += 1
         active = ~done.all(-1)
-    return PolicyResult(name or getattr(policy, 'name', type(policy).__name__), steps, active,
-                        fallbacks, int(steps.sum()))
+    return PolicyResult(name or policy.name, steps, active, fallbacks, int(steps.sum()))
 
 
 def optimal_result(n_agents, n_tasks, episodes, seed=0, *, speed=PAPER_SPEED) -> PolicyResult:
@@ -137,7 +135,7 @@ def paired_diff_ci95(a: PolicyResult, b: PolicyResult) -> tuple[float, float]:
 def evaluate_policy(policy, n_agents, n_tasks, episodes, seed=0, *, speed=PAPER_SPEED,
                     max_steps=DEFAULT_MAX_STEPS) -> PolicyResult:
     """Batched when the policy supports it, else one episode at a time (same numbers)."""
-    runner = run_batch if hasattr(policy, 'decide_batch') else run_sequential
+    runner = run_batch if isinstance(policy, BatchPolicy) else run_sequential
     return runner(policy, n_agents, n_tasks, episodes, seed, speed=speed, max_steps=max_steps)
 
 
@@ -170,7 +168,6 @@ def table3(policies, episodes=1000, seed=0, *, speed=PAPER_SPEED, max_steps=DEFA
     for policy in policies:
         n, m = policy.n_agents, policy.n_tasks
         if (n, m) not in cache:
-            from mission_planner.policies import GreedyPolicy
             cache[(n, m)] = (
                 evaluate_policy(GreedyPolicy(), n, m, episodes, seed, speed=speed,
                                 max_steps=max_steps),

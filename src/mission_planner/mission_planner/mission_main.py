@@ -16,6 +16,7 @@ launch file). :func:`run_mission` is the same run as a function (tests, benchmar
 """
 
 import argparse
+from contextlib import contextmanager
 from dataclasses import dataclass, field, fields
 import math
 import os
@@ -33,21 +34,22 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 from std_msgs.msg import Int32MultiArray, UInt8MultiArray
-import yaml
 
 from agent_sim.agent_node import Agent
 from mission_common import qos
 from mission_common.mission import Mission, MissionError
-from mission_common.node_main import EXIT_STARTUP, split_args
-from mission_common.node_params import read_config
-from mission_common.progress import DONE
-from mission_planner.planner_node import (
+from mission_common.node_main import (
     EXECUTORS,
+    EXIT_STARTUP,
     make_executor,
-    Planner,
-    PlannerStartupError,
     spin_until_done,
+    split_args,
 )
+from mission_common.node_params import agent_names, read_config
+from mission_common.package_files import package_file
+from mission_common.params_file import read_section
+from mission_common.progress import DONE
+from mission_planner.planner_node import Planner, PlannerStartupError
 from task_server.store import StoreError
 from task_server.task_server_node import build_mission, TaskServer, TaskServerConfig
 
@@ -57,17 +59,8 @@ PACKAGE = 'mission_planner'
 
 def find_config(name: str) -> Path:
     """``config/<name>`` of this package: the installed share directory, else the source tree."""
-    candidates = []
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        candidates.append(Path(get_package_share_directory(PACKAGE)) / 'config' / name)
-    except Exception:  # not installed (source tree) or no ament index
-        pass
-    candidates.append(Path(__file__).resolve().parents[1] / 'config' / name)
-    for path in candidates:
-        if path.is_file():
-            return path
-    return candidates[-1]
+    source = Path(__file__).resolve().parents[1]
+    return package_file(PACKAGE, Path('config', name), source) or source / 'config' / name
 
 
 def agent_parameters(mission, index: int, seed: int) -> dict:
@@ -85,23 +78,20 @@ def agent_overrides(mission, index: int, seed: int) -> list:
 def task_server_config_from_file(path) -> TaskServerConfig:
     """Read the task server's parameters as a params file gives them (defaults elsewhere).
 
-    Reads the sections that apply to a root-namespace ``task_server`` node (``/**``,
-    ``/**/task_server``, ``task_server``, ``/task_server``) in file order, later winning, as rclpy
-    applies them. The launch file uses it to start the agents where the mission puts them.
+    The launch file uses it to start the agents where the task server's mission puts them.
     """
-    data = yaml.safe_load(Path(path).read_text()) or {}
-    values = {}
-    for key, section in data.items():
-        if key in ('/**', '/**/task_server', 'task_server', '/task_server'):
-            values.update((section or {}).get('ros__parameters', {}) or {})
     names = {f.name for f in fields(TaskServerConfig)}
-    kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items() if k in names}
-    for f in fields(TaskServerConfig):
-        if f.name in kwargs and f.type is float and isinstance(kwargs[f.name], int):
-            kwargs[f.name] = float(kwargs[f.name])
-    config = TaskServerConfig(**kwargs)
+    values = {k: v for k, v in read_section(path, 'task_server').items() if k in names}
+    config = TaskServerConfig(**{f.name: _coerce(f, values[f.name])
+                                 for f in fields(TaskServerConfig) if f.name in values})
     config.validate()
     return config
+
+
+def _coerce(field, value):
+    if isinstance(value, list):
+        return tuple(value)
+    return float(value) if field.type is float and isinstance(value, int) else value
 
 
 @dataclass
@@ -194,6 +184,7 @@ class MissionMonitor(Node):
 
 def write_png(result: MissionResult, path) -> Path:
     """Trajectories of the agents and the tasks, as a PNG (matplotlib, Agg backend)."""
+    # Deferred on purpose: matplotlib takes over a second to import and only the PNG needs it.
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -255,6 +246,7 @@ class Stack:
     :ivar planner_created: ``time.time()`` when the planner (and its decision timer) was made.
     """
 
+    context: Context
     nodes: list
     mission: Mission
     agents: tuple
@@ -276,7 +268,7 @@ def create_stack(context, echo=None) -> Stack:
         nodes.append(server)
         server_cfg = read_config(server, TaskServerConfig)
         mission = build_mission(server_cfg)
-        agents = tuple(a.strip('/') for a in server_cfg.agents)
+        agents = agent_names(server_cfg.agents)
         for i, name in enumerate(agents):
             nodes.append(Agent(context=context, namespace=f'/{name}',
                                cli_args=['--ros-args', '-r', 'allocations:=/allocations'],
@@ -293,7 +285,55 @@ def create_stack(context, echo=None) -> Stack:
     finished = Future()
     for f in (monitor.finished, planner.finished):
         f.add_done_callback(lambda _f: finished.done() or finished.set_result(True))
-    return Stack(nodes, mission, agents, planner, monitor, finished, planner_created)
+    return Stack(context, nodes, mission, agents, planner, monitor, finished, planner_created)
+
+
+@contextmanager
+def running_stack(args, executor: str = 'single', echo=None):
+    """Yield ``(stack, executor)``: the stack in a fresh context initialised with ``args``.
+
+    The executor holds every node of the stack. Afterwards (also after an error) the executor,
+    the nodes and the context are shut down, in that order.
+    """
+    context = Context()
+    rclpy.init(args=args, context=context)
+    nodes, spinner = [], None
+    try:
+        stack = create_stack(context, echo)
+        nodes = stack.nodes
+        spinner = make_executor(executor, context)
+        for node in nodes:
+            spinner.add_node(node)
+        yield stack, spinner
+    finally:
+        if spinner is not None:
+            spinner.shutdown()
+        for node in reversed(nodes):
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def mission_result(stack: Stack) -> MissionResult:
+    """Summarise what the stack's mission did (exit code 0 complete, 1 not yet, 2 stopped)."""
+    planner, monitor, core = stack.planner, stack.monitor, stack.planner.core
+    end = core.complete_at if core.complete_at is not None else time.monotonic()
+    start = core.first_decision_at if core.first_decision_at is not None else end
+    complete = monitor.finished.done()
+    return MissionResult(
+        exit_code=EXIT_STARTUP if planner.failed else EXIT_OK if complete else EXIT_TIMEOUT,
+        complete=complete, steps=core.counters['mission_steps'],
+        seconds=end - start, decisions=core.counters['decisions'],
+        event_decisions=core.counters['event_decisions'],
+        allocation_changes=core.counters['allocation_changes'],
+        greedy_fallbacks=core.counters['greedy_fallbacks'],
+        decision_rate=planner.config.decision_rate,
+        policy=_short(planner.policy_description()),
+        agents=stack.agents,
+        task_xy=stack.mission.task_arrays().xy if core.snapshot is None else core.snapshot.xy,
+        completed=list(monitor.completed), allocations=list(monitor.allocations),
+        trajectories={a: list(xy) for a, xy in monitor.trajectories.items()},
+        # A planner that stopped has logged its one-line reason already.
+        error='')
 
 
 def run_mission(ros_args=(), *, timeout: float = 120.0, executor: str = 'single',
@@ -308,50 +348,16 @@ def run_mission(ros_args=(), *, timeout: float = 120.0, executor: str = 'single'
     params_file = find_config('mission.yaml') if params_file is None else Path(params_file)
     quiet = [] if verbose else ['--log-level', 'warn']
     args = ['mission', '--ros-args', *quiet, '--params-file', str(params_file), *ros_args]
-    context = Context()
-    rclpy.init(args=args, context=context)
-    nodes = []
-    ex = None
     try:
-        try:
-            stack = create_stack(context, echo)
-        except STARTUP_ERRORS as exc:
-            return MissionResult(EXIT_STARTUP, error=str(exc))
-        nodes = stack.nodes
-        mission, agents = stack.mission, stack.agents
-        planner, monitor, finished = stack.planner, stack.monitor, stack.finished
-        ex = make_executor(executor, context)
-        for node in nodes:
-            ex.add_node(node)
-        try:
-            spin_until_done(ex, finished, context, deadline=time.monotonic() + timeout)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        core = planner.core
-        end = core.complete_at if core.complete_at is not None else time.monotonic()
-        start = core.first_decision_at if core.first_decision_at is not None else end
-        complete = monitor.finished.done()
-        code = (EXIT_STARTUP if planner.failed else EXIT_OK if complete else EXIT_TIMEOUT)
-        return MissionResult(
-            exit_code=code, complete=complete, steps=core.counters['mission_steps'],
-            seconds=end - start, decisions=core.counters['decisions'],
-            event_decisions=core.counters['event_decisions'],
-            allocation_changes=core.counters['allocation_changes'],
-            greedy_fallbacks=core.counters['greedy_fallbacks'],
-            decision_rate=planner.config.decision_rate,
-            policy=_short(planner.policy_description()),
-            agents=agents,
-            task_xy=mission.task_arrays().xy if core.snapshot is None else core.snapshot.xy,
-            completed=list(monitor.completed), allocations=list(monitor.allocations),
-            trajectories={a: list(xy) for a, xy in monitor.trajectories.items()},
-            # A planner that stopped has logged its one-line reason already.
-            error='')
-    finally:
-        if ex is not None:
-            ex.shutdown()
-        for node in reversed(nodes):
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        with running_stack(args, executor, echo) as (stack, spinner):
+            try:
+                spin_until_done(spinner, stack.finished, stack.context,
+                                deadline=time.monotonic() + timeout)
+            except (KeyboardInterrupt, ExternalShutdownException):
+                pass
+            return mission_result(stack)
+    except STARTUP_ERRORS as exc:
+        return MissionResult(EXIT_STARTUP, error=str(exc))
 
 
 def usage(prog: str = 'mission') -> str:

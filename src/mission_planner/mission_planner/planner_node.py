@@ -4,95 +4,81 @@ A thin shell over :class:`~mission_planner.planner_core.PlannerCore`: messages a
 validated by :mod:`mission_common.messages` through an
 :class:`~mission_common.input_guard.InputGuard` (a bad message is counted per reason and dropped;
 the last good state stays), parameters are a frozen dataclass (:class:`PlannerParams`, declared
-and guarded by :mod:`mission_common.node_params`).
+and guarded by :mod:`mission_common.node_params`), and which policy decides each task count is
+resolved by :mod:`mission_planner.policy_resolution`.
 
 Decisions are made at ``decision_rate`` (timer, phased to the first decision: the simulator's
 step grid) and, event-driven, in the callback of the input that changed the reduced state
 (``event_decisions``): by default at once when an agent drops out or its odometry resumes, or
 the task count changes (``urgent``); with ``all`` also when a task is done or odometry moves a
-cost level (see :mod:`mission_planner.planner_core` for why that is not the default; there a
-new allocation is held for one decision period against chattering). Every decision publishes
-``allocations``
-(timer decisions always, event decisions when the allocation changed) and then the
-``goal_pose`` of every agent whose allocation changed to a task. A goal is sent again when the
-agent's odometry shows no progress toward it for ``goal_retry_s``.
+cost level (see :mod:`mission_planner.decision_trigger` for why that is not the default; there
+a new allocation is held for one decision period against chattering). Every decision publishes
+``allocations`` (timer decisions always, event decisions when the allocation changed) and then
+the ``goal_pose`` of every agent whose allocation changed to a task. A goal is sent again when
+the agent's odometry shows no progress toward it for ``goal_retry_s``.
 
-Topics (relative names, see docs/design.md):
+Topics: see docs/design.md; ``--help`` lists them.
 
-- subscribes ``tasks/poses``, ``tasks/costs``, ``tasks/status`` (latched), ``<agent>/odom``
-  (sensor QoS) for every name in ``agents``;
-- publishes ``allocations`` (Int32MultiArray, latched, task per agent in ``agents`` order, -1 =
-  none), ``<agent>/goal_pose`` (PoseStamped), ``mission/markers`` (MarkerArray) and
-  ``/diagnostics`` (DiagnosticArray) at every timer decision.
-
-Reliability (issue 4): an agent whose odometry is older than ``odom_timeout`` is unavailable
-(masked to -1, its task goes back to the others) and rejoins when odometry resumes; a restarted
-planner recovers tasks, costs and status from the latched topics; the live-lock watchdog
-switches to greedy after ``livelock_steps`` decisions without task progress, until progress
-resumes. A task count no policy covers, or a policy file that is missing, corrupt or
-mismatched, stops the planner with one line naming the file and problem (exit code 2), unless
-``fallback:=greedy``.
+Reliability: an agent whose odometry is older than ``odom_timeout`` is unavailable (masked to
+-1, its task goes back to the others) and rejoins when odometry resumes; a restarted planner
+recovers tasks, costs and status from the latched topics; the live-lock watchdog switches to
+greedy after ``livelock_steps`` decisions without task progress, until progress resumes. A task
+count no policy covers, or a policy file that is missing, corrupt or mismatched, stops the
+planner with one line naming the file and problem (exit code 2), unless ``fallback:=greedy``.
 """
 
-import argparse
 from collections import deque
 from dataclasses import dataclass
-from pathlib import Path
 import sys
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PoseArray, PoseStamped
-from nav_msgs.msg import Odometry
-import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.task import Future
-from std_msgs.msg import Float32MultiArray, Int32MultiArray, UInt8MultiArray
-from visualization_msgs.msg import MarkerArray
 
-from mission_common import messages, qos
-from mission_common.input_guard import diagnostic_status, InputGuard, RateLimiter
-from mission_common.node_main import EXIT_STARTUP, setup_or_destroy, split_args
+from mission_common import messages
+from mission_common.input_guard import diagnostic_array, diagnostic_status, InputGuard, RateLimiter
+from mission_common.node_main import (
+    EXECUTORS,
+    EXIT_STARTUP,
+    help_text,
+    run_node,
+    setup_or_destroy,
+)
 from mission_common.node_params import (
+    agent_names,
     check_agent_names,
     declare_config,
     guard_updates,
     param,
     read_config,
     require_positive,
-    usage_lines,
+)
+from mission_common.topics import (
+    ALLOCATIONS,
+    DIAGNOSTICS,
+    GOAL_POSE,
+    MARKERS,
+    ODOM,
+    TASK_COSTS,
+    TASK_POSES,
+    TASK_STATUS,
 )
 from mission_planner.encoding import make_encoding
 from mission_planner.markers import mission_markers
-from mission_planner.planner_core import (
-    check_allocation,
-    CoreSettings,
-    EVENT_MODES,
-    GREEDY,
-    GREEDY_NO_POLICY,
-    GREEDY_WATCHDOG,
-    PlannerCore,
-)
-from mission_planner.policy_file import (
-    DEFAULT_ENCODING,
-    load_policy,
-    PolicyFileError,
-    shipped_policy_path,
-)
+from mission_planner.planner_core import check_allocation, CoreSettings, EVENT_MODES, PlannerCore
+from mission_planner.policy_file import DEFAULT_ENCODING, PolicyFileError
+from mission_planner.policy_protocol import DecidedBy
+from mission_planner.policy_resolution import load_policy_file, resolve_policy
 
-EXECUTORS = ('events', 'single')
-
-TOPICS = """topics (relative names):
-  subscribes tasks/poses       geometry_msgs/PoseArray          latched
-  subscribes tasks/costs       std_msgs/Float32MultiArray       latched, dims agents x tasks
-  subscribes tasks/status      std_msgs/UInt8MultiArray         latched, 0 open, 1 busy, 2 done
-  subscribes <agent>/odom      nav_msgs/Odometry                sensor QoS, one per name in agents
-  publishes  allocations       std_msgs/Int32MultiArray         latched, task per agent, -1 = none
-  publishes  <agent>/goal_pose geometry_msgs/PoseStamped        on allocation change and retries
-  publishes  mission/markers   visualization_msgs/MarkerArray   tasks, agents, allocation lines
-  publishes  /diagnostics      diagnostic_msgs/DiagnosticArray  state, V(s), policy, rejects"""
+PUBLISHES = (ALLOCATIONS, GOAL_POSE, MARKERS, DIAGNOSTICS)
+SUBSCRIBES = (TASK_POSES, TASK_COSTS, TASK_STATUS, ODOM)
+SUMMARY = """
+Planner: allocates tasks to agents with the learned policy (or greedy) from the
+task server's latched topics and the agents' odometry."""
+EXECUTOR_OPTION = (f'--executor {{{",".join(EXECUTORS)}}}',
+                   'rclpy executor (default events: lowest latency)')
 
 
 class PlannerStartupError(RuntimeError):
@@ -158,14 +144,6 @@ RESTART_ONLY = ('agents', 'policy', 'policy_file', 'encoding', 'fallback', 'worl
                 'frame_id', 'odom_frame_id')
 
 
-def _shipped_counts(n_agents: int, encoding: str) -> str:
-    counts = []
-    for m in range(1, 10):
-        if shipped_policy_path(n_agents, m, encoding) is not None:
-            counts.append(str(m))
-    return ', '.join(counts) or 'none'
-
-
 class Planner(Node):
     """The planner node (see the module docstring for its topics and behaviour).
 
@@ -181,7 +159,7 @@ class Planner(Node):
     def _setup(self):
         declare_config(self, PlannerParams)
         self._cfg = cfg = read_config(self, PlannerParams)
-        self._names = tuple(a.strip('/') for a in cfg.agents)
+        self._names = agent_names(cfg.agents)
         self._now = time.monotonic
         self._input_at = 0.0
         #: seconds from an input callback's entry to its event decision's allocations publish.
@@ -196,9 +174,8 @@ class Planner(Node):
         self._policy_desc = {}
         if cfg.policy == 'learned' and cfg.policy_file:
             try:
-                self._explicit = load_policy(
-                    Path(cfg.policy_file).expanduser(), expect_agents=len(self._names),
-                    expect_encoding=cfg.encoding)
+                self._explicit = load_policy_file(cfg.policy_file, len(self._names),
+                                                  cfg.encoding)
             except PolicyFileError as exc:
                 if cfg.fallback != 'greedy':
                     raise PlannerStartupError(str(exc)) from None
@@ -206,23 +183,20 @@ class Planner(Node):
                 self.get_logger().warning(f'{exc}; deciding greedy (fallback:=greedy)')
         self.core = PlannerCore(self._names, cfg.core_settings())
 
-        self._pub_alloc = self.create_publisher(Int32MultiArray, 'allocations', qos.LATCHED)
-        self._pub_goal = [self.create_publisher(PoseStamped, f'{a.rstrip("/")}/goal_pose',
-                                                qos.RELIABLE) for a in cfg.agents]
-        self._pub_markers = self.create_publisher(MarkerArray, 'mission/markers', qos.RELIABLE)
-        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.RELIABLE)
-        self._odom_topics = [f'{a.rstrip("/")}/odom' for a in cfg.agents]
+        # goal_pose is per agent: one publisher each, in agent order.
+        self._pubs = {topic: self.create_publisher(topic.msg_type, topic.name, topic.qos)
+                      for topic in PUBLISHES if not topic.per_agent}
+        self._pub_goal = [self.create_publisher(GOAL_POSE.msg_type, GOAL_POSE.of(a),
+                                                GOAL_POSE.qos) for a in cfg.agents]
+        self._odom_topics = [ODOM.of(a) for a in cfg.agents]
         self._odom_subs = [
-            self.create_subscription(Odometry, topic, lambda msg, i=i: self._on_odom(i, msg),
-                                     qos.SENSOR)
+            self.create_subscription(ODOM.msg_type, topic,
+                                     lambda msg, i=i: self._on_odom(i, msg), ODOM.qos)
             for i, topic in enumerate(self._odom_topics)]
         self._task_subs = [
-            self.create_subscription(PoseArray, 'tasks/poses', self._on_poses, qos.LATCHED),
-            self.create_subscription(Float32MultiArray, 'tasks/costs', self._on_costs,
-                                     qos.LATCHED),
-            self.create_subscription(UInt8MultiArray, 'tasks/status', self._on_status,
-                                     qos.LATCHED),
-        ]
+            self.create_subscription(topic.msg_type, topic.name, callback, topic.qos)
+            for topic, callback in ((TASK_POSES, self._on_poses), (TASK_COSTS, self._on_costs),
+                                    (TASK_STATUS, self._on_status))]
         self._decision_timer = self.create_timer(1.0 / cfg.decision_rate, self._on_tick)
         guard_updates(self, PlannerParams, self._on_config, startup_only=RESTART_ONLY)
         what = ('greedy' if cfg.policy == 'greedy' else
@@ -262,49 +236,24 @@ class Planner(Node):
     def _resolve_policy(self, m: int) -> bool:
         """Pick the policy for ``m`` tasks; False after a fatal startup error."""
         cfg = self._cfg
-        n = len(self._names)
-        if cfg.policy == 'greedy':
-            self.core.set_policy(m, None, GREEDY)
-            self._policy_desc[m] = 'greedy'
-            return True
-        problem = None
-        if self._explicit is not None:
-            if self._explicit.n_tasks == m:
-                self.core.set_policy(m, self._explicit)
-                self._policy_desc[m] = cfg.policy_file
-                self.get_logger().info(f'{m} tasks: policy file {cfg.policy_file}')
-                return True
-            problem = (f'{cfg.policy_file}: policy is for {self._explicit.n_agents} agents x '
-                       f'{self._explicit.n_tasks} tasks, the mission has {n} agents x {m} tasks')
-        elif cfg.policy_file:
-            problem = self._explicit_error or f'{cfg.policy_file}: unusable'
-        else:
-            path = shipped_policy_path(n, m, cfg.encoding)
-            if path is None:
-                problem = (f'no policy covers {n} agents x {m} tasks (shipped {cfg.encoding} '
-                           f'policies for {n} agents: {_shipped_counts(n, cfg.encoding)} '
-                           'tasks); set policy_file, or fallback:=greedy')
-            else:
-                try:
-                    policy = load_policy(path, expect_agents=n, expect_tasks=m,
-                                         expect_encoding=cfg.encoding)
-                except PolicyFileError as exc:
-                    problem = str(exc)
-                else:
-                    self.core.set_policy(m, policy)
-                    self._policy_desc[m] = str(path)
-                    self.get_logger().info(f'{m} tasks: shipped policy {path.name}')
-                    return True
-        self._policy_desc[m] = f'greedy ({problem})'
-        if cfg.fallback == 'greedy':
-            self.get_logger().warning(f'{problem}: deciding greedy (fallback:=greedy)')
-        elif self.core.last is None:
-            self._fail(problem)
+        found = resolve_policy(
+            len(self._names), m, policy=cfg.policy, policy_file=cfg.policy_file,
+            encoding=cfg.encoding, fallback=cfg.fallback, explicit=self._explicit,
+            explicit_error=self._explicit_error, mission_started=self.core.last is not None)
+        self._policy_desc[m] = found.description
+        log = self.get_logger()
+        if found.fatal:
+            self._fail(found.problem)
             return False
+        if found.problem is None:
+            if found.loaded:
+                log.info(f'{m} tasks: {found.loaded}')
+        elif cfg.fallback == 'greedy':
+            log.warning(f'{found.problem}: deciding greedy (fallback:=greedy)')
         else:
             # Mid-mission (a task was added): stopping would strand the robots.
-            self.get_logger().error(f'{problem}: deciding greedy until the count is covered')
-        self.core.set_policy(m, None, GREEDY_NO_POLICY)
+            log.error(f'{found.problem}: deciding greedy until the count is covered')
+        self.core.set_policy(m, found.policy, found.decided_by)
         return True
 
     def _fail(self, problem: str) -> None:
@@ -328,7 +277,7 @@ class Planner(Node):
         if decision.changed or publish_unchanged:
             # The one place allocations are published: never a dual allocation.
             check_allocation(decision.alloc, len(self._names))
-            self._pub_alloc.publish(messages.allocation_msg(decision.alloc))
+            self._pubs[ALLOCATIONS].publish(messages.allocation_msg(decision.alloc))
             if not publish_unchanged:
                 self._event_latency.append(time.perf_counter() - self._input_at)
         # Goals after the allocation (latency): an agent told its new task keeps driving to
@@ -384,51 +333,38 @@ class Planner(Node):
 
     # -- subscriptions ---------------------------------------------------------------------
 
-    def _accept(self, topic: str) -> bool:
+    def _admit(self, topic: str, convert, msg, *args, **kwargs):
+        """Return ``msg`` converted, or None when it is rejected (flood, invalid, stopped)."""
         self._input_at = time.perf_counter()
-        if self._failed:
-            return False
-        if self._limiter.allow(topic):
-            return True
-        self._guard.reject(topic, 'flood')
-        return False
+        if self._failed or not self._guard.admit(topic, self._limiter):
+            return None
+        return self._guard.check(topic, convert, msg, *args, **kwargs)
 
-    def _on_odom(self, i: int, msg: Odometry):
-        topic = self._odom_topics[i]
-        if not self._accept(topic):
-            return
-        xy = self._guard.check(topic, messages.xy_from_odometry, msg,
-                               self._cfg.odom_frame_id or self._cfg.frame_id)
-        if xy is None:
-            return
-        self.core.set_odom(i, xy, self._now())
-        self._poll('odom')
+    def _on_odom(self, i: int, msg):
+        xy = self._admit(self._odom_topics[i], messages.xy_from_odometry, msg,
+                         self._cfg.odom_frame_id or self._cfg.frame_id)
+        if xy is not None:
+            self.core.set_odom(i, xy, self._now())
+            self._poll('odom')
 
-    def _on_poses(self, msg: PoseArray):
-        if not self._accept('tasks/poses'):
-            return
-        xy = self._guard.check('tasks/poses', messages.xy_from_pose_array, msg,
-                               self._cfg.frame_id)
+    def _on_poses(self, msg):
+        xy = self._admit(TASK_POSES.name, messages.xy_from_pose_array, msg, self._cfg.frame_id)
         if xy is not None:
             self.core.set_tasks(xy)
-            self._poll('tasks/poses')
+            self._poll(TASK_POSES.name)
 
-    def _on_costs(self, msg: Float32MultiArray):
-        if not self._accept('tasks/costs'):
-            return
-        costs = self._guard.check('tasks/costs', messages.cost_matrix_from_msg, msg,
-                                  n_agents=len(self._names))
+    def _on_costs(self, msg):
+        costs = self._admit(TASK_COSTS.name, messages.cost_matrix_from_msg, msg,
+                            n_agents=len(self._names))
         if costs is not None:
             self.core.set_costs(costs)
-            self._poll('tasks/costs')
+            self._poll(TASK_COSTS.name)
 
-    def _on_status(self, msg: UInt8MultiArray):
-        if not self._accept('tasks/status'):
-            return
-        status = self._guard.check('tasks/status', messages.status_from_msg, msg)
+    def _on_status(self, msg):
+        status = self._admit(TASK_STATUS.name, messages.status_from_msg, msg)
         if status is not None:
             self.core.set_status(status)
-            self._poll('tasks/status')
+            self._poll(TASK_STATUS.name)
 
     # -- parameters ------------------------------------------------------------------------
 
@@ -448,7 +384,7 @@ class Planner(Node):
 
     def _publish_markers(self, now: float) -> None:
         snap = self.core.snapshot
-        self._pub_markers.publish(mission_markers(
+        self._pubs[MARKERS].publish(mission_markers(
             snap.xy, snap.status, self.core.odom_xy, self.core.alloc, self._names,
             frame_id=self._cfg.frame_id, stamp=self.get_clock().now().to_msg(),
             available=self.core.available(now), world_size=self._cfg.world_size))
@@ -465,9 +401,6 @@ class Planner(Node):
             values['input_to_allocation_ms_median'] = f'{lat[len(lat) // 2] * 1e3:.3f}'
             values['input_to_allocation_ms_p99'] = f'{lat[int(0.99 * (len(lat) - 1))] * 1e3:.3f}'
             values['input_to_allocation_ms_max'] = f'{lat[-1] * 1e3:.3f}'
-        status = diagnostic_status(f'{self.get_name()}: allocation',
-                                   self.get_fully_qualified_name(), values)
-        status.values += self._guard.key_values()
         level, notes = DiagnosticStatus.OK, []
         if self._failed:
             level, notes = DiagnosticStatus.ERROR, ['stopped: no usable policy']
@@ -476,102 +409,35 @@ class Planner(Node):
         else:
             label = self.core.policy_label()
             notes.append(f'{stats["tasks_done"]}/{m} tasks done, {label} deciding')
-            if label in (GREEDY_WATCHDOG, GREEDY_NO_POLICY):
+            if label in (DecidedBy.GREEDY_WATCHDOG, DecidedBy.GREEDY_NO_POLICY):
                 level = DiagnosticStatus.WARN
             if stats['unavailable']:
                 level = DiagnosticStatus.WARN
                 notes.append(f'unavailable: {stats["unavailable"]}')
-        if self._guard.total:
-            level = max(level, DiagnosticStatus.WARN)
-            notes.append(f'{self._guard.total} inputs rejected')
-        status.level = level
-        status.message = '; '.join(notes)
-        msg = DiagnosticArray()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.status = [status]
-        self._pub_diag.publish(msg)
+        status = diagnostic_status(f'{self.get_name()}: allocation',
+                                   self.get_fully_qualified_name(), values, level=level,
+                                   message='; '.join(notes))
+        self._pubs[DIAGNOSTICS].publish(diagnostic_array(self.get_clock().now().to_msg(),
+                                                         self._guard.annotate(status)))
 
 
 # -- running ---------------------------------------------------------------------------------
 
-def make_executor(kind: str, context=None):
-    """``events`` (rclpy.experimental.EventsExecutor) or ``single`` (SingleThreadedExecutor)."""
-    if kind == 'events':
-        from rclpy.experimental import EventsExecutor
-        return EventsExecutor(context=context)
-    if kind == 'single':
-        return SingleThreadedExecutor(context=context)
-    raise ValueError(f'unknown executor {kind!r}; known: {", ".join(EXECUTORS)}')
+def describe(prog: str) -> str:
+    """Return the ``--help`` text of the planner."""
+    return help_text(prog, SUMMARY, PlannerParams, publishes=PUBLISHES, subscribes=SUBSCRIBES,
+                     options=(EXECUTOR_OPTION,))
 
 
-def spin_until_done(executor, future, context=None, deadline=None) -> bool:
-    """Spin until ``future`` is done, the context shuts down or ``deadline`` (monotonic) passes.
-
-    Uses ``spin_until_future_complete`` with a timeout, which every executor supports (the
-    EventsExecutor's plain ``spin()`` does not return on this rclpy). Returns ``future.done()``.
-    """
-    context = context if context is not None else rclpy.get_default_context()
-    while context.ok() and not future.done():
-        timeout = 1.0 if deadline is None else min(1.0, deadline - time.monotonic())
-        if timeout <= 0:
-            break
-        executor.spin_until_future_complete(future, timeout_sec=timeout)
-    return future.done()
-
-
-def usage(prog: str = 'planner') -> str:
-    return '\n'.join([
-        f'usage: {prog} [--help] [--executor {{{",".join(EXECUTORS)}}}] '
-        '[--ros-args -p NAME:=VALUE --params-file FILE -r FROM:=TO ...]',
-        '',
-        'Planner: allocates tasks to agents with the learned policy (or greedy) from the',
-        "task server's latched topics and the agents' odometry.",
-        '',
-        'options:',
-        '  --executor {events,single}  rclpy executor (default events: lowest latency)',
-        '',
-        'parameters:',
-        *usage_lines(PlannerParams),
-        '',
-        TOPICS,
-    ])
-
-
-def _parse(prog, argv):
-    parser = argparse.ArgumentParser(prog=prog, add_help=False)
-    parser.add_argument('-h', '--help', action='store_true')
+def add_options(parser) -> None:
+    """Add the planner's own option: ``--executor`` (the EventsExecutor by default)."""
     parser.add_argument('--executor', choices=EXECUTORS, default='events')
-    return parser.parse_args(argv)
 
 
 def main(args=None):
-    argv, prog, options = split_args(args, 'planner')
-    opts = _parse(prog, options)
-    if opts.help:
-        print(usage(prog))
-        return 0
-    rclpy.init(args=argv)
-    code = 0
-    try:
-        try:
-            node = Planner()
-        except (PlannerStartupError, ParameterException, ValueError) as exc:
-            print(f'{prog}: {exc}', file=sys.stderr)
-            return EXIT_STARTUP
-        executor = make_executor(opts.executor)
-        executor.add_node(node)
-        try:
-            spin_until_done(executor, node.finished)
-            if node.finished.done():
-                code = node.finished.result()
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        finally:
-            executor.remove_node(node)
-            node.destroy_node()
-    finally:
-        rclpy.try_shutdown()
-    return code
+    return run_node('planner', Planner, describe,
+                    (PlannerStartupError, ParameterException, ValueError), args,
+                    add_options=add_options)
 
 
 if __name__ == '__main__':

@@ -1,12 +1,8 @@
 """Allocation policies: greedy (the paper's baseline), learned (Q-table) and the exact optimum.
 
-Every policy maps the live reduced inputs to the next joint allocation::
-
-    decide(alloc, costs, done, available=None) -> next alloc
-
-``alloc`` is ``(n,)`` int (-1 = none), ``costs`` ``(n, m)`` float (``inf`` = forbidden pair),
-``done`` ``(m,)`` bool, ``available`` ``(n,)`` bool (agents with fresh odometry). A policy never
-allocates two agents to one task, a done task, a forbidden pair or an unavailable agent.
+Every policy here implements :class:`~mission_planner.policy_protocol.Policy` (the ``decide``
+contract is documented there); greedy and learned also implement
+:class:`~mission_planner.policy_protocol.BatchPolicy`.
 """
 
 from dataclasses import dataclass
@@ -14,6 +10,10 @@ import itertools
 import math
 
 import numpy as np
+
+from mission_common.costs import coupling_costs
+from mission_planner.action_space import ActionSpace, canonical_to_real
+from mission_planner.policy_protocol import DecisionTrace, NO_TRACE
 
 
 def greedy_allocation(costs, done, available=None) -> np.ndarray:
@@ -40,21 +40,6 @@ def greedy_allocation(costs, done, available=None) -> np.ndarray:
     return alloc
 
 
-@dataclass(slots=True)
-class Decision:
-    """What a policy's last ``decide`` did.
-
-    :ivar state_index: state code of the decision (-1 for policies without states).
-    :ivar value: V(s) = max over allowed actions of Q(s, a) (nan without a Q table).
-    :ivar fallback: True when the state was never visited in training and greedy decided.
-    """
-
-    state_index: int
-    value: float
-    fallback: bool
-
-
-_NO_STATE = Decision(-1, math.nan, False)
 _INF = math.inf
 
 
@@ -84,9 +69,10 @@ class GreedyPolicy:
 
     name = 'greedy'
     encoding = 'none'
+    enc = None
 
     def __init__(self):
-        self.last = _NO_STATE
+        self.last = NO_TRACE
         self.decisions = 0
         self.fallbacks = 0
 
@@ -121,8 +107,6 @@ class LearnedPolicy:
 
     def __init__(self, encoding, keys, q, open_bits, rules, meta=None, best_action=None,
                  values=None):
-        from mission_planner.encoding import ActionSpace
-
         self.enc = encoding
         self.encoding = encoding.name
         self.n_agents, self.n_tasks = encoding.n_agents, encoding.n_tasks
@@ -151,8 +135,10 @@ class LearnedPolicy:
         self._best = [allocs[a] for a in self.best_action.tolist()]
         self._value = self.values.tolist()
         self._answers = {}
+        # Frozen traces take a while to build: one per visited state, made on first use.
+        self._traces = [None] * self.keys.size
         self._uses_alloc = encoding.name == 'paper'
-        self.last = _NO_STATE
+        self.last = NO_TRACE
         self.decisions = 0
         self.fallbacks = 0
 
@@ -173,14 +159,17 @@ class LearnedPolicy:
         row = self._row.get(code)
         if row is None:
             self.fallbacks += 1
-            self.last = Decision(code, math.nan, True)
+            self.last = DecisionTrace(code, math.nan, True)
             return greedy_allocation(costs, done, available)
         if available is not None and not all(available):
             return self._decide_masked(code, row, perm, costs, done, available)
         for r in costs_l:
             if _INF in r:
                 return self._decide_masked(code, row, perm, costs, done, available)
-        self.last = Decision(code, self._value[row], False)
+        trace = self._traces[row]
+        if trace is None:
+            trace = self._traces[row] = DecisionTrace(code, self._value[row], False)
+        self.last = trace
         # The answer only depends on (state, relabelling): cached arrays, returned as copies.
         key = (row, perm)
         out = self._answers.get(key)
@@ -196,8 +185,6 @@ class LearnedPolicy:
         The same table lookup as :meth:`decide` through the batched encoder; states never
         visited, and forbidden pairs, are decided by greedy.
         """
-        from mission_planner.encoding import canonical_to_real
-
         codes, perm = self.enc.encode_batch(alloc, costs, done)
         pos = np.clip(np.searchsorted(self._sorted_keys, codes), 0, max(self.keys.size - 1, 0))
         found = self._sorted_keys[pos] == codes if self.keys.size else np.zeros(len(codes), bool)
@@ -237,9 +224,9 @@ class LearnedPolicy:
         if masked[a] == -np.inf:
             # Nothing tried in this state leads to an allowed action: greedy decides.
             self.fallbacks += 1
-            self.last = Decision(code, math.nan, True)
+            self.last = DecisionTrace(code, math.nan, True)
             return greedy_allocation(costs, done, available)
-        self.last = Decision(code, float(masked[a]), False)
+        self.last = DecisionTrace(code, float(masked[a]), False)
         return np.array([perm[j] if j >= 0 else -1 for j in space.allocs[a]], dtype=np.int64)
 
 
@@ -314,8 +301,6 @@ def optimal_plan(mission, dt: float = 1.0, speeds=None) -> OptimalPlan:
     :param speeds: optional ``(n,)`` speeds overriding the mission's (robustness runs).
     :raises ValueError: when the problem is too big or some task cannot be done at all.
     """
-    from mission_common.costs import coupling_costs
-
     n, m = len(mission.agents), len(mission.tasks)
     if n > 3 or m > 5:
         raise ValueError(f'exhaustive optimum is limited to 3 agents x 5 tasks, got {n} x {m}')
@@ -365,9 +350,11 @@ class RoutePolicy:
     """
 
     name = 'route'
+    enc = None
 
     def __init__(self, routes):
         self.routes = [tuple(r) for r in routes]
+        self.last = NO_TRACE
 
     def decide(self, alloc, costs, done, available=None) -> np.ndarray:
         out = np.full(len(self.routes), -1, dtype=np.int64)

@@ -5,8 +5,8 @@ linearly from ``eps_max`` to ``eps_min`` over the horizon ``T`` (env steps) and 
 global-time learning rate ``alpha = alpha_d / (alpha_d + t)`` or the per-visit rate
 ``alpha = alpha_d / (alpha_d + N(s, a))``. :func:`train` runs :class:`~.simulator.BatchSim`
 (many envs stepped together by the same dynamics code as :class:`~.simulator.MissionSim`);
-:func:`train_reference` is the plain one-step-at-a-time Python loop on the same problem, kept as
-the throughput yardstick and as a readable statement of the algorithm.
+:func:`~.qlearning_reference.train_reference` is the plain one-step-at-a-time Python loop on the
+same problem, kept as the throughput yardstick and as a readable statement of the algorithm.
 
 With ``n_step > 1`` the target is the n-step return ``r_t + ... + gamma^(n-1) r_(t+n-1) +
 gamma^n max Q(s_(t+n), .)`` (shorter at the end of an episode), kept per env in a small ring.
@@ -26,7 +26,9 @@ import time
 import numpy as np
 
 from mission_planner.encoding import ActionSpace, make_encoding
-from mission_planner.simulator import BatchSim, MissionSim, PAPER_SPEED
+from mission_planner.policies import LearnedPolicy
+from mission_planner.qtable import QTable
+from mission_planner.simulator import BatchSim, PAPER_SPEED
 
 
 @dataclass
@@ -125,76 +127,6 @@ def epsilon_at(cfg: QLearningConfig, t):
     return cfg.eps_max + (cfg.eps_min - cfg.eps_max) * np.clip(frac, 0.0, 1.0)
 
 
-class QTable:
-    """Q values and visit counts of the states seen so far.
-
-    Dense encodings index rows directly by state code (``n_states`` rows up front); sparse ones
-    give rows in order of first visit and find them through a sorted key array and
-    ``searchsorted``, growing by doubling.
-
-    :ivar q: ``(capacity, A)`` float64 Q values; :ivar n: ``(capacity, A)`` int32 visits N(s, a).
-    """
-
-    def __init__(self, n_actions: int, q_init: float = 0.0, dense_states: int | None = None):
-        self.n_actions = n_actions
-        self.q_init = q_init
-        self.dense = dense_states is not None
-        cap = dense_states if self.dense else 4096
-        self.q = np.full((cap, n_actions), q_init)
-        self.n = np.zeros((cap, n_actions), dtype=np.int32)
-        self._open = np.zeros(cap, dtype=np.int64)
-        self._seen = np.zeros(cap, dtype=bool)
-        self._keys = np.arange(cap, dtype=np.int64) if self.dense else np.zeros(cap, np.int64)
-        self._sorted_keys = np.zeros(0, dtype=np.int64)
-        self._sorted_rows = np.zeros(0, dtype=np.int64)
-        self.size = cap if self.dense else 0
-
-    def _grow(self, need):
-        cap = self.q.shape[0]
-        if need <= cap:
-            return
-        new = max(need, 2 * cap)
-        for name, fill in (('q', self.q_init), ('n', 0), ('_open', 0), ('_seen', False),
-                           ('_keys', 0)):
-            old = getattr(self, name)
-            arr = np.full((new,) + old.shape[1:], fill, dtype=old.dtype)
-            arr[:cap] = old
-            setattr(self, name, arr)
-
-    def rows(self, codes, open_bits) -> np.ndarray:
-        """Rows of ``codes`` (inserting unseen states); ``open_bits`` is stored for new rows."""
-        codes = np.asarray(codes, dtype=np.int64)
-        if self.dense:
-            rows = codes
-        else:
-            pos = np.searchsorted(self._sorted_keys, codes)
-            found = pos < self._sorted_keys.size
-            found[found] = self._sorted_keys[pos[found]] == codes[found]
-            if not found.all():
-                new = np.unique(codes[~found])
-                start = self.size
-                self._grow(start + new.size)
-                new_rows = np.arange(start, start + new.size, dtype=np.int64)
-                self._keys[new_rows] = new
-                self.size += new.size
-                ins = np.searchsorted(self._sorted_keys, new)
-                self._sorted_keys = np.insert(self._sorted_keys, ins, new)
-                self._sorted_rows = np.insert(self._sorted_rows, ins, new_rows)
-                pos = np.searchsorted(self._sorted_keys, codes)
-            rows = self._sorted_rows[pos]
-        fresh = ~self._seen[rows]
-        if fresh.any():
-            self._seen[rows[fresh]] = True
-            self._open[rows[fresh]] = np.asarray(open_bits, dtype=np.int64)[fresh]
-        return rows
-
-    def state_keys(self) -> np.ndarray:
-        return self._keys[:self.size]
-
-    def open_of(self, rows) -> np.ndarray:
-        return self._open[rows]
-
-
 @dataclass
 class TrainResult:
     """Everything a training run produced.
@@ -229,8 +161,6 @@ class TrainResult:
         Only states with at least one update are kept; never-updated actions get ``-inf`` so
         the argmax never picks an untried action over a tried one.
         """
-        from mission_planner.policies import LearnedPolicy
-
         size = self.table.size
         visits = self.table.n[:size]
         rows = np.flatnonzero(visits.sum(-1) > 0)
@@ -258,7 +188,7 @@ class TrainResult:
         return 0.5 * (edges[:-1] + edges[1:])[keep], total[keep] / count[keep]
 
 
-class _NStepRing:
+class NStepRing:
     """Per-env ring of the last ``n`` (state, action) with their discounted reward sums."""
 
     def __init__(self, n, num_envs, gamma):
@@ -334,7 +264,7 @@ def train(cfg: QLearningConfig, progress=None) -> TrainResult:
 
     greedy, _ = greedy_of(rows, open_bits)
     n_step = cfg.n_step
-    ring = _NStepRing(n_step, num_envs, cfg.gamma) if n_step > 1 else None
+    ring = NStepRing(n_step, num_envs, cfg.gamma) if n_step > 1 else None
     t = 0
     start = time.perf_counter()
     for it in range(iterations):
@@ -393,100 +323,6 @@ def train(cfg: QLearningConfig, progress=None) -> TrainResult:
         episode_steps=np.concatenate(ep_steps) if ep_steps else np.zeros(0, np.int64),
         episode_start_t=np.concatenate(ep_end) if ep_end else np.zeros(0, np.int64),
         truncated=truncated, seconds=seconds, env_steps=t)
-
-
-def train_reference(cfg: QLearningConfig, progress=None) -> dict:
-    """Learn the same problem in a plain Python loop: one env, one step, one update.
-
-    Uses :class:`MissionSim` (same dynamics), the scalar encoder and a dict Q table; n-step
-    returns through a deque. Returns ``{'q': {(state, action): value}, 'open_bits': {state:
-    bits}, 'seconds', 'env_steps', 'episodes'}`` (see :func:`reference_policy`).
-    """
-    from collections import deque
-
-    from mission_common.mission import random_mission
-
-    rng = np.random.default_rng(cfg.seed)
-    enc = cfg.make_encoding()
-    space = ActionSpace(cfg.n_agents, cfg.n_tasks)
-    rules = cfg.rules()
-    sim = MissionSim()
-    q, visits, open_of = {}, {}, {}
-    actions = range(space.size)
-    gamma = cfg.gamma
-
-    def state():
-        alloc, costs, done = sim.observe()
-        code, perm = enc.encode(alloc.tolist(), costs.tolist(), done.tolist())
-        open_bits = sum(1 << c for c, j in enumerate(perm) if not done[j])
-        open_of.setdefault(code, open_bits)
-        return code, perm, space.mask_one(open_bits, **rules)
-
-    def value(code, valid):
-        return max(q.get((code, a), cfg.q_init) for a in actions if valid[a])
-
-    def update(s, a, target, t):
-        n_sa = visits.get((s, a), 0)
-        if cfg.alpha_schedule == 'visits':
-            alpha = cfg.alpha_d / (cfg.alpha_d + n_sa)
-        else:
-            alpha = cfg.alpha_d / (cfg.alpha_d + t)
-        old = q.get((s, a), cfg.q_init)
-        q[(s, a)] = old + alpha * (target - old)
-        visits[(s, a)] = n_sa + 1
-
-    sim.reset(random_mission(rng, cfg.n_agents, cfg.n_tasks, speed=cfg.speed), rng)
-    s, perm, valid = state()
-    pending = deque()            # (state, action, rewards so far) of the last n steps
-    episodes = 0
-    start = time.perf_counter()
-    for t in range(1, cfg.total_steps + 1):
-        if rng.random() < epsilon_at(cfg, t):
-            a = int(rng.choice(np.flatnonzero(valid)))
-        else:
-            a = max((a for a in actions if valid[a]),
-                    key=lambda a: (q.get((s, a), cfg.q_init), -a))
-        alloc = [perm[j] if j >= 0 else -1 for j in space.allocs[a]]
-        before = int(sim.done.sum())
-        sim.step(alloc)
-        dual = int(len([j for j in alloc if j >= 0]) - len({j for j in alloc if j >= 0}))
-        completed = int(sim.done.sum()) - before
-        terminal = sim.finished
-        r = float(step_reward(cfg, terminal, dual, completed))
-        s2, perm2, valid2 = state()
-        pending.append([s, a, 0.0, 0])
-        for entry in pending:
-            entry[2] += gamma ** entry[3] * r
-            entry[3] += 1
-        ended = terminal or sim.steps >= cfg.max_episode_steps
-        boot = 0.0 if terminal else value(s2, valid2)
-        while pending and (ended or pending[0][3] >= cfg.n_step):
-            ps, pa, ret, age = pending.popleft()
-            update(ps, pa, ret + gamma ** age * boot, t)
-        if ended:
-            episodes += terminal
-            sim.reset(random_mission(rng, cfg.n_agents, cfg.n_tasks, speed=cfg.speed), rng)
-            s2, perm2, valid2 = state()
-        s, perm, valid = s2, perm2, valid2
-        if progress is not None:
-            progress(1)
-    return {'q': q, 'open_bits': open_of, 'seconds': time.perf_counter() - start,
-            'env_steps': cfg.total_steps, 'episodes': episodes}
-
-
-def reference_policy(cfg: QLearningConfig, out: dict):
-    """Build a :class:`~mission_planner.policies.LearnedPolicy` from :func:`train_reference`."""
-    from mission_planner.policies import LearnedPolicy
-
-    space = ActionSpace(cfg.n_agents, cfg.n_tasks)
-    states = sorted({s for s, _ in out['q']})
-    row = {s: k for k, s in enumerate(states)}
-    q = np.full((len(states), space.size), -np.inf, dtype=np.float32)
-    for (s, a), v in out['q'].items():
-        q[row[s], a] = v
-    open_bits = np.array([out['open_bits'][s] for s in states], dtype=np.int64)
-    return LearnedPolicy(cfg.make_encoding(), np.array(states, dtype=np.int64), q, open_bits,
-                         cfg.rules())
 
 
 #: Training steps of the tuned recipe per (encoding, tasks) for 2 agents (docs/learning.md).

@@ -170,8 +170,9 @@ class MissionSim:
                     max_steps: int = DEFAULT_MAX_STEPS) -> EpisodeResult:
         """Run ``policy`` on ``mission`` until every task is done or ``max_steps`` steps.
 
-        ``policy.decide(alloc, costs, done)`` is called once per step with the current
-        allocation, the normalised costs and the done flags.
+        ``policy.decide(alloc, costs, done)`` (a :class:`~.policy_protocol.Policy`) is called once
+        per step with the current allocation, the normalised costs and the done flags; its
+        ``last.fallback`` counts the decisions that fell back to greedy.
         """
         self.reset(mission, rng)
         n, m = len(mission.agents), len(mission.tasks)
@@ -182,8 +183,7 @@ class MissionSim:
         dual = fallbacks = 0
         while not self.finished and self.steps < max_steps:
             action = np.asarray(policy.decide(*self.observe()), dtype=np.int64).reshape(n)
-            last = getattr(policy, 'last', None)
-            fallbacks += bool(getattr(last, 'fallback', False))
+            fallbacks += policy.last.fallback
             dual += int(count_dual(action))
             allocations.append(action.copy())
             by = self.step(action)

@@ -1,30 +1,39 @@
-# Default parameters of the task_server node (ROS 2 params-file format).
-# ros2 run task_server task_server --ros-args --params-file task_server.yaml
-task_server:
+# Default parameters of the task_server node, generated from TaskServerConfig by
+# tools/write_params_files.py (`make params`): edit the dataclass, not this file.
+# The section is a wildcard, so it matches the node in any namespace.
+#   ros2 run task_server task_server --ros-args --params-file \
+#     $(ros2 pkg prefix task_server)/share/task_server/config/task_server.yaml
+/**/task_server:
   ros__parameters:
-    # Agent names (namespaces: <agent>/odom is subscribed); cost matrix rows in this order.
+    # agent names (namespaces); cost matrix rows in this order (read-only: set at startup)
     agents: [robot1, robot2]
-    # Mission YAML file (absolute, relative to the working directory, or a file name in this
-    # package's config/missions); empty = a random mission of random_tasks tasks from seed.
+    # mission YAML file (relative paths are also looked up in the package config/missions); empty =
+    # a seeded random mission (read-only: set at startup)
     mission_file: ''
+    # number of tasks of the random mission (read-only: set at startup)
     random_tasks: 3
+    # seed of the random mission (read-only: set at startup)
     seed: 0
-    # Side of the square world (m), used by the random mission (paper's unit square x 4).
+    # side of the square world (m) of the random mission (read-only: set at startup)
     world_size: 4.0
-    # Frame of task poses; odometry and tasks/add must be in this frame.
+    # frame of task poses; odometry and tasks/add must use it (read-only: set at startup)
     frame_id: map
-    # Completion radius (m) of random and added tasks; minimum radius of mission-file tasks.
+    # completion radius (m) of random and added tasks; minimum radius of file tasks (read-only: set
+    # at startup)
     task_radius: 0.05
-    # Hz at which costs are recomputed (and republished when they changed).
+    # Hz at which costs are recomputed (published if changed)
     cost_rate: 10.0
-    # Temporal cost weights (0 = the paper's distance-only cost).
+    # cost per second until a task time window opens
     wait_weight: 0.0
+    # cost per second past a task deadline
     lateness_weight: 0.0
+    # cost per second of dwell still to do
     dwell_weight: 0.0
-    # SQLite file keeping the mission across restarts; empty = in memory.
+    # SQLite file keeping the mission across restarts; empty = memory (read-only: set at startup)
     database: ''
-    # An agent whose odometry is older than this (s) stops accumulating dwell.
+    # seconds after which an agent without odometry stops accumulating dwell
     odom_timeout: 1.0
-    # Flood limits (Hz): per odom topic and allocations; tasks/add.
+    # per-topic limit (Hz) on odom and allocations; excess is rejected as flood
     max_message_rate: 1000.0
+    # limit (Hz) on tasks/add; excess is rejected as flood
     max_add_rate: 20.0

@@ -1,0 +1,39 @@
+"""The last odometry of every agent: where it is, and whether it counts as available.
+
+An agent whose odometry is older than the planner's ``odom_timeout`` is unavailable: its
+allocation is masked to -1 and its task goes back to the others, until its odometry resumes.
+Pure: numpy only, no rclpy.
+"""
+
+import math
+
+import numpy as np
+
+
+class FleetOdometry:
+    """Position, time and count of the latest odometry per agent (agents in row order).
+
+    :ivar xy: ``(n, 2)`` last positions (nan until an agent is seen).
+    :ivar time: ``(n,)`` when they arrived (-inf until then).
+    :ivar count: ``(n,)`` odometry messages accepted per agent.
+    """
+
+    def __init__(self, n_agents: int):
+        self.xy = np.full((n_agents, 2), np.nan)
+        self.time = np.full(n_agents, -math.inf)
+        self.count = np.zeros(n_agents, dtype=np.int64)
+
+    def update(self, i: int, xy, now: float) -> None:
+        """Agent ``i`` is at ``xy`` (validated) at time ``now``."""
+        self.xy[i] = xy
+        self.time[i] = now
+        self.count[i] += 1
+
+    def available(self, now: float, timeout: float) -> np.ndarray:
+        """``(n,)`` bool: agents whose odometry is at most ``timeout`` old."""
+        return (now - self.time) <= timeout
+
+    def distance(self, i: int, xy) -> float:
+        """Distance from agent ``i`` to the point ``xy`` (nan until the agent is seen)."""
+        d = self.xy[i] - xy
+        return float(math.hypot(d[0], d[1]))
