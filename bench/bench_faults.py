@@ -20,38 +20,31 @@ Run (about 2 minutes on 2 cores)::
 import argparse
 from collections import Counter
 import math
-import os
 from pathlib import Path
 import sys
 import tempfile
 import time
 import traceback
 
-ROOT = Path(__file__).resolve().parents[1]
-for _path in [ROOT / 'tests'] + [ROOT / 'src' / p for p in ('mission_common', 'task_server',
-                                                           'agent_sim', 'mission_planner')]:
-    if str(_path) not in sys.path:
-        sys.path.insert(0, str(_path))
-os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from geometry_msgs.msg import Pose, PoseArray, PoseStamped  # noqa: E402
-from nav_msgs.msg import Odometry  # noqa: E402
-import numpy as np  # noqa: E402
-import rclpy  # noqa: E402
-from rclpy.context import Context  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from std_msgs.msg import (  # noqa: E402
+import bench_env  # noqa: F401 (first: source-tree packages, local DDS)
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Pose, PoseArray, PoseStamped
+from nav_msgs.msg import Odometry
+import numpy as np
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from std_msgs.msg import (
     Float32MultiArray,
     Int32MultiArray,
     MultiArrayDimension,
     UInt8MultiArray,
 )
 
-from mission_common import messages, qos  # noqa: E402
-from ros_helpers import spin_for, spin_until  # noqa: E402
-import test_faults as faults  # noqa: E402
+from mission_common import messages, qos
+from ros_helpers import spin_for, spin_until
+import test_faults as faults
 
 FRAME = 'map'
 WRONG_FRAMES = ['odom', '/odom', 'base_link', 'world', 'MAP', 'map ', 'robot1/map', '/']

@@ -32,43 +32,35 @@ Run (about 5 minutes on 2 cores at --scale 1)::
 import argparse
 import json
 import math
-import os
 from pathlib import Path
 import subprocess
 import sys
 import time
 
+import bench_env  # noqa: F401 (first: source-tree packages, local DDS)
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseArray
+from nav_msgs.msg import Odometry
 import numpy as np
+import rclpy
+from rclpy.context import Context
+from rclpy.node import Node
+from std_msgs.msg import Float32MultiArray, Int32MultiArray, UInt8MultiArray
 
-ROOT = Path(__file__).resolve().parents[1]
-for _path in [ROOT / 'tests'] + [ROOT / 'src' / p for p in ('mission_common', 'task_server',
-                                                           'agent_sim', 'mission_planner')]:
-    if str(_path) not in sys.path:
-        sys.path.insert(0, str(_path))
-os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-
-from builtin_interfaces.msg import Time  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from geometry_msgs.msg import PoseArray  # noqa: E402
-from nav_msgs.msg import Odometry  # noqa: E402
-import rclpy  # noqa: E402
-from rclpy.context import Context  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from std_msgs.msg import Float32MultiArray, Int32MultiArray, UInt8MultiArray  # noqa: E402
-
-from mission_common import messages, qos  # noqa: E402
-from mission_common.mission import random_mission  # noqa: E402
-from mission_common.node_main import make_executor  # noqa: E402
-from mission_planner.mission_main import run_mission  # noqa: E402
-from mission_planner.planner_core import CoreSettings, PlannerCore  # noqa: E402
-from mission_planner.policies import GreedyPolicy  # noqa: E402
-from mission_planner.policy_file import (  # noqa: E402
+from mission_common import messages, qos
+from mission_common.mission import random_mission
+from mission_common.node_main import make_executor
+from mission_planner.mission_main import run_mission
+from mission_planner.planner_core import CoreSettings, PlannerCore
+from mission_planner.policies import GreedyPolicy
+from mission_planner.policy_file import (
     DEFAULT_ENCODING,
     load_policy,
     shipped_policy_path,
 )
-from mission_planner.simulator import MissionSim  # noqa: E402
-from ros_helpers import child_env  # noqa: E402
+from mission_planner.simulator import MissionSim
+from ros_helpers import child_env
 
 AGENTS = ('robot1', 'robot2')
 

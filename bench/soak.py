@@ -22,23 +22,16 @@ Run::
 
 import argparse
 import math
-import os
-from pathlib import Path
 import sys
 import time
 
-ROOT = Path(__file__).resolve().parents[1]
-for _pkg in ('mission_common', 'task_server', 'agent_sim', 'mission_planner'):
-    if str(ROOT / 'src' / _pkg) not in sys.path:
-        sys.path.insert(0, str(ROOT / 'src' / _pkg))
-os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+import bench_env  # noqa: F401 (first: source-tree packages, local DDS)
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.logging import LoggingSeverity
+from rclpy.task import Future
 
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from rclpy.logging import LoggingSeverity  # noqa: E402
-from rclpy.task import Future  # noqa: E402
-
-from mission_common import qos  # noqa: E402
-from mission_planner.mission_main import find_config, running_stack  # noqa: E402
+from mission_common import qos
+from mission_planner.mission_main import find_config, running_stack
 
 
 def rss_mb() -> float:

@@ -57,6 +57,19 @@ def spin_until(executor, condition, timeout_sec=5.0, period_sec=0.05):
         executor.spin_once(timeout_sec=min(period_sec, remaining))
 
 
+def send_until_counted(executor, node, key, publish, timeout_sec=3.0):
+    """Call ``publish()`` while spinning until ``node.rejected[key]`` grows; assert it does."""
+    before = node.rejected.get(key, 0)
+
+    def counted():
+        if node.rejected.get(key, 0) > before:
+            return True
+        publish()
+        return False
+
+    assert spin_until(executor, counted, timeout_sec), f'{key} never rejected'
+
+
 def spin_for(executor, duration_sec):
     """Spin `executor` for `duration_sec` seconds."""
     deadline = time.monotonic() + duration_sec

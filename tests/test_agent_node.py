@@ -15,7 +15,7 @@ import yaml
 from agent_sim.agent_node import Agent, AgentConfig, main
 from mission_common import messages, qos
 from mission_common.node_params import read_config
-from ros_helpers import overrides, spin_for, spin_until, wait_for_message
+from ros_helpers import overrides, send_until_counted, spin_for, spin_until, wait_for_message
 
 CONFIG = Path(__file__).resolve().parents[1] / 'src' / 'agent_sim' / 'config'
 
@@ -236,14 +236,7 @@ def test_bad_inputs_are_counted_and_the_goal_is_kept(spawn, executor, make_node)
     assert spin_until(executor, lambda: agent.goal is not None)
 
     def send(key, publish):
-        before = agent.rejected.get(key, 0)
-
-        def counted():
-            if agent.rejected.get(key, 0) > before:
-                return True
-            publish()
-            return False
-        assert spin_until(executor, counted, 3.0), key
+        send_until_counted(executor, agent, key, publish)
 
     send('goal_pose:non_finite_pose', lambda: goals.publish(goal_msg(probe, math.nan, 1.0)))
     send('goal_pose:non_finite_pose', lambda: goals.publish(goal_msg(probe, 1.0, -math.inf)))

@@ -12,6 +12,7 @@ from agent_sim.agent_node import AgentConfig
 from mission_common import topics
 from mission_common.params_file import defaults, read_section
 from mission_planner.planner_node import PlannerParams
+from source_tree import imports_of
 from task_server.task_server_node import TaskServerConfig
 from write_params_files import params_files
 
@@ -40,16 +41,6 @@ def pure_modules():
     """Dotted names of the modules docs/design.md's layout marks ``pure``."""
     names = re.findall(r'^\s+(\w+)/(\w+)\.py\s+pure\b', DESIGN, flags=re.MULTILINE)
     return [f'{pkg}.{mod}' for pkg, mod in names]
-
-
-def imports_of(path: Path) -> set:
-    names = set()
-    for node in ast.walk(ast.parse(path.read_bytes(), filename=str(path))):
-        if isinstance(node, ast.Import):
-            names.update(alias.name.split('.')[0] for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            names.add(node.module.split('.')[0])
-    return names
 
 
 def source_files(pkg):

@@ -1,6 +1,5 @@
 """The installed packages: ament index, data files, executables; and a colcon build."""
 
-import ast
 import importlib.util
 import os
 from pathlib import Path
@@ -15,6 +14,8 @@ from ament_index_python.packages import (
     get_packages_with_prefixes,
 )
 import pytest
+
+from source_tree import imports_of
 
 REPO = Path(__file__).resolve().parents[1]
 SRC = REPO / 'src'
@@ -99,14 +100,7 @@ def test_package_in_ament_index(pkg):
 
 def imported_modules(pkg):
     """Top-level names of the modules imported anywhere in the package's python code."""
-    names = set()
-    for path in sorted((SRC / pkg / pkg).glob('**/*.py')):
-        for node in ast.walk(ast.parse(path.read_bytes(), filename=str(path))):
-            if isinstance(node, ast.Import):
-                names.update(alias.name.split('.')[0] for alias in node.names)
-            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-                names.add(node.module.split('.')[0])
-    return names
+    return set().union(*(imports_of(p) for p in sorted((SRC / pkg / pkg).glob('**/*.py'))))
 
 
 @pytest.mark.parametrize('pkg', PACKAGES)

@@ -21,7 +21,7 @@ from mission_common import messages, qos
 from mission_common.costs import CostWeights, coupling_costs
 from mission_common.mission import load_mission, Mission
 from mission_common.node_params import read_config
-from ros_helpers import overrides, spin_until
+from ros_helpers import overrides, send_until_counted, spin_until
 from task_server.store import MissionStore
 from task_server.task_server_node import main, TaskServer, TaskServerConfig
 from task_server_support import (
@@ -163,18 +163,6 @@ def test_status_open_in_progress_done_with_dwell_and_window(spawn, executor, mak
     assert costs_of(costs).shape == (2, 3)
 
 
-def _send_until_counted(executor, server, key, publish, timeout_sec=3.0):
-    before = server.rejected.get(key, 0)
-
-    def counted():
-        if server.rejected.get(key, 0) > before:
-            return True
-        publish()
-        return False
-
-    assert spin_until(executor, counted, timeout_sec), f'{key} never rejected'
-
-
 def test_bad_inputs_are_counted_per_reason_and_state_is_kept(spawn, executor, make_node,
                                                              plain_mission):
     fleet = spawn(FakeFleet, agents=['robot1', 'robot2'], xy=[(0.0, 0.0), (4.0, 4.0)])
@@ -194,8 +182,8 @@ def test_bad_inputs_are_counted_per_reason_and_state_is_kept(spawn, executor, ma
     bad_odom = {'non_finite_pose': odom(math.nan, 1.0), 'empty_frame_id': odom(1.0, 1.0, ''),
                 'wrong_frame_id': odom(1.0, 1.0, 'odom')}
     for reason, publish in bad_odom.items():
-        _send_until_counted(executor, server, f'robot1/odom:{reason}', publish)
-    _send_until_counted(executor, server, 'robot2/odom:non_finite_pose',
+        send_until_counted(executor, server, f'robot1/odom:{reason}', publish)
+    send_until_counted(executor, server, 'robot2/odom:non_finite_pose',
                         lambda: fleet.send_odom('robot2', 1.0, math.inf))
 
     wrong_layout = messages.allocation_msg([0, -1])
@@ -205,7 +193,7 @@ def test_bad_inputs_are_counted_per_reason_and_state_is_kept(spawn, executor, ma
                  'dual_allocation': messages.allocation_msg([2, 2]),
                  'wrong_layout': wrong_layout}
     for reason, msg in bad_alloc.items():
-        _send_until_counted(executor, server, f'allocations:{reason}',
+        send_until_counted(executor, server, f'allocations:{reason}',
                             lambda msg=msg: fleet.alloc_pub.publish(msg))
 
     def add(x, y, frame):
@@ -215,9 +203,9 @@ def test_bad_inputs_are_counted_per_reason_and_state_is_kept(spawn, executor, ma
     for reason, publish in {'non_finite_pose': add(math.nan, 0.0, 'map'),
                             'empty_frame_id': add(1.0, 1.0, ''),
                             'wrong_frame_id': add(1.0, 1.0, 'base_link')}.items():
-        _send_until_counted(executor, server, f'tasks/add:{reason}', publish)
+        send_until_counted(executor, server, f'tasks/add:{reason}', publish)
     flood = add(1.0, 1.0, 'odom')
-    _send_until_counted(executor, server, 'tasks/add:flood',
+    send_until_counted(executor, server, 'tasks/add:flood',
                         lambda: [flood() for _ in range(20)])
 
     # Last good state kept: positions, allocation, tasks.

@@ -31,14 +31,13 @@ from mission_common.input_guard import (
     RateLimiter,
 )
 from mission_common.motion import step_toward, wander
-from mission_common.node_main import help_text, run_node, setup_or_destroy
+from mission_common.node_main import help_text, run_node
 from mission_common.node_params import (
     agent_names,
     check_agent_names,
-    declare_config,
+    configure,
     guard_updates,
     param,
-    read_config,
     require_non_negative,
     require_positive,
 )
@@ -99,11 +98,10 @@ class Agent(Node):
 
     def __init__(self, **kwargs):
         super().__init__('agent', **kwargs)
-        setup_or_destroy(self, self._setup)
+        configure(self, AgentConfig, self._setup)
 
-    def _setup(self):
-        declare_config(self, AgentConfig)
-        self._cfg = cfg = read_config(self, AgentConfig)
+    def _setup(self, cfg: AgentConfig):
+        self._cfg = cfg
         names = list(agent_names(cfg.agents))
         self._name = cfg.own_name(self.get_namespace())
         if self._name not in names:

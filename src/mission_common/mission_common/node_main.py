@@ -27,18 +27,6 @@ EXECUTORS = ('events', 'single')
 ROS_ARGS_USAGE = '[--ros-args -p NAME:=VALUE --params-file FILE -r FROM:=TO ...]'
 
 
-def setup_or_destroy(node, setup) -> None:
-    """Run ``setup()`` for a just-created node; if it raises, destroy the node and re-raise.
-
-    A node whose parameters or inputs are bad must not stay half-built in its context.
-    """
-    try:
-        setup()
-    except BaseException:
-        node.destroy_node()
-        raise
-
-
 def split_args(args, default_prog: str):
     """Split a command line into ``(argv, prog, options)``.
 

@@ -82,6 +82,20 @@ def _coerce(cls, field, value):
     return value
 
 
+def configure(node, cls, setup) -> None:
+    """Declare and read ``cls`` on a just-created node, then run ``setup(config)``.
+
+    If anything raises (bad parameters or inputs), the node is destroyed and the error raised
+    again: a node must not stay half-built in its context.
+    """
+    try:
+        declare_config(node, cls)
+        setup(read_config(node, cls))
+    except BaseException:
+        node.destroy_node()
+        raise
+
+
 def read_config(node, cls, overrides=None):
     """Freeze the node's current parameter values (plus ``overrides``) into ``cls``."""
     values = {}

@@ -50,22 +50,16 @@ class Topic:
         return f'{agent.rstrip("/")}/{self.name}'
 
 
-TASK_POSES = Topic('tasks/poses', PoseArray, 'latched',
-                   'task poses in frame_id; task index = array index')
-TASK_COSTS = Topic('tasks/costs', Float32MultiArray, 'latched',
-                   'agents x tasks cost matrix, row-major, dims agents, tasks; inf = forbidden')
-TASK_STATUS = Topic('tasks/status', UInt8MultiArray, 'latched',
-                    'per task 0 open, 1 in progress, 2 done')
+# One line each: name, type, QoS profile, meaning.
+TASK_POSES = Topic('tasks/poses', PoseArray, 'latched', 'task poses; task index = array index')
+TASK_COSTS = Topic('tasks/costs', Float32MultiArray, 'latched', 'agents x tasks, inf = forbidden')
+TASK_STATUS = Topic('tasks/status', UInt8MultiArray, 'latched', '0 open, 1 in progress, 2 done')
 TASK_ADD = Topic('tasks/add', PoseStamped, 'reliable', 'appends a task (RViz goal tool)')
 ODOM = Topic('odom', Odometry, 'sensor', 'agent pose in frame_id', per_agent=True)
-GOAL_POSE = Topic('goal_pose', PoseStamped, 'reliable',
-                  "the agent's goal (the Nav2 convention)", per_agent=True)
-ALLOCATIONS = Topic('allocations', Int32MultiArray, 'latched',
-                    'task per agent in agents order, -1 = none')
-MARKERS = Topic('mission/markers', MarkerArray, 'reliable',
-                'tasks by status, agents, allocation lines (RViz)')
-DIAGNOSTICS = Topic('/diagnostics', DiagnosticArray, 'reliable',
-                    'state, counters, rejected inputs per reason')
+GOAL_POSE = Topic('goal_pose', PoseStamped, 'reliable', 'goal (Nav2 convention)', per_agent=True)
+ALLOCATIONS = Topic('allocations', Int32MultiArray, 'latched', 'task per agent, -1 = none')
+MARKERS = Topic('mission/markers', MarkerArray, 'reliable', 'tasks, agents, allocations (RViz)')
+DIAGNOSTICS = Topic('/diagnostics', DiagnosticArray, 'reliable', 'state, counters, rejections')
 
 #: Every topic, in the order of the table in docs/design.md.
 ALL = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_ADD, ODOM, GOAL_POSE, ALLOCATIONS, MARKERS,

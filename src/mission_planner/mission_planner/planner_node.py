@@ -44,15 +44,13 @@ from mission_common.node_main import (
     EXIT_STARTUP,
     help_text,
     run_node,
-    setup_or_destroy,
 )
 from mission_common.node_params import (
     agent_names,
     check_agent_names,
-    declare_config,
+    configure,
     guard_updates,
     param,
-    read_config,
     require_positive,
 )
 from mission_common.topics import (
@@ -154,11 +152,10 @@ class Planner(Node):
 
     def __init__(self, **kwargs):
         super().__init__('planner', **kwargs)
-        setup_or_destroy(self, self._setup)
+        configure(self, PlannerParams, self._setup)
 
-    def _setup(self):
-        declare_config(self, PlannerParams)
-        self._cfg = cfg = read_config(self, PlannerParams)
+    def _setup(self, cfg: PlannerParams):
+        self._cfg = cfg
         self._names = agent_names(cfg.agents)
         self._now = time.monotonic
         self._input_at = 0.0

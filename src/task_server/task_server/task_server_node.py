@@ -38,14 +38,13 @@ from mission_common.mission import (
     random_mission,
     TaskSpec,
 )
-from mission_common.node_main import help_text, run_node, setup_or_destroy
+from mission_common.node_main import help_text, run_node
 from mission_common.node_params import (
     agent_names,
     check_agent_names,
-    declare_config,
+    configure,
     guard_updates,
     param,
-    read_config,
     require_non_negative,
     require_positive,
 )
@@ -154,11 +153,10 @@ class TaskServer(Node):
 
     def __init__(self, **kwargs):
         super().__init__('task_server', **kwargs)
-        setup_or_destroy(self, self._setup)
+        configure(self, TaskServerConfig, self._setup)
 
-    def _setup(self):
-        declare_config(self, TaskServerConfig)
-        self._cfg = cfg = read_config(self, TaskServerConfig)
+    def _setup(self, cfg: TaskServerConfig):
+        self._cfg = cfg
         self._guard = InputGuard(self.get_logger())
         self._set_limits(cfg)
         self._weights = cfg.weights()
