@@ -1,11 +1,14 @@
 """Training throughput and live decision latency (a benchmark, not a timed test).
 
 * Throughput: env steps per second of the batched trainer (``qlearning.train``) against the
-  plain one-step-at-a-time Python Q-learning loop (``qlearning_reference.train_reference``) on
-  the same problem (same encoding, masks, rewards, schedule), measured in this run; the ratio
-  is printed.
+  plain-Python tabular Q-learning loop (``qlearning_reference.train_plain``: floats, lists and
+  dicts, the scalar encoder) on the same problem (encoding, masks, rewards, schedule, n-step
+  returns), measured in this run; the ratio is against that loop. The numpy loop on a batch of
+  one (``train_reference``) is printed beside it for reference only. Every rate is the median
+  of ``--repeats`` runs (the machine is shared: the load average is printed too).
 * Latency: one live ``LearnedPolicy.decide`` (encode + lookup + relabel) on the shipped
-  policies, over the decisions of 200 real episodes in order, median and 99th percentile.
+  policies, over the decisions of 200 real episodes in order, ``--passes`` passes: median and
+  99th percentile over all timed calls.
 
 Run (from the repository root)::
 
@@ -14,6 +17,7 @@ Run (from the repository root)::
 
 import argparse
 import json
+import os
 import time
 
 import numpy as np
@@ -22,21 +26,23 @@ from mission_planner.evaluation import episode_mission, wander_rng
 from mission_planner.policies import GreedyPolicy
 from mission_planner.policy_file import load_policy, SHIPPED_ENCODINGS, shipped_policy_path
 from mission_planner.qlearning import recipe, train
-from mission_planner.qlearning_reference import train_reference
+from mission_planner.qlearning_reference import train_plain, train_reference
 from mission_planner.simulator import MissionSim
 
 
-def throughput(encoding, n_tasks, batched_steps, reference_steps):
+def throughput(encoding, n_tasks, batched_steps, plain_steps, numpy_steps, repeats):
+    """Median env steps/s of the batched trainer, the plain loop and the numpy loop."""
     cfg = recipe(encoding, 2, n_tasks, seed=0, total_steps=batched_steps)
-    batched = train(cfg)
-    ref_cfg = recipe(encoding, 2, n_tasks, seed=0, total_steps=reference_steps)
-    ref = train_reference(ref_cfg)
-    ref_rate = ref['env_steps'] / ref['seconds']
-    return {'encoding': encoding, 'tasks': n_tasks,
-            'batched_steps_per_s': batched.steps_per_second,
-            'reference_steps_per_s': ref_rate, 'ratio': batched.steps_per_second / ref_rate,
-            'batched_steps': batched.env_steps, 'reference_steps': ref['env_steps'],
-            'num_envs': cfg.num_envs}
+    batched = float(np.median([train(cfg).steps_per_second for _ in range(repeats)]))
+    plain_cfg = recipe(encoding, 2, n_tasks, seed=0, total_steps=plain_steps)
+    runs = [train_plain(plain_cfg) for _ in range(repeats)]
+    plain = float(np.median([r['env_steps'] / r['seconds'] for r in runs]))
+    numpy_loop = train_reference(recipe(encoding, 2, n_tasks, seed=0, total_steps=numpy_steps))
+    return {'encoding': encoding, 'tasks': n_tasks, 'batched_steps_per_s': batched,
+            'plain_steps_per_s': plain, 'ratio': batched / plain,
+            'numpy_loop_steps_per_s': numpy_loop['env_steps'] / numpy_loop['seconds'],
+            'batched_steps': cfg.total_steps, 'plain_steps': plain_steps,
+            'num_envs': cfg.num_envs, 'repeats': repeats}
 
 
 def live_states(n_tasks, episodes=200):
@@ -57,52 +63,59 @@ def live_states(n_tasks, episodes=200):
 def latency(path, states, passes=5):
     """Time ``decide`` per call over the states in episode order, as a live planner sees them.
 
-    A freshly loaded policy (its answer cache starts empty); best of ``passes`` passes per
-    state, minus the timer's own overhead.
+    A freshly loaded policy (its answer cache starts empty), ``passes`` passes over the states;
+    median and p99 over every timed call of every pass (the first pass, cold cache, on its own
+    too), minus the timer's own overhead.
     """
     timer = time.perf_counter_ns
     overhead = min(-timer() + timer() for _ in range(1000))
     policy = load_policy(path)
-    best = np.full(len(states), np.inf)
-    first = np.zeros(len(states))
+    elapsed = np.zeros((passes, len(states)))
     for p in range(passes):
         for k, (alloc, costs, done) in enumerate(states):
             start = timer()
             policy.decide(alloc, costs, done)
-            elapsed = (timer() - start - overhead) / 1000.0
-            best[k] = min(best[k], elapsed)
-            if p == 0:
-                first[k] = elapsed
-    return {'median_us': float(np.median(best)), 'p99_us': float(np.percentile(best, 99)),
-            'first_pass_median_us': float(np.median(first)),
+            elapsed[p, k] = (timer() - start - overhead) / 1000.0
+    return {'median_us': float(np.median(elapsed)), 'p99_us': float(np.percentile(elapsed, 99)),
+            'first_pass_median_us': float(np.median(elapsed[0])), 'calls': elapsed.size,
             'fallback_rate': policy.fallbacks / max(policy.decisions, 1)}
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--steps', type=int, default=10_000_000, help='batched trainer steps')
-    parser.add_argument('--reference-steps', type=int, default=100_000)
+    parser.add_argument('--plain-steps', type=int, default=200_000, help='plain loop steps')
+    parser.add_argument('--numpy-steps', type=int, default=20_000,
+                        help='steps of the numpy batch-of-one loop (printed for reference)')
+    parser.add_argument('--repeats', type=int, default=3, help='runs per rate (median)')
+    parser.add_argument('--passes', type=int, default=5, help='latency passes over the states')
     parser.add_argument('--json', default=None)
     args = parser.parse_args(argv)
-    report = {'throughput': [], 'latency': []}
-    print('training throughput (env steps/s), same problem, measured in this run')
+    report = {'throughput': [], 'latency': [], 'load_before': os.getloadavg()}
+    print(f'load average {report["load_before"][0]:.2f} (2 shared cores)')
+    print(f'training throughput (env steps/s, median of {args.repeats}), same problem')
     for encoding, m in (('paper', 2), ('paper', 4), ('order', 4)):
-        row = throughput(encoding, m, args.steps, args.reference_steps)
+        row = throughput(encoding, m, args.steps, args.plain_steps, args.numpy_steps,
+                         args.repeats)
         report['throughput'].append(row)
         print(f"  {encoding:>6} 2x{m}: batched {row['batched_steps_per_s']:>12,.0f}  "
-              f"plain loop {row['reference_steps_per_s']:>9,.0f}  ratio {row['ratio']:7.1f}x")
-    print('live decision latency (LearnedPolicy.decide, shipped policies)')
+              f"plain Python loop {row['plain_steps_per_s']:>9,.0f}  ratio {row['ratio']:6.1f}x"
+              f"  (numpy batch-of-one loop {row['numpy_loop_steps_per_s']:,.0f})")
+    print(f'live decision latency (LearnedPolicy.decide, shipped policies, all calls of '
+          f'{args.passes} passes)')
     for m in (1, 2, 3, 4):
         states = live_states(m)
         for encoding in SHIPPED_ENCODINGS:
             path = shipped_policy_path(2, m, encoding)
             if path is None:
                 continue
-            row = {'encoding': encoding, 'tasks': m, **latency(path, states)}
+            row = {'encoding': encoding, 'tasks': m, **latency(path, states, args.passes)}
             report['latency'].append(row)
             print(f"  {encoding:>6} 2x{m}: median {row['median_us']:5.2f} us  "
                   f"(first pass {row['first_pass_median_us']:5.2f} us)  "
                   f"p99 {row['p99_us']:5.2f} us  fallback {100 * row['fallback_rate']:.2f}%")
+    report['load_after'] = os.getloadavg()
+    print(f'load average {report["load_after"][0]:.2f} at the end')
     if args.json:
         with open(args.json, 'w') as f:
             json.dump(report, f, indent=2)

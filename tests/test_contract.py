@@ -11,7 +11,7 @@ import pytest
 from agent_sim.agent_node import AgentConfig
 from mission_common import topics
 from mission_common.params_file import defaults, read_section
-from mission_planner.planner_node import PlannerParams
+from mission_planner.planner_params import PlannerParams
 from source_tree import imports_of
 from task_server.task_server_node import TaskServerConfig
 from write_params_files import params_files
@@ -44,7 +44,8 @@ def pure_modules():
 
 
 def source_files(pkg):
-    return sorted(p for p in (SRC / pkg).rglob('*.py') if 'build' not in p.parts)
+    """The package's code (its tests are checked by its own package.xml test)."""
+    return sorted(p for p in (SRC / pkg).rglob('*.py') if not {'build', 'test'} & set(p.parts))
 
 
 def test_design_topic_table_is_the_topic_constants():

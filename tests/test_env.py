@@ -1,12 +1,13 @@
-"""The gymnasium wrapper: env_checker, masks in info, rewards, termination."""
+"""The gymnasium wrapper: env_checker, masks in info, rewards, termination, make kwargs."""
 
 import warnings
 
+import gymnasium as gym
 from gymnasium.utils.env_checker import check_env
 import numpy as np
 import pytest
 
-from mission_planner.env import MissionEnv
+from mission_planner.env import ENV_ID, MissionEnv
 from mission_planner.qlearning import QLearningConfig
 
 
@@ -20,6 +21,58 @@ def test_passes_the_gymnasium_checker(cfg, observation):
     with warnings.catch_warnings():
         warnings.simplefilter('error')        # the checker's warnings count as failures
         check_env(env, skip_render_check=True)
+
+
+def test_made_env_with_frames_passes_the_checker_render_checks_included():
+    env = gym.make(ENV_ID, n_tasks=3, encoding='order', render_mode='rgb_array')
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        check_env(env.unwrapped)
+
+
+def test_make_passes_keyword_arguments_to_the_env_and_its_config():
+    env = gym.make(ENV_ID, n_agents=3, n_tasks=2, encoding='order', mask_idle=True,
+                   max_steps=2, reward_step=-0.5)
+    inner = env.unwrapped
+    assert isinstance(inner, MissionEnv)
+    assert (inner.config.n_agents, inner.config.n_tasks) == (3, 2)
+    assert inner.encoding.name == 'order' and inner.config.mask_idle
+    assert env.action_space.n == 3 ** 3
+    env.reset(seed=0)
+    idle = inner.actions.allocs.index((-1, -1, -1))
+    _, reward, _, _, _ = env.step(idle)
+    assert reward == -0.5
+    _, _, terminated, truncated, _ = env.step(idle)
+    assert truncated and not terminated
+    with pytest.raises(TypeError):
+        gym.make(ENV_ID, n_robots=3)
+
+
+def test_keyword_fields_override_a_given_config():
+    env = MissionEnv(QLearningConfig(n_tasks=3, encoding='order'), n_tasks=2)
+    assert env.config.n_tasks == 2 and env.config.encoding == 'order'
+
+
+def test_action_mask_is_the_mask_of_the_open_tasks_in_canonical_order():
+    cfg = QLearningConfig(n_tasks=3, encoding='order', mask_idle=True)
+    env = MissionEnv(cfg)
+    _, info = env.reset(seed=2)
+    seen_done = False
+    for _ in range(40):
+        perm, done = info['perm'], info['done']
+        open_bits = sum(1 << c for c, j in enumerate(perm) if not done[j])
+        expected = env.actions.mask_one(open_bits, **cfg.rules())
+        assert np.array_equal(info['action_mask'], expected.astype(np.int8))
+        seen_done |= bool(done.any())
+        _, _, terminated, _, info = env.step(int(np.flatnonzero(info['action_mask'])[0]))
+        if terminated:
+            break
+    assert seen_done
+
+
+def test_render_mode_must_be_declared():
+    with pytest.raises(ValueError):
+        MissionEnv(render_mode='human')
 
 
 def test_vector_needs_the_paper_encoding():

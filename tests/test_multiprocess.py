@@ -209,7 +209,7 @@ def test_the_launch_file_starts_these_processes_with_the_same_parameters(monkeyp
     assert Path(args['params_file']) == MISSION_YAML
     opaque = [a for a in description if isinstance(a, _Record) and 'function' in a.kwargs]
     nodes = opaque[0].kwargs['function']({'params_file': str(MISSION_YAML),
-                                          'executor': 'events'})
+                                          'executor': 'events', 'rviz': 'false'})
     described = {}
     for node in nodes:
         kw = node.kwargs
@@ -233,3 +233,9 @@ def test_the_launch_file_starts_these_processes_with_the_same_parameters(monkeyp
     starts = [(described[a]['parameters'][1]['start_x'], described[a]['parameters'][1]['start_y'])
               for a in ('robot1', 'robot2')]
     np.testing.assert_allclose(starts, mission.agent_xy())
+    with_rviz = opaque[0].kwargs['function']({'params_file': str(MISSION_YAML),
+                                              'executor': 'events', 'rviz': 'true'})
+    rviz = [n.kwargs for n in with_rviz if n.kwargs['package'] == 'rviz2']
+    assert len(with_rviz) == len(nodes) + 1 and len(rviz) == 1
+    assert rviz[0]['arguments'] == ['-d', str(ROOT / 'src' / 'mission_planner' / 'rviz' /
+                                               'mission.rviz')]

@@ -1,21 +1,20 @@
-"""The installed packages: ament index, data files, executables; and a colcon build."""
+"""The installed packages: ament index, data files, executables; a colcon build and test.
+
+What package.xml must declare is each package's own test/test_package_xml.py.
+"""
 
 import importlib.util
 import os
 from pathlib import Path
+import re
+import shutil
 import subprocess
 import sys
 import sysconfig
 import xml.etree.ElementTree as ET
 
-from ament_index_python.packages import (
-    get_package_prefix,
-    get_package_share_directory,
-    get_packages_with_prefixes,
-)
+from ament_index_python.packages import get_package_prefix, get_package_share_directory
 import pytest
-
-from source_tree import imports_of
 
 REPO = Path(__file__).resolve().parents[1]
 SRC = REPO / 'src'
@@ -25,21 +24,17 @@ EXECUTABLES = {
     'mission_common': [],
     'task_server': ['task_server'],
     'agent_sim': ['agent'],
-    'mission_planner': ['planner', 'mission'],
+    'mission_planner': ['planner', 'mission', 'mission-planner'],
 }
 PACKAGES = list(EXECUTABLES)
 PACKAGE_EXES = [(pkg, exe) for pkg, exes in EXECUTABLES.items() for exe in exes]
 # console scripts pip puts in <venv>/bin
-CONSOLE_SCRIPTS = [exe for _, exe in PACKAGE_EXES] + ['mission-planner']
+CONSOLE_SCRIPTS = [exe for _, exe in PACKAGE_EXES]
 
 STALE = 'installed copy differs from the source tree: run `make install`'
 
-# python modules -> rosdep keys for the non-ROS dependencies package.xml declares
-ROSDEP_KEYS = {
-    'numpy': 'python3-numpy',
-    'yaml': 'python3-yaml',
-    'matplotlib': 'python3-matplotlib',
-}
+# The packages `colcon test` runs in test_colcon_test (task_server needs mission_common built).
+COLCON_TESTED = ['mission_common', 'task_server']
 
 
 def run_help(cmd, env=None):
@@ -77,7 +72,8 @@ def package_files(pkg):
     """(source file, path relative to the install prefix) for what setup.py installs."""
     src = SRC / pkg
     pairs = [(src / 'package.xml', Path('share', pkg, 'package.xml'))]
-    for pattern in ['config/*.yaml', 'config/missions/*.yaml', 'launch/*.launch.py']:
+    for pattern in ['config/*.yaml', 'config/missions/*.yaml', 'launch/*.launch.py',
+                    'lint/*.toml', 'rviz/*.rviz']:
         pairs += [(f, Path('share', pkg, f.relative_to(src))) for f in sorted(src.glob(pattern))]
     lib = site_packages('.')
     patterns = ['**/*.py'] + (['policies/*.npz'] if pkg == 'mission_planner' else [])
@@ -96,28 +92,6 @@ def test_package_in_ament_index(pkg):
     assert manifest.get('format') == '3'
     assert manifest.findtext('name') == pkg
     assert manifest.findtext('export/build_type') == 'ament_python'
-
-
-def imported_modules(pkg):
-    """Top-level names of the modules imported anywhere in the package's python code."""
-    return set().union(*(imports_of(p) for p in sorted((SRC / pkg / pkg).glob('**/*.py'))))
-
-
-@pytest.mark.parametrize('pkg', PACKAGES)
-def test_package_xml_declares_imports(pkg):
-    manifest = ET.parse(SRC / pkg / 'package.xml').getroot()
-    declared = {
-        e.text.strip() for tag in ['depend', 'exec_depend'] for e in manifest.iter(tag) if e.text
-    }
-    ros_packages = set(get_packages_with_prefixes())
-    needed = set()
-    for name in imported_modules(pkg) - {pkg}:
-        if name in ros_packages:
-            needed.add(name)
-        elif name in ROSDEP_KEYS:
-            needed.add(ROSDEP_KEYS[name])
-    missing = sorted(needed - declared)
-    assert not missing, f'src/{pkg}/package.xml lacks <exec_depend> for {missing}'
 
 
 @pytest.mark.parametrize('pkg', PACKAGES)
@@ -145,30 +119,40 @@ def test_console_script(name):
     run_help([path])
 
 
-@pytest.mark.slow
-def test_colcon_build(tmp_path):
+def run_colcon(workspace, env, *args, timeout=240):
+    """Run ``colcon <args>`` in ``workspace``; return the completed process (output in stdout)."""
+    cmd = [str(Path(sysconfig.get_path('scripts')) / 'colcon'), *args]
+    return subprocess.run(cmd, cwd=workspace, env=env, stdin=subprocess.DEVNULL,
+                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                          timeout=timeout)
+
+
+@pytest.fixture(scope='module')
+def colcon_workspace(tmp_path_factory):
+    """Return ``(workspace, env)``: a copy of src/ built by colcon, as the README says.
+
+    ``mkdir -p ws/src && cp -r src/* ws/src/ && colcon build``, outside this repository (so
+    nothing of its configuration is read), with no user colcon configuration.
+    """
     if importlib.util.find_spec('colcon_core') is None:
         pytest.skip('colcon is not installed in this interpreter (see requirements.txt)')
-    scripts = sysconfig.get_path('scripts')
+    workspace = tmp_path_factory.mktemp('ws')
+    skip = shutil.ignore_patterns('build', '*.egg-info', '__pycache__', '.pytest_cache',
+                                  '.hypothesis')
+    for pkg in PACKAGES:
+        shutil.copytree(SRC / pkg, workspace / 'src' / pkg, ignore=skip)
     env = dict(os.environ)
-    env['PATH'] = os.pathsep.join([scripts, env.get('PATH', '')])
-    env['COLCON_HOME'] = str(tmp_path / 'colcon_home')  # no user colcon configuration
-    install = tmp_path / 'install'
-    cmd = [str(Path(scripts) / 'colcon'), '--log-base', str(tmp_path / 'log'), 'build']
-    cmd += ['--base-paths', str(SRC), '--build-base', str(tmp_path / 'build')]
-    cmd += ['--install-base', str(install), '--event-handlers', 'console_direct+']
-    proc = subprocess.run(
-        cmd,
-        cwd=tmp_path,
-        env=env,
-        stdin=subprocess.DEVNULL,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        timeout=240,
-    )
+    env['PATH'] = os.pathsep.join([sysconfig.get_path('scripts'), env.get('PATH', '')])
+    env['COLCON_HOME'] = str(workspace / 'colcon_home')
+    proc = run_colcon(workspace, env, 'build', '--event-handlers', 'console_direct+')
     assert proc.returncode == 0, f'colcon build failed:\n{proc.stdout[-6000:]}'
+    return workspace, env
 
+
+@pytest.mark.slow
+def test_colcon_build(colcon_workspace):
+    workspace, env = colcon_workspace
+    install = workspace / 'install'
     for pkg in PACKAGES:
         assert (install / pkg / 'share' / pkg / 'package.xml').is_file()
         marker = install / pkg / 'share' / 'ament_index' / 'resource_index' / 'packages' / pkg
@@ -187,3 +171,27 @@ def test_colcon_build(tmp_path):
         assert path.is_file(), f'{path} missing'
         assert os.access(path, os.X_OK), f'{path} is not executable'
         run_help([path], env=run_env)
+
+
+@pytest.mark.slow
+def test_colcon_test(colcon_workspace):
+    # colcon runs `python -m pytest` in each package's source folder (colcon-core's pytest step,
+    # which colcon-ros's ament_python test task reuses) when setup.cfg lists pytest under
+    # extras_require test: the package's own code comes from that folder, its dependencies and
+    # data files from the install space.
+    workspace, env = colcon_workspace
+    env = {k: v for k, v in env.items() if k != 'ROS_DOMAIN_ID'}  # each pytest picks its own
+    paths = [str(workspace / 'src' / pkg) for pkg in COLCON_TESTED]
+    proc = run_colcon(workspace, env, 'test', '--paths', *paths, '--event-handlers',
+                      'console_direct+', timeout=300)
+    assert proc.returncode == 0, f'colcon test failed:\n{proc.stdout[-6000:]}'
+    result = run_colcon(workspace, env, 'test-result', '--all', timeout=60)
+    counts = {Path(m['file']).parent.name: m for m in re.finditer(
+        r'^(?P<file>\S+pytest\.xml): (?P<tests>\d+) tests?, (?P<errors>\d+) errors?, '
+        r'(?P<failures>\d+) failures?, (?P<skipped>\d+) skipped$', result.stdout, re.MULTILINE)}
+    assert sorted(counts) == sorted(COLCON_TESTED), result.stdout
+    for pkg, m in counts.items():
+        ran = int(m['tests']) - int(m['skipped'])
+        assert ran > 0 and m['errors'] == m['failures'] == '0', (
+            f'{pkg}: {m.group(0)}\n{result.stdout}\n{proc.stdout[-6000:]}')
+    assert result.returncode == 0, result.stdout

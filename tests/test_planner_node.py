@@ -4,6 +4,7 @@ The fake task server and agents are tests/planner_stack.py; policies and startup
 tests/test_planner_startup.py.
 """
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -19,6 +20,10 @@ from mission_planner.policy_protocol import DecidedBy
 from planner_helpers import AGENTS, distance_costs, TASKS
 from planner_stack import odom, overrides, policy_for_tests, stack_factory, stamp
 from ros_helpers import spin_for, spin_until
+
+#: The planner parameters that only take effect at startup.
+STARTUP_ONLY = {'agents', 'policy', 'policy_file', 'encoding', 'fallback', 'world_size',
+                'frame_id', 'odom_frame_id'}
 
 # The fake stack and the 2 x 3 policy of tests/planner_stack.py, as this module's fixtures.
 stack = pytest.fixture(stack_factory, name='stack')
@@ -37,9 +42,12 @@ def test_allocations_follow_the_policy_respect_masks_and_are_latched(stack, exec
     fake.publish_status([2, 0, 0])
     fake.publish_costs(costs)
     assert spin_until(executor, lambda: fake.last_alloc == [1, 2], 3.0), fake.allocs
+    since = len(fake.allocs) - 1
     spin_for(executor, 0.3)
-    assert all(a[1] != 1 for a in fake.allocs[-3:])
-    assert all(0 not in a for a in fake.allocs[-3:])
+    assert fake.allocs[since:] and all(a[1] != 1 and 0 not in a for a in fake.allocs[since:])
+    # Published on change only (latched): never the same allocation twice in a row.
+    assert all(a != b for a, b in zip(fake.allocs, fake.allocs[1:])), fake.allocs
+    assert planner.core.counters['timer_decisions'] > len(fake.allocs)
     # A late joiner gets the last allocation (latched).
     late = []
     sub = fake.create_subscription(Int32MultiArray, 'allocations',
@@ -96,9 +104,11 @@ def test_a_completed_task_is_reallocated_at_the_next_regular_decision(stack, exe
     assert spin_until(executor, lambda: fake.last_alloc == [2, 1], 2.0), fake.allocs
     assert planner.core.last.trigger == 'timer'
     assert planner.core.counters['timer_decisions'] > ticks
-    # With event_decisions:=all the completion decides at once.
+    # With event_decisions:=all the completion decides at once (a fresh stack: same topics).
+    stack.stop(planner)
+    stack.stop(fake)
     fast, fake2 = stack(decision_rate=0.2, event_decisions='all')
-    assert spin_until(executor, lambda: fake2.last_alloc == [2, 1], 3.0)
+    assert spin_until(executor, lambda: fake2.last_alloc == [0, 1], 3.0)
     fake2.publish_status([2, 2, 0])
     fast.core.update_settings(hold_s=0.0)  # the hold is one period (5 s) here
     assert spin_until(executor, lambda: fake2.last_alloc == [2, -1], 2.0), fake2.allocs
@@ -218,9 +228,11 @@ def test_bad_input_on_every_subscription_is_rejected_keeping_the_last_good_state
         'tasks/poses:empty_frame_id': 1,
     }
     assert planner.rejected == expected
-    n = len(fake.allocs)
+    n, decided = len(fake.allocs), planner.core.counters['timer_decisions']
     spin_for(executor, 0.3)
-    assert len(fake.allocs) > n and all(a == [0, 1] for a in fake.allocs[n:])
+    # It keeps deciding on the last good state, which leaves the allocation as it was.
+    assert planner.core.counters['timer_decisions'] > decided
+    assert fake.allocs[n:] == [] and planner.core.alloc.tolist() == [0, 1]
     np.testing.assert_array_equal(planner.core.snapshot.xy, TASKS)
     assert (planner.core.snapshot.status == 0).all()
     assert spin_until(executor, lambda: fake.last_diag.get('inputs_rejected') == '14', 2.0)
@@ -257,14 +269,17 @@ def test_invalid_parameter_updates_are_refused_with_a_reason(stack):
     for value in (0.0, -1.0, math.nan, math.inf):
         for name in ('decision_rate', 'odom_timeout', 'goal_retry_s', 'max_input_rate'):
             assert name in refused(planner, name, value)
-    assert 'agents must not be empty' in refused(planner, 'agents', [])
-    assert 'unique' in refused(planner, 'agents', ['robot1', 'robot1'])
-    assert 'unknown encoding' in refused(planner, 'encoding', 'nope')
-    assert 'fallback' in refused(planner, 'fallback', 'sometimes')
     assert 'event_decisions' in refused(planner, 'event_decisions', 'often')
     assert 'livelock_steps' in refused(planner, 'livelock_steps', -1)
-    assert 'startup' in refused(planner, 'agents', ['robot1', 'robot2', 'robot3'])
-    assert 'startup' in refused(planner, 'policy_file', '/tmp/other.npz')
+    # Start-up-only parameters are declared read-only: rclpy refuses any new value.
+    for name, value in [('agents', []), ('agents', ['robot1', 'robot2', 'robot3']),
+                        ('encoding', 'nope'), ('fallback', 'greedy'), ('policy', 'greedy'),
+                        ('policy_file', '/tmp/other.npz'), ('world_size', 2.0),
+                        ('frame_id', 'odom'), ('odom_frame_id', 'odom')]:
+        assert 'read-only' in refused(planner, name, value)
+    for field in dataclasses.fields(PlannerParams):
+        described = planner.describe_parameter(field.name)
+        assert described.read_only == (field.name in STARTUP_ONLY), field.name
     ok = planner.set_parameters([Parameter('decision_rate', value=5.0),
                                  Parameter('livelock_steps', value=7)])
     assert all(r.successful for r in ok)

@@ -6,6 +6,7 @@ import pytest
 from mission_planner.evaluation import episode_mission, run_batch, wander_rng
 from mission_planner.policies import GreedyPolicy
 from mission_planner.qlearning import (
+    cohort_curve,
     epsilon_at,
     NStepRing,
     QLearningConfig,
@@ -13,7 +14,12 @@ from mission_planner.qlearning import (
     step_reward,
     train,
 )
-from mission_planner.qlearning_reference import reference_policy, train_reference
+from mission_planner.qlearning_reference import (
+    plain_policy,
+    reference_policy,
+    train_plain,
+    train_reference,
+)
 from mission_planner.qtable import QTable
 from mission_planner.simulator import MissionSim
 
@@ -106,6 +112,27 @@ def test_bellman_error_falls_and_learning_curve_improves():
     assert res.env_steps == 400_000 and res.steps_per_second > 0
 
 
+def test_cohort_curve_of_a_constant_stream_is_flat_and_drops_unfinished_cohorts():
+    # 4 envs, episodes of 5 steps back to back: starts every 5 iterations of 4 env steps.
+    starts = np.repeat(np.arange(0, 400, 20), 4)
+    t, steps = cohort_curve(starts, np.full(starts.size, 5), horizon=300, bins=6)
+    np.testing.assert_array_equal(steps, np.full(6, 5.0))
+    assert t[-1] < 300
+    assert cohort_curve(starts, np.full(starts.size, 5), horizon=0, bins=6)[0].size == 0
+
+
+def test_learning_curve_of_a_stationary_stream_is_flat():
+    # Pure exploration never changes the behaviour, so every cohort of training episodes has
+    # the same length distribution: the curve must be flat to the end (binning by start time
+    # without censoring kept only the short late episodes: the last window came out ~50% low).
+    cfg = QLearningConfig(n_tasks=3, total_steps=300_000, num_envs=1024, eps_max=1.0,
+                          eps_min=1.0, encoding='order', mask_idle=True, seed=1)
+    res = train(cfg)
+    t, steps = res.learning_curve(8)
+    assert len(t) == 8 and t[-1] < res.env_steps - cfg.max_episode_steps * cfg.num_envs
+    assert np.abs(steps / steps.mean() - 1).max() < 0.06
+
+
 def test_paper_schedule_literal_run():
     # Table II as is (2 x 2, T = 20,000, global alpha): it learns something better than
     # wandering but, as in the paper, stays behind greedy.
@@ -139,6 +166,21 @@ def test_reference_loop_learns_the_same_problem():
     learned = run_batch(reference_policy(cfg, out), 2, 1, 300, seed=7)
     greedy = run_batch(GreedyPolicy(), 2, 1, 300, seed=7)
     assert learned.mean <= greedy.mean * 1.02
+
+
+def test_plain_loop_learns_and_is_pure_python():
+    # The speed yardstick must learn the problem it is timed on: 2 x 1 ties greedy on held-out
+    # episodes; taught the opposite (rewarded for every step) it does not (the test can fail).
+    cfg = recipe('order', 2, 1, seed=0, total_steps=40_000)
+    out = train_plain(cfg)
+    assert out['env_steps'] == 40_000 and out['episodes'] > 5000
+    assert all(type(v) is float for row in out['q'].values() for v in row)
+    greedy = run_batch(GreedyPolicy(), 2, 1, 400, seed=7)
+    learned = run_batch(plain_policy(cfg, out), 2, 1, 400, seed=7)
+    assert learned.livelocks == 0 and learned.mean <= greedy.mean * 1.01
+    wrong = QLearningConfig(**{**cfg.to_dict(), 'reward_step': 1.0, 'reward_goal': -10.0})
+    dawdler = run_batch(plain_policy(wrong, train_plain(wrong)), 2, 1, 400, seed=7)
+    assert dawdler.mean > greedy.mean * 1.05
 
 
 def test_n_step_returns():

@@ -9,7 +9,7 @@ import sys
 
 from agent_sim.agent_node import AgentConfig
 from mission_common.params_file import params_file_text
-from mission_planner.planner_node import PlannerParams
+from mission_planner.planner_params import PlannerParams
 from task_server.task_server_node import TaskServerConfig
 
 SRC = Path(__file__).resolve().parents[1] / 'src'

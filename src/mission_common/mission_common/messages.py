@@ -6,10 +6,12 @@ touch message fields themselves.
 """
 
 import math
+import struct
 
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
 from nav_msgs.msg import Odometry
 import numpy as np
+from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float32MultiArray, Int32MultiArray, MultiArrayDimension, UInt8MultiArray
 
 
@@ -32,10 +34,7 @@ def _check_frame(frame_id: str, expected: str):
 def _finite_pose_xy(pose: Pose, what) -> tuple[float, float]:
     """``(x, y)`` of a geometry_msgs/Pose whose position and orientation are all finite."""
     p, q = pose.position, pose.orientation
-    if not all(math.isfinite(v) for v in (p.x, p.y, p.z, q.x, q.y, q.z, q.w)):
-        raise RejectedInput('non_finite_pose', f'{what} ({p.x}, {p.y}, {p.z}) '
-                                               f'q ({q.x}, {q.y}, {q.z}, {q.w})')
-    return p.x, p.y
+    return _finite_xy(what, p.x, p.y, p.z, q.x, q.y, q.z, q.w)
 
 
 def xy_from_pose_stamped(msg: PoseStamped, frame_id: str) -> tuple[float, float]:
@@ -43,10 +42,71 @@ def xy_from_pose_stamped(msg: PoseStamped, frame_id: str) -> tuple[float, float]
     return _finite_pose_xy(msg.pose, 'pose')
 
 
+def _finite_xy(what, x, y, z, qx, qy, qz, qw) -> tuple[float, float]:
+    """:func:`_finite_pose_xy` of a pose given as its seven values."""
+    isfinite = math.isfinite
+    if not (isfinite(x) and isfinite(y) and isfinite(z) and isfinite(qx) and isfinite(qy)
+            and isfinite(qz) and isfinite(qw)):
+        raise RejectedInput('non_finite_pose', f'{what} ({x}, {y}, {z}) '
+                                               f'q ({qx}, {qy}, {qz}, {qw})')
+    return x, y
+
+
+#: CDR encapsulation id -> (byte order, alignment of a float64): XCDR1 and plain XCDR2.
+_CDR_KINDS = {0x0000: ('>', 8), 0x0001: ('<', 8), 0x0006: ('>', 4), 0x0007: ('<', 4)}
+_CDR_UINT32 = {order: struct.Struct(f'{order}I') for order in '<>'}
+_CDR_POSE = {order: struct.Struct(f'{order}7d') for order in '<>'}
+
+
+def odometry_pose_from_cdr(data: bytes):
+    """Return ``(frame_id, (x, y, z, qx, qy, qz, qw))`` of a serialised nav_msgs/Odometry.
+
+    Reads only the header's frame and the pose out of the CDR bytes a raw subscription takes,
+    as the full deserialisation would give them (a string ends at its first NUL; invalid UTF-8
+    is replaced). None for an encapsulation it does not know or bytes it cannot read: then
+    deserialise the whole message.
+    """
+    kind = _CDR_KINDS.get(int.from_bytes(data[:2], 'big'))
+    if kind is None:
+        return None
+    order, align = kind
+    uint32 = _CDR_UINT32[order]
+    try:
+        # Offsets count from the end of the 4-byte encapsulation header: stamp (8 bytes),
+        # frame_id (uint32 length with the NUL, chars), child_frame_id (same), then the pose.
+        n = uint32.unpack_from(data, 12)[0]
+        frame = data[16:16 + n]
+        offset = (8 + 4 + n + 3) & ~3
+        offset += 4 + uint32.unpack_from(data, 4 + offset)[0]
+        offset = (offset + align - 1) & -align
+        pose = _CDR_POSE[order].unpack_from(data, 4 + offset)
+    except struct.error:
+        return None
+    if len(frame) != n:
+        return None
+    return frame.split(b'\0', 1)[0].decode('utf-8', 'replace'), pose
+
+
 def xy_from_odometry(msg, frame_id: str) -> tuple[float, float]:
-    """Position of a nav_msgs/Odometry in ``frame_id`` (its whole pose must be finite)."""
+    """Position of a nav_msgs/Odometry in ``frame_id`` (its whole pose must be finite).
+
+    ``msg`` may also be the message's serialised bytes (a raw subscription): the same result,
+    without building the Python message (read by :func:`odometry_pose_from_cdr`).
+    """
+    if isinstance(msg, bytes):
+        read = odometry_pose_from_cdr(msg)
+        if read is not None:
+            _check_frame(read[0], frame_id)
+            return _finite_xy('odometry', *read[1])
+        msg = deserialize_message(msg, Odometry)
     _check_frame(msg.header.frame_id, frame_id)
     return _finite_pose_xy(msg.pose.pose, 'odometry')
+
+
+def xy_from_pose_with_covariance(msg, frame_id: str) -> tuple[float, float]:
+    """Position of a geometry_msgs/PoseWithCovarianceStamped (Nav2's ``amcl_pose``)."""
+    _check_frame(msg.header.frame_id, frame_id)
+    return _finite_pose_xy(msg.pose.pose, 'pose')
 
 
 def xy_from_pose_array(msg: PoseArray, frame_id: str, expected_len=None) -> np.ndarray:

@@ -15,6 +15,7 @@ import time
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.task import Future
 from rclpy.utilities import remove_ros_args
 
@@ -25,6 +26,24 @@ EXIT_STARTUP = 2
 #: The rclpy executors an executable can run on (``--executor``).
 EXECUTORS = ('events', 'single')
 ROS_ARGS_USAGE = '[--ros-args -p NAME:=VALUE --params-file FILE -r FROM:=TO ...]'
+#: What rcl raises for a malformed ``--ros-args`` part (bad ``-p`` value, missing params file).
+RosArgsError = rclpy_implementation.RCLInvalidROSArgsError
+
+
+class ArgumentError(ValueError):
+    """A bad command line; ``str`` is the one line to print."""
+
+
+class OptionParser(argparse.ArgumentParser):
+    """argparse that reports a bad option as one :class:`ArgumentError`, never exiting itself."""
+
+    def error(self, message):
+        raise ArgumentError(f'{message} (see --help)')
+
+
+def ros_args_problem(exc: Exception) -> str:
+    """Return rcl's message for a bad ``--ros-args`` without its source locations."""
+    return str(exc).split(', at /')[0].strip()
 
 
 def split_args(args, default_prog: str):
@@ -32,9 +51,14 @@ def split_args(args, default_prog: str):
 
     ``argv`` is the whole command line (``sys.argv`` when ``args`` is None, for ``rclpy.init``),
     ``prog`` the executable's name and ``options`` the non-ROS arguments after it.
+
+    :raises ArgumentError: malformed ROS arguments (one line naming the problem).
     """
     argv = list(sys.argv if args is None else args)
-    rest = remove_ros_args(argv)
+    try:
+        rest = remove_ros_args(argv)
+    except RosArgsError as exc:
+        raise ArgumentError(ros_args_problem(exc)) from None
     has_prog = bool(rest) and not rest[0].startswith('-')
     prog = Path(rest[0]).name if has_prog else default_prog
     if prog.endswith('.py'):    # python -m <module>
@@ -96,11 +120,26 @@ def spin_until_done(executor, future, context=None, deadline=None) -> bool:
 
 def option_parser(prog: str, add_options=None) -> argparse.ArgumentParser:
     """Parse the executable's own options: ``--help`` and what ``add_options(parser)`` adds."""
-    parser = argparse.ArgumentParser(prog=prog, add_help=False)
+    parser = OptionParser(prog=prog, add_help=False)
     parser.add_argument('-h', '--help', action='store_true')
     if add_options is not None:
         add_options(parser)
     return parser
+
+
+def command_line(args, default_prog: str, add_options=None):
+    """Return ``(argv, prog, options)`` of a command line, or None after one line on stderr.
+
+    ``options`` is the argparse namespace of the executable's own options (:func:`option_parser`);
+    a malformed ROS argument or an unknown option is reported as ``<prog>: <problem>``.
+    """
+    prog = default_prog
+    try:
+        argv, prog, rest = split_args(args, default_prog)
+        return argv, prog, option_parser(prog, add_options).parse_args(rest)
+    except ArgumentError as exc:
+        print(f'{prog}: {exc}', file=sys.stderr)
+        return None
 
 
 def run_node(default_prog: str, make_node, describe, startup_errors=(ValueError,), args=None,
@@ -113,8 +152,10 @@ def run_node(default_prog: str, make_node, describe, startup_errors=(ValueError,
     :param add_options: adds the executable's own options to the argparse parser; an option
         named ``executor`` chooses the executor (else ``executor``).
     """
-    argv, prog, options = split_args(args, default_prog)
-    opts = option_parser(prog, add_options).parse_args(options)
+    parsed = command_line(args, default_prog, add_options)
+    if parsed is None:
+        return EXIT_STARTUP
+    argv, prog, opts = parsed
     if opts.help:
         print(describe(prog))
         return 0

@@ -116,12 +116,11 @@ def read_config(node, cls, overrides=None):
     return config
 
 
-def guard_updates(node, cls, on_change=None, startup_only=()) -> None:
+def guard_updates(node, cls, on_change=None) -> None:
     """Refuse parameter updates that ``cls(...).validate()`` rejects; apply accepted ones.
 
     ``on_change(config)`` is called with the new frozen config after an accepted update.
-    A valid new value for a name in ``startup_only`` is refused too, with a reason saying it
-    only takes effect at startup (an invalid one gets the validation reason).
+    Fields declared ``read_only`` are refused by rclpy itself before this check.
     """
 
     def check(params: list[Parameter]) -> SetParametersResult:
@@ -131,14 +130,6 @@ def guard_updates(node, cls, on_change=None, startup_only=()) -> None:
         except (ValueError, TypeError) as exc:
             node.get_logger().warning(f'refused parameter update {sorted(overrides)}: {exc}')
             return SetParametersResult(successful=False, reason=str(exc))
-        for name in startup_only:
-            if name in overrides:
-                field = next(f for f in dataclasses.fields(cls) if f.name == name)
-                current = _coerce(cls, field, node.get_parameter(name).value)
-                if _coerce(cls, field, overrides[name]) != current:
-                    reason = f'{name} can only be set at startup (restart the node)'
-                    node.get_logger().warning(f'refused parameter update: {reason}')
-                    return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
 
     node.add_on_set_parameters_callback(check)

@@ -8,7 +8,7 @@ in agreement). Names are relative; a per-agent topic lives in the agent's namesp
 from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseArray, PoseStamped
+from geometry_msgs.msg import PoseArray, PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile
 from std_msgs.msg import Float32MultiArray, Int32MultiArray, UInt8MultiArray
@@ -56,11 +56,13 @@ TASK_COSTS = Topic('tasks/costs', Float32MultiArray, 'latched', 'agents x tasks,
 TASK_STATUS = Topic('tasks/status', UInt8MultiArray, 'latched', '0 open, 1 in progress, 2 done')
 TASK_ADD = Topic('tasks/add', PoseStamped, 'reliable', 'appends a task (RViz goal tool)')
 ODOM = Topic('odom', Odometry, 'sensor', 'agent pose in frame_id', per_agent=True)
+AMCL_POSE = Topic('amcl_pose', PoseWithCovarianceStamped, 'latched', 'map pose (Nav2 AMCL)',
+                  per_agent=True)
 GOAL_POSE = Topic('goal_pose', PoseStamped, 'reliable', 'goal (Nav2 convention)', per_agent=True)
 ALLOCATIONS = Topic('allocations', Int32MultiArray, 'latched', 'task per agent, -1 = none')
 MARKERS = Topic('mission/markers', MarkerArray, 'reliable', 'tasks, agents, allocations (RViz)')
 DIAGNOSTICS = Topic('/diagnostics', DiagnosticArray, 'reliable', 'state, counters, rejections')
 
 #: Every topic, in the order of the table in docs/design.md.
-ALL = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_ADD, ODOM, GOAL_POSE, ALLOCATIONS, MARKERS,
-       DIAGNOSTICS)
+ALL = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_ADD, ODOM, AMCL_POSE, GOAL_POSE, ALLOCATIONS,
+       MARKERS, DIAGNOSTICS)

@@ -5,28 +5,37 @@
 #     $(ros2 pkg prefix mission_planner)/share/mission_planner/config/planner.yaml
 /**/planner:
   ros__parameters:
-    # agent names (namespaces), in cost-matrix row order
+    # agent names (namespaces), in cost-matrix row order (read-only: set at startup)
     agents: [robot1, robot2]
     # regular decisions per second (inputs that change the reduced state also decide)
     decision_rate: 2.0
-    # 'learned' (policy_file or the shipped policy) or 'greedy'
+    # 'learned' (policy_file or the shipped policy) or 'greedy' (read-only: set at startup)
     policy: learned
-    # policy file (.npz); empty = the shipped policy for the agent and task count
+    # policy file (.npz); empty = the shipped policy for the agent and task count (read-only: set
+    # at startup)
     policy_file: ''
-    # encoding of the shipped policy to load (and expected of policy_file)
+    # encoding of the shipped policy to load (and expected of policy_file) (read-only: set at
+    # startup)
     encoding: order
-    # 'none': no usable policy is a startup error; 'greedy': decide greedy instead
+    # 'none': no usable policy is a startup error; 'greedy': decide greedy instead (read-only: set
+    # at startup)
     fallback: none
-    # side of the world (m); costs are divided by it for the policy
+    # side of the world (m); costs are divided by it for the policy (read-only: set at startup)
     world_size: 4.0
-    # frame of task poses, goal poses and markers
+    # frame of task poses, goal poses and markers (read-only: set at startup)
     frame_id: map
-    # frame odometry poses must be in; empty = frame_id
+    # frame odometry poses must be in; empty = frame_id (read-only: set at startup)
     odom_frame_id: ''
     # send the goal again when its agent made no progress toward it for this long (s)
     goal_retry_s: 1.0
     # an agent whose odometry is older (s) is unavailable until it resumes
     odom_timeout: 1.0
+    # per agent, in agents order: 'odom' (nav_msgs/Odometry in the map frame) or 'amcl_pose'
+    # (Nav2's PoseWithCovarianceStamped); empty = odom for all (read-only: set at startup)
+    pose_sources: []
+    # seconds after which an amcl_pose agent without a new pose is stale; 0 = never (AMCL publishes
+    # only when the robot moves)
+    amcl_pose_timeout: 0.0
     # decide at once on 'urgent' input changes (an agent's availability, the task count), on 'all'
     # reduced-state changes (also task done, cost levels), or 'none'
     event_decisions: urgent

@@ -2,6 +2,7 @@
 
     ros2 launch mission_planner mission.launch.py
     ros2 launch mission_planner mission.launch.py params_file:=/path/to/my_mission.yaml
+    ros2 launch mission_planner mission.launch.py rviz:=true    # and RViz 2 (rviz/mission.rviz)
 
 Every node reads the same params file as the one-process ``mission`` (default: this package's
 ``config/mission.yaml``). The agents are started in their namespaces (``/robot1/agent``, ...)
@@ -37,6 +38,11 @@ def _stack(context, *args, **kwargs):
                       parameters=[params_file],
                       arguments=['--executor', LaunchConfiguration('executor')],
                       output='screen'))
+    if LaunchConfiguration('rviz').perform(context).lower() in ('true', '1'):
+        config = os.path.join(get_package_share_directory('mission_planner'), 'rviz',
+                              'mission.rviz')
+        nodes.append(Node(package='rviz2', executable='rviz2', name='rviz2',
+                          arguments=['-d', config], output='screen'))
     return nodes
 
 
@@ -48,5 +54,7 @@ def generate_launch_description():
                               description='params file read by every node of the mission'),
         DeclareLaunchArgument('executor', default_value='events',
                               description="the planner's rclpy executor: events or single"),
+        DeclareLaunchArgument('rviz', default_value='false',
+                              description='also start RViz 2 with rviz/mission.rviz'),
         OpaqueFunction(function=_stack),
     ])

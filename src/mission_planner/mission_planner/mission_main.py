@@ -15,7 +15,6 @@ start where the task server's mission puts them (:func:`agent_overrides`, also u
 launch file). :func:`run_mission` is the same run as a function (tests, benchmarks).
 """
 
-import argparse
 from contextlib import contextmanager
 from dataclasses import dataclass, field, fields
 import math
@@ -39,11 +38,12 @@ from agent_sim.agent_node import Agent
 from mission_common import qos
 from mission_common.mission import Mission, MissionError
 from mission_common.node_main import (
+    command_line,
     EXECUTORS,
     EXIT_STARTUP,
     make_executor,
+    RosArgsError,
     spin_until_done,
-    split_args,
 )
 from mission_common.node_params import agent_names, read_config
 from mission_common.package_files import package_file
@@ -183,34 +183,15 @@ class MissionMonitor(Node):
 
 
 def write_png(result: MissionResult, path) -> Path:
-    """Trajectories of the agents and the tasks, as a PNG (matplotlib, Agg backend)."""
+    """Write the trajectories of the agents and the tasks as a PNG (the shared mission figure)."""
     # Deferred on purpose: matplotlib takes over a second to import and only the PNG needs it.
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    from mission_planner.mission_figure import mission_title, save_mission_png
 
-    path = Path(path)
-    fig, ax = plt.subplots(figsize=(5, 5), dpi=100)
-    for k, (agent, xy) in enumerate(result.trajectories.items()):
-        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-        if len(xy):
-            line, = ax.plot(xy[:, 0], xy[:, 1], '-', lw=1.5, label=agent)
-            ax.plot(xy[0, 0], xy[0, 1], 'o', color=line.get_color())
-    done_by = {j: a for j, a, _ in result.completed}
-    for j, (x, y) in enumerate(np.asarray(result.task_xy).reshape(-1, 2)):
-        ax.plot(x, y, 's', color='green' if j in done_by else 'grey', ms=9)
-        ax.annotate(f'task {j}', (x, y), textcoords='offset points', xytext=(6, 6))
-    ax.set_aspect('equal')
-    ax.set_xlabel('x (m)')
-    ax.set_ylabel('y (m)')
-    state = 'complete' if result.complete else 'incomplete'
-    ax.set_title(f'mission {state}: {result.steps} decision steps, {result.seconds:.2f} s')
-    ax.legend(loc='best', fontsize='small')
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    task_xy = np.asarray(result.task_xy, dtype=float).reshape(-1, 2)
+    done_tasks = {j for j, _, _ in result.completed}
+    done = [j in done_tasks for j in range(len(task_xy))]
+    title = mission_title(result.steps, result.complete, result.seconds)
+    return save_mission_png(path, result.trajectories, task_xy, done, title)
 
 
 def summary_lines(result: MissionResult) -> list:
@@ -235,7 +216,8 @@ def _short(policy: str) -> str:
 
 
 #: What keeps the stack from starting: reported as one line, without a traceback.
-STARTUP_ERRORS = (PlannerStartupError, MissionError, StoreError, ParameterException, ValueError)
+STARTUP_ERRORS = (PlannerStartupError, MissionError, StoreError, ParameterException, ValueError,
+                  RosArgsError)
 
 
 @dataclass
@@ -382,20 +364,19 @@ def usage(prog: str = 'mission') -> str:
     ])
 
 
-def _parse(argv):
-    parser = argparse.ArgumentParser(add_help=False)
-    parser.add_argument('-h', '--help', action='store_true')
+def _add_options(parser) -> None:
     parser.add_argument('--png', default='mission.png')
     parser.add_argument('--timeout', type=float, default=120.0)
     parser.add_argument('--executor', choices=EXECUTORS, default='single')
     parser.add_argument('--quiet', action='store_true')
     parser.add_argument('--verbose', action='store_true')
-    return parser.parse_args(argv)
 
 
 def main(args=None):
-    argv, prog, options = split_args(args, 'mission')
-    opts = _parse(options)
+    parsed = command_line(args, 'mission', _add_options)
+    if parsed is None:
+        return EXIT_STARTUP
+    argv, prog, opts = parsed
     if opts.help:
         print(usage(prog))
         return 0

@@ -51,7 +51,8 @@ class CoreSettings:
     """The tunables of the planner core (a subset of the node's parameters).
 
     :ivar world_size: costs are divided by it before the policy sees them (unit-square units).
-    :ivar odom_timeout: an agent whose odometry is older (s) is unavailable.
+    :ivar odom_timeout: an agent whose last pose is older (s) is unavailable: one value, or one
+        per agent (an agent localised by AMCL has a timeout of its own).
     :ivar goal_retry_s: a goal is sent again when its agent made no progress toward it for this
         long (s).
     :ivar livelock_steps: regular decisions without task progress before the watchdog switches
@@ -64,7 +65,7 @@ class CoreSettings:
     """
 
     world_size: float = 4.0
-    odom_timeout: float = 1.0
+    odom_timeout: float | tuple[float, ...] = 1.0
     goal_retry_s: float = 1.0
     livelock_steps: int = 20
     progress_eps: float = 0.01

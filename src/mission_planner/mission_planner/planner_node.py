@@ -12,9 +12,10 @@ step grid) and, event-driven, in the callback of the input that changed the redu
 (``event_decisions``): by default at once when an agent drops out or its odometry resumes, or
 the task count changes (``urgent``); with ``all`` also when a task is done or odometry moves a
 cost level (see :mod:`mission_planner.decision_trigger` for why that is not the default; there
-a new allocation is held for one decision period against chattering). Every decision publishes
-``allocations`` (timer decisions always, event decisions when the allocation changed) and then
-the ``goal_pose`` of every agent whose allocation changed to a task. A goal is sent again when
+a new allocation is held for one decision period against chattering). A decision that changes
+the allocation publishes ``allocations`` (latched: no heartbeat is needed, a late joiner gets
+the last one; the first decision publishes too) and then the ``goal_pose`` of every agent whose
+allocation changed to a task. A goal is sent again when
 the agent's odometry shows no progress toward it for ``goal_retry_s``.
 
 Topics: see docs/design.md; ``--help`` lists them.
@@ -28,7 +29,6 @@ planner with one line naming the file and problem (exit code 2), unless ``fallba
 """
 
 from collections import deque
-from dataclasses import dataclass
 import sys
 import time
 
@@ -47,14 +47,16 @@ from mission_common.node_main import (
 )
 from mission_common.node_params import (
     agent_names,
-    check_agent_names,
     configure,
     guard_updates,
-    param,
-    require_positive,
+)
+from mission_common.pose_sources import (
+    pose_sources,
+    subscribe_poses,
 )
 from mission_common.topics import (
     ALLOCATIONS,
+    AMCL_POSE,
     DIAGNOSTICS,
     GOAL_POSE,
     MARKERS,
@@ -63,15 +65,15 @@ from mission_common.topics import (
     TASK_POSES,
     TASK_STATUS,
 )
-from mission_planner.encoding import make_encoding
 from mission_planner.markers import mission_markers
-from mission_planner.planner_core import check_allocation, CoreSettings, EVENT_MODES, PlannerCore
-from mission_planner.policy_file import DEFAULT_ENCODING, PolicyFileError
+from mission_planner.planner_core import check_allocation, PlannerCore
+from mission_planner.planner_params import PlannerParams
+from mission_planner.policy_file import PolicyFileError
 from mission_planner.policy_protocol import DecidedBy
 from mission_planner.policy_resolution import load_policy_file, resolve_policy
 
 PUBLISHES = (ALLOCATIONS, GOAL_POSE, MARKERS, DIAGNOSTICS)
-SUBSCRIBES = (TASK_POSES, TASK_COSTS, TASK_STATUS, ODOM)
+SUBSCRIBES = (TASK_POSES, TASK_COSTS, TASK_STATUS, ODOM, AMCL_POSE)
 SUMMARY = """
 Planner: allocates tasks to agents with the learned policy (or greedy) from the
 task server's latched topics and the agents' odometry."""
@@ -81,65 +83,6 @@ EXECUTOR_OPTION = (f'--executor {{{",".join(EXECUTORS)}}}',
 
 class PlannerStartupError(RuntimeError):
     """The planner cannot start; ``str`` is one line naming the problem (and the file)."""
-
-
-@dataclass(frozen=True)
-class PlannerParams:
-    """Parameters of the planner node."""
-
-    agents: tuple[str, ...] = param(
-        ('robot1', 'robot2'), 'agent names (namespaces), in cost-matrix row order')
-    decision_rate: float = param(
-        2.0, 'regular decisions per second (inputs that change the reduced state also decide)')
-    policy: str = param('learned', "'learned' (policy_file or the shipped policy) or 'greedy'")
-    policy_file: str = param(
-        '', 'policy file (.npz); empty = the shipped policy for the agent and task count')
-    encoding: str = param(DEFAULT_ENCODING,
-                          'encoding of the shipped policy to load (and expected of policy_file)')
-    fallback: str = param(
-        'none', "'none': no usable policy is a startup error; 'greedy': decide greedy instead")
-    world_size: float = param(4.0, 'side of the world (m); costs are divided by it for the policy')
-    frame_id: str = param('map', 'frame of task poses, goal poses and markers')
-    odom_frame_id: str = param('', 'frame odometry poses must be in; empty = frame_id')
-    goal_retry_s: float = param(
-        1.0, 'send the goal again when its agent made no progress toward it for this long (s)')
-    odom_timeout: float = param(
-        1.0, 'an agent whose odometry is older (s) is unavailable until it resumes')
-    event_decisions: str = param(
-        'urgent', "decide at once on 'urgent' input changes (an agent's availability, the task "
-        "count), on 'all' reduced-state changes (also task done, cost levels), or 'none'")
-    livelock_steps: int = param(
-        20, 'decisions without task progress before greedy takes over (0 = no watchdog)')
-    max_input_rate: float = param(
-        2000.0, 'per-topic limit (Hz) on every subscription; excess is rejected as flood')
-
-    def validate(self) -> None:
-        check_agent_names(self.agents)
-        for name in ('decision_rate', 'world_size', 'goal_retry_s', 'odom_timeout',
-                     'max_input_rate'):
-            require_positive(name, getattr(self, name))
-        if self.policy not in ('learned', 'greedy'):
-            raise ValueError(f"policy must be 'learned' or 'greedy', got {self.policy!r}")
-        if self.fallback not in ('none', 'greedy'):
-            raise ValueError(f"fallback must be 'none' or 'greedy', got {self.fallback!r}")
-        make_encoding(self.encoding, 1, 1)  # ValueError naming the known encodings
-        if not self.frame_id:
-            raise ValueError('frame_id must not be empty')
-        if self.event_decisions not in EVENT_MODES:
-            raise ValueError(f'event_decisions must be one of {", ".join(EVENT_MODES)}, got '
-                             f'{self.event_decisions!r}')
-        if self.livelock_steps < 0:
-            raise ValueError(f'livelock_steps must be >= 0, got {self.livelock_steps}')
-
-    def core_settings(self) -> CoreSettings:
-        return CoreSettings(world_size=self.world_size, odom_timeout=self.odom_timeout,
-                            goal_retry_s=self.goal_retry_s, livelock_steps=self.livelock_steps,
-                            hold_s=1.0 / self.decision_rate, events=self.event_decisions)
-
-
-#: Parameters that only take effect at startup: a valid new value is refused with a reason.
-RESTART_ONLY = ('agents', 'policy', 'policy_file', 'encoding', 'fallback', 'world_size',
-                'frame_id', 'odom_frame_id')
 
 
 class Planner(Node):
@@ -185,17 +128,14 @@ class Planner(Node):
                       for topic in PUBLISHES if not topic.per_agent}
         self._pub_goal = [self.create_publisher(GOAL_POSE.msg_type, GOAL_POSE.of(a),
                                                 GOAL_POSE.qos) for a in cfg.agents]
-        self._odom_topics = [ODOM.of(a) for a in cfg.agents]
-        self._odom_subs = [
-            self.create_subscription(ODOM.msg_type, topic,
-                                     lambda msg, i=i: self._on_odom(i, msg), ODOM.qos)
-            for i, topic in enumerate(self._odom_topics)]
+        self._sources = pose_sources(cfg.pose_sources, len(cfg.agents))
+        self._odom_topics = subscribe_poses(self, cfg.agents, self._sources, self._on_odom)
         self._task_subs = [
             self.create_subscription(topic.msg_type, topic.name, callback, topic.qos)
             for topic, callback in ((TASK_POSES, self._on_poses), (TASK_COSTS, self._on_costs),
                                     (TASK_STATUS, self._on_status))]
         self._decision_timer = self.create_timer(1.0 / cfg.decision_rate, self._on_tick)
-        guard_updates(self, PlannerParams, self._on_config, startup_only=RESTART_ONLY)
+        guard_updates(self, PlannerParams, self._on_config)
         what = ('greedy' if cfg.policy == 'greedy' else
                 f'policy file {cfg.policy_file}' if self._explicit is not None else
                 f'shipped {cfg.encoding} policies' if not cfg.policy_file else 'greedy')
@@ -270,12 +210,14 @@ class Planner(Node):
 
     # -- decisions -------------------------------------------------------------------------
 
-    def _apply(self, decision, publish_unchanged: bool) -> None:
-        if decision.changed or publish_unchanged:
+    def _apply(self, decision, event: bool) -> None:
+        # Published when it changes (and once at the first decision): the topic is latched, so
+        # a late joiner or a restarted node gets the last allocation without a heartbeat.
+        if decision.changed or self.core.counters['decisions'] == 1:
             # The one place allocations are published: never a dual allocation.
             check_allocation(decision.alloc, len(self._names))
             self._pubs[ALLOCATIONS].publish(messages.allocation_msg(decision.alloc))
-            if not publish_unchanged:
+            if event:
                 self._event_latency.append(time.perf_counter() - self._input_at)
         # Goals after the allocation (latency): an agent told its new task keeps driving to
         # its previous goal, or holds, for the moment until its goal_pose arrives.
@@ -299,7 +241,7 @@ class Planner(Node):
             return
         decision = self.core.poll(self._now(), trigger)
         if decision is not None:
-            self._apply(decision, publish_unchanged=False)
+            self._apply(decision, event=True)
             if self.core.counters['decisions'] == 1:
                 # The regular decisions follow the first one a period apart (the simulator's
                 # step grid starts with the mission).
@@ -322,7 +264,7 @@ class Planner(Node):
                 else:
                     self.get_logger().info('live-lock watchdog: progress resumed, '
                                            'back to the policy')
-            self._apply(decision, publish_unchanged=True)
+            self._apply(decision, event=False)
             for i in self.core.goals_due(now):
                 self._send_goal(i)
             self._publish_markers(now)
@@ -338,8 +280,12 @@ class Planner(Node):
         return self._guard.check(topic, convert, msg, *args, **kwargs)
 
     def _on_odom(self, i: int, msg):
-        xy = self._admit(self._odom_topics[i], messages.xy_from_odometry, msg,
-                         self._cfg.odom_frame_id or self._cfg.frame_id)
+        source = self._sources[i]
+        # Odometry may come in a frame of its own (odom_frame_id); AMCL poses are map poses.
+        frame = self._cfg.frame_id
+        if source.topic is ODOM:
+            frame = self._cfg.odom_frame_id or frame
+        xy = self._admit(self._odom_topics[i], source.convert, msg, frame)
         if xy is not None:
             self.core.set_odom(i, xy, self._now())
             self._poll('odom')

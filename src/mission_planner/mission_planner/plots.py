@@ -76,7 +76,11 @@ def plot_bellman(curves, path, title='Bellman error (Eq. 4)') -> Path:
 
 
 def plot_learning_curve(curves, path, title='Learning curve', bins=40) -> Path:
-    """Fig. 3c: mean steps of the training episodes begun in each window of training time."""
+    """Fig. 3c: mean steps of the training episodes begun in each window of training time.
+
+    Only windows whose every episode has ended are drawn (:meth:`.TrainResult.learning_curve`),
+    so the curve stops ``max_episode_steps`` iterations before the end of training.
+    """
     fig, ax = plt.subplots(figsize=(6, 4))
     for label, res in curves.items():
         t, steps = res.learning_curve(bins)

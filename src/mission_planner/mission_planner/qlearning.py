@@ -171,21 +171,36 @@ class TrainResult:
                              self.table.open_of(rows)[order], self.config.rules(), meta)
 
     def learning_curve(self, bins: int = 50):
-        """``(t, mean episode steps)`` over ``bins`` equal windows of training time.
+        """``(t, mean episode steps)`` over ``bins`` equal windows of episode start time.
 
-        Episodes are binned by the time they began (binning by end time would favour the short
-        episodes early on); the last window is biased the other way (long episodes begun there
-        did not finish) by at most one episode length, negligible against T.
+        Episodes are binned by the env step at which they began (a cohort per window), and only
+        cohorts whose every episode has ended are kept: an episode begun in the last
+        ``max_episode_steps`` iterations may still be running at the end (only its short
+        siblings would count, biasing the last windows low), so the windows cover
+        ``[0, env_steps - max_episode_steps * num_envs]``. Episodes cut by the step cap are left
+        out everywhere alike.
         """
-        if not self.episode_steps.size:
-            return np.zeros(0), np.zeros(0)
-        edges = np.linspace(0, self.env_steps, bins + 1)
-        which = np.clip(np.searchsorted(edges, self.episode_start_t, side='right') - 1, 0,
-                        bins - 1)
-        count = np.bincount(which, minlength=bins)
-        total = np.bincount(which, weights=self.episode_steps, minlength=bins)
-        keep = count > 0
-        return 0.5 * (edges[:-1] + edges[1:])[keep], total[keep] / count[keep]
+        envs = min(self.config.num_envs, self.config.total_steps)
+        horizon = self.env_steps - self.config.max_episode_steps * envs
+        return cohort_curve(self.episode_start_t, self.episode_steps, horizon, bins)
+
+
+def cohort_curve(start_t, steps, horizon, bins):
+    """Mean of ``steps`` per window of ``start_t`` over ``[0, horizon]`` (later starts dropped).
+
+    Returns ``(window centres, means)`` of the non-empty windows; empty arrays when nothing
+    began before ``horizon``.
+    """
+    start_t, steps = np.asarray(start_t), np.asarray(steps, dtype=float)
+    keep = start_t <= horizon
+    if horizon <= 0 or not keep.any():
+        return np.zeros(0), np.zeros(0)
+    edges = np.linspace(0, horizon, bins + 1)
+    which = np.clip(np.searchsorted(edges, start_t[keep], side='right') - 1, 0, bins - 1)
+    count = np.bincount(which, minlength=bins)
+    total = np.bincount(which, weights=steps[keep], minlength=bins)
+    filled = count > 0
+    return 0.5 * (edges[:-1] + edges[1:])[filled], total[filled] / count[filled]
 
 
 class NStepRing:

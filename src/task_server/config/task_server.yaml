@@ -33,6 +33,12 @@
     database: ''
     # seconds after which an agent without odometry stops accumulating dwell
     odom_timeout: 1.0
+    # per agent, in agents order: 'odom' (nav_msgs/Odometry in the map frame) or 'amcl_pose'
+    # (Nav2's PoseWithCovarianceStamped); empty = odom for all (read-only: set at startup)
+    pose_sources: []
+    # seconds after which an amcl_pose agent without a new pose is stale; 0 = never (AMCL publishes
+    # only when the robot moves)
+    amcl_pose_timeout: 0.0
     # per-topic limit (Hz) on odom and allocations; excess is rejected as flood
     max_message_rate: 1000.0
     # limit (Hz) on tasks/add; excess is rejected as flood

@@ -49,8 +49,16 @@ from mission_common.node_params import (
     require_positive,
 )
 from mission_common.package_files import package_file
+from mission_common.pose_sources import (
+    amcl_pose_timeout_param,
+    pose_sources,
+    pose_sources_param,
+    pose_timeouts,
+    subscribe_poses,
+)
 from mission_common.topics import (
     ALLOCATIONS,
+    AMCL_POSE,
     DIAGNOSTICS,
     ODOM,
     TASK_ADD,
@@ -63,7 +71,7 @@ from task_server.task_board import BoardChange, TaskBoard
 
 DIAGNOSTICS_PERIOD = 1.0
 PUBLISHES = (TASK_POSES, TASK_COSTS, TASK_STATUS, DIAGNOSTICS)
-SUBSCRIBES = (ODOM, ALLOCATIONS, TASK_ADD)
+SUBSCRIBES = (ODOM, AMCL_POSE, ALLOCATIONS, TASK_ADD)
 SUMMARY = """
 Task server: publishes the tasks, the agents x tasks cost matrix and the task
 status (latched), decides completion from odometry and allocations, and keeps the
@@ -97,6 +105,8 @@ class TaskServerConfig:
                           read_only=True)
     odom_timeout: float = param(
         1.0, 'seconds after which an agent without odometry stops accumulating dwell')
+    pose_sources: tuple[str, ...] = pose_sources_param()
+    amcl_pose_timeout: float = amcl_pose_timeout_param()
     max_message_rate: float = param(
         1000.0, 'per-topic limit (Hz) on odom and allocations; excess is rejected as flood')
     max_add_rate: float = param(20.0, 'limit (Hz) on tasks/add; excess is rejected as flood')
@@ -111,7 +121,14 @@ class TaskServerConfig:
         require_non_negative('task_radius', self.task_radius)
         for name in ('cost_rate', 'odom_timeout', 'max_message_rate', 'max_add_rate'):
             require_positive(name, getattr(self, name))
+        require_non_negative('amcl_pose_timeout', self.amcl_pose_timeout)
+        self.pose_timeouts()
         self.weights()
+
+    def pose_timeouts(self) -> np.ndarray:
+        """Seconds after which each agent's last pose is stale (it then earns no dwell)."""
+        sources = pose_sources(self.pose_sources, len(self.agents))
+        return pose_timeouts(sources, self.odom_timeout, self.amcl_pose_timeout)
 
     def weights(self) -> CostWeights:
         return CostWeights(wait=self.wait_weight, lateness=self.lateness_weight,
@@ -180,11 +197,9 @@ class TaskServer(Node):
 
         self._pubs = {topic: self.create_publisher(topic.msg_type, topic.name, topic.qos)
                       for topic in PUBLISHES}
-        self._odom_topics = [ODOM.of(name) for name in cfg.agents]
-        self._odom_subs = [
-            self.create_subscription(ODOM.msg_type, topic,
-                                     lambda msg, i=i: self._on_odom(i, msg), ODOM.qos)
-            for i, topic in enumerate(self._odom_topics)]
+        self._sources = pose_sources(cfg.pose_sources, len(cfg.agents))
+        self._timeouts = cfg.pose_timeouts()
+        self._odom_topics = subscribe_poses(self, cfg.agents, self._sources, self._on_odom)
         self._alloc_sub = self.create_subscription(ALLOCATIONS.msg_type, ALLOCATIONS.name,
                                                    self._on_allocations, ALLOCATIONS.qos)
         self._add_sub = self.create_subscription(TASK_ADD.msg_type, TASK_ADD.name, self._on_add,
@@ -234,6 +249,11 @@ class TaskServer(Node):
         """The last published status, per task."""
         return self._board.status.copy()
 
+    @property
+    def board(self) -> TaskBoard:
+        """The task board (to read: only the node changes it)."""
+        return self._board
+
     def costs(self) -> np.ndarray:
         """Compute the current cost matrix, agents x tasks."""
         return self._board.costs(self._xy, self.mission_time, self._weights)
@@ -263,7 +283,7 @@ class TaskServer(Node):
         dt = min(max(now - self._progress_at, 0.0), self._cfg.odom_timeout)
         self._progress_at = now
         # An agent without recent odometry may be anywhere: it earns no dwell.
-        fresh = (now - self._odom_at) <= self._cfg.odom_timeout
+        fresh = (now - self._odom_at) <= self._timeouts
         working = np.where(fresh, self._board.allocation, -1)
         return self._board.advance(now - self._t0, dt, self._xy, working)
 
@@ -303,8 +323,8 @@ class TaskServer(Node):
     def _publish_diagnostics(self):
         now = self._now()
         counts = self._board.counts()
-        stale = [name for name, at in zip(self._board.agent_names, self._odom_at)
-                 if now - at > self._cfg.odom_timeout]
+        stale = [name for name, at, timeout in zip(self._board.agent_names, self._odom_at,
+                                                   self._timeouts) if now - at > timeout]
         values = {
             **counts,
             'mission_time': f'{now - self._t0:.2f}',
@@ -324,7 +344,7 @@ class TaskServer(Node):
         topic = self._odom_topics[i]
         if not self._guard.admit(topic, self._msg_limiter):
             return
-        xy = self._guard.check(topic, messages.xy_from_odometry, msg, self._cfg.frame_id)
+        xy = self._guard.check(topic, self._sources[i].convert, msg, self._cfg.frame_id)
         if xy is None:
             return
         now = self._now()
@@ -377,6 +397,7 @@ class TaskServer(Node):
         old, self._cfg = self._cfg, config
         self._set_limits(config, old)
         self._weights = config.weights()
+        self._timeouts = config.pose_timeouts()
         if config.cost_rate != old.cost_rate:
             self.destroy_timer(self._cost_timer)
             self._cost_timer = self.create_timer(1.0 / config.cost_rate, self._on_cost_timer)

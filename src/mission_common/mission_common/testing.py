@@ -1,0 +1,255 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
+"""Test support shared by every package's tests: the environment, ROS fixtures and helpers.
+
+A package's ``test/conftest.py`` (and the repository's ``tests/conftest.py``) imports the
+fixtures and :func:`pytest_configure` from here and calls :func:`set_test_environment` at import
+time, before any test module imports rclpy or matplotlib: this module is the one place where the
+test environment is set. It imports rclpy only inside the functions that need it, so importing it
+sets nothing up.
+
+Fixtures: :func:`ros_context`, :func:`executor`, :func:`spawn`, :func:`make_node`. Helpers:
+:func:`wait_for_message`, :func:`spin_until`, :func:`spin_for`, :func:`send_until_counted`,
+:func:`overrides`, :func:`child_env`, :func:`shadowed_node_attributes` and :data:`NODE_MODULES`.
+"""
+
+import importlib.util
+import os
+from pathlib import Path
+import re
+import sys
+import time
+
+import pytest
+
+#: The stack's packages, below-first.
+PACKAGES = ('mission_common', 'task_server', 'agent_sim', 'mission_planner')
+#: Module of each node executable (``python -m <module>`` in a child process).
+NODE_MODULES = {'task_server': 'task_server.task_server_node', 'agent': 'agent_sim.agent_node',
+                'planner': 'mission_planner.planner_node'}
+#: The markers the stack's tests use (registered by :func:`pytest_configure`).
+MARKERS = {
+    'slow': 'takes more than a few seconds (deselect with -m "not slow")',
+    'multiprocess': 'starts ROS nodes in other processes',
+    'linter': 'a package check: style, docstrings, copyright, package.xml (-m "not linter")',
+}
+
+
+def set_test_environment(environ=None):
+    """Set the variables every test process (and its children) runs with.
+
+    DDS discovery stays on this machine; a ROS_DOMAIN_ID of its own (1..100, from the process
+    id) unless one is set, so that parallel runs do not see each other's nodes; ``sys.prefix``
+    on AMENT_PREFIX_PATH (the ROS wheels do not set it: they and ``make install`` put the
+    packages there), after any prefix already there (a colcon workspace's come first); the Agg
+    matplotlib backend.
+
+    :param environ: the mapping to update (default ``os.environ``).
+    """
+    env = os.environ if environ is None else environ
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    if not env.get('ROS_DOMAIN_ID'):
+        env['ROS_DOMAIN_ID'] = str(os.getpid() % 100 + 1)
+    prefixes = [p for p in env.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
+    if not any(os.path.realpath(p) == os.path.realpath(sys.prefix) for p in prefixes):
+        env['AMENT_PREFIX_PATH'] = os.pathsep.join([*prefixes, sys.prefix])
+    env['MPLBACKEND'] = 'Agg'
+
+
+def pytest_configure(config):
+    """Register :data:`MARKERS` (also where no pytest configuration file is read, as in colcon)."""
+    known = {line.split(':')[0].strip() for line in config.getini('markers')}
+    for name, text in MARKERS.items():
+        if name not in known:
+            config.addinivalue_line('markers', f'{name}: {text}')
+
+
+# -- fixtures ---------------------------------------------------------------------------------
+
+@pytest.fixture
+def ros_context():
+    """Yield a private, initialised rclpy Context; shut it down afterwards."""
+    import rclpy
+    from rclpy.context import Context
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        yield ctx
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+@pytest.fixture
+def executor(ros_context):
+    """Yield a SingleThreadedExecutor bound to `ros_context`; shut it down afterwards."""
+    from rclpy.executors import SingleThreadedExecutor
+
+    ex = SingleThreadedExecutor(context=ros_context)
+    try:
+        yield ex
+    finally:
+        ex.shutdown(timeout_sec=5.0)
+
+
+@pytest.fixture
+def spawn(ros_context, executor):
+    """Return a factory ``spawn(cls, **kwargs)`` for nodes of class ``cls`` in the test context.
+
+    Each node is added to ``executor`` and destroyed at teardown; ``spawn.stop(node)`` destroys
+    one earlier (a node that goes away mid-test).
+    """
+    nodes = []
+
+    def factory(cls, **kwargs):
+        node = cls(context=ros_context, **kwargs)
+        nodes.append(node)
+        executor.add_node(node)
+        return node
+
+    def stop(node):
+        nodes.remove(node)
+        executor.remove_node(node)
+        node.destroy_node()
+
+    factory.stop = stop
+    try:
+        yield factory
+    finally:
+        for node in reversed(nodes):
+            executor.remove_node(node)
+            node.destroy_node()
+
+
+@pytest.fixture
+def make_node(spawn):
+    """Return a factory `make_node(name, **kwargs)` for plain nodes in `ros_context`.
+
+    Each node is added to `executor` and destroyed at teardown (see `spawn`).
+    """
+    from rclpy.node import Node
+
+    return lambda name, **kwargs: spawn(Node, node_name=name, **kwargs)
+
+
+# -- helpers ----------------------------------------------------------------------------------
+
+def child_env():
+    """Return the test environment for a child process that imports what this one imports.
+
+    The folders this process imports the stack's packages from (the source tree under
+    ``make test``, the install space or the package's source folder under ``colcon test``) go
+    first on PYTHONPATH.
+    """
+    paths = []
+    for name in PACKAGES:
+        spec = importlib.util.find_spec(name)
+        if spec is not None and spec.submodule_search_locations:
+            root = str(Path(list(spec.submodule_search_locations)[0]).parent)
+            if root not in paths:
+                paths.append(root)
+    paths += [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]
+    return dict(os.environ, PYTHONPATH=os.pathsep.join(paths), PYTHONUNBUFFERED='1')
+
+
+def wait_for_message(executor, node, msg_type, topic, qos, predicate=None, timeout_sec=5.0):
+    """Spin `executor` until a message on `topic` satisfies `predicate`.
+
+    A probe subscription is created on `node` (added to `executor` for the call if it is not
+    there yet) and destroyed afterwards. Return the first matching message, or None on timeout.
+    """
+    from rclpy.task import Future
+
+    future = Future(executor=executor)
+
+    def callback(msg):
+        if not future.done() and (predicate is None or predicate(msg)):
+            future.set_result(msg)
+
+    added = node not in executor.get_nodes()
+    if added:
+        executor.add_node(node)
+    sub = node.create_subscription(msg_type, topic, callback, qos)
+    try:
+        executor.spin_until_future_complete(future, timeout_sec=timeout_sec)
+    finally:
+        node.destroy_subscription(sub)
+        if added:
+            executor.remove_node(node)
+    return future.result() if future.done() else None
+
+
+def spin_until(executor, condition, timeout_sec=5.0, period_sec=0.05):
+    """Spin `executor` until `condition()` is true; return whether it became true in time."""
+    deadline = time.monotonic() + timeout_sec
+    while True:
+        if condition():
+            return True
+        remaining = deadline - time.monotonic()
+        if remaining <= 0:
+            return False
+        executor.spin_once(timeout_sec=min(period_sec, remaining))
+
+
+def send_until_counted(executor, node, key, publish, timeout_sec=3.0):
+    """Call ``publish()`` while spinning until ``node.rejected[key]`` grows; assert it does."""
+    before = node.rejected.get(key, 0)
+
+    def counted():
+        if node.rejected.get(key, 0) > before:
+            return True
+        publish()
+        return False
+
+    assert spin_until(executor, counted, timeout_sec), f'{key} never rejected'
+
+
+def spin_for(executor, duration_sec):
+    """Spin `executor` for `duration_sec` seconds."""
+    deadline = time.monotonic() + duration_sec
+    while (remaining := deadline - time.monotonic()) > 0:
+        executor.spin_once(timeout_sec=remaining)
+
+
+def overrides(**values):
+    """Return ``parameter_overrides`` for a node: one Parameter per keyword."""
+    from rclpy.parameter import Parameter
+
+    return [Parameter(k, value=v) for k, v in values.items()]
+
+
+def shadowed_node_attributes(module, node):
+    """Return the ``self.<name> =`` attributes in ``module`` that shadow rclpy Node's own.
+
+    :param node: a plain rclpy Node (its instance attributes count as Node's too).
+    """
+    from rclpy.node import Node
+
+    reserved = {a.lstrip('_') for a in list(dir(Node)) + list(vars(node))} | {
+        'publishers', 'subscriptions', 'timers', 'clients', 'services', 'context', 'executor',
+        'handle', 'parameters'}
+    names = set(re.findall(r'self\.(\w+)\s*=', Path(module.__file__).read_text()))
+    assert names, f'{module.__name__} assigns no attributes'
+    return sorted(name for name in names if name.lstrip('_') in reserved)
+
+
+# -- package checks ---------------------------------------------------------------------------
+
+def assert_package_check(check, test_file):
+    """Run a :mod:`mission_common.package_checks` check over the package of ``test_file``.
+
+    The package is the folder above the test's ``test/`` folder. Fail listing every problem;
+    skip (with the reason) when the check's tools are not installed.
+
+    :param check: a function of the package folder returning ``(tool, problems)``.
+    """
+    from mission_common.package_checks import CheckUnavailable
+
+    package = Path(test_file).resolve().parents[1]
+    try:
+        tool, problems = check(package)
+    except CheckUnavailable as err:
+        pytest.skip(str(err))
+    assert not problems, (f'{package.name}: {len(problems)} problem(s) found by {tool}:\n'
+                          + '\n'.join(problems))

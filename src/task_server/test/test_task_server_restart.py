@@ -1,0 +1,152 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
+"""The task server's persistence: the mission log in SQLite and resuming it after a restart.
+
+The fake fleet (``task_server_support``) stands in for the agents and the planner.
+"""
+
+from dataclasses import replace
+import signal
+import subprocess
+import sys
+
+from geometry_msgs.msg import PoseArray
+import numpy as np
+import pytest
+from std_msgs.msg import Float32MultiArray, UInt8MultiArray
+
+from mission_common import messages
+from mission_common.mission import load_mission
+from mission_common.testing import child_env, NODE_MODULES, overrides, spin_until
+from task_server.store import MissionStore
+from task_server.task_server_node import TaskServer
+from task_server_support import (
+    costs_of,
+    expected_costs,
+    FakeFleet,
+    latest,
+    status_of,
+    wait_status,
+    write_mission,
+    write_plain_mission,
+)
+
+
+@pytest.fixture
+def plain_mission(tmp_path):
+    return write_plain_mission(tmp_path)
+
+
+def stored_tasks(db):
+    with MissionStore(db) as store:
+        return store.tasks()
+
+
+def test_tasks_add_appends_persists_and_republishes(spawn, executor, make_node, plain_mission,
+                                                    tmp_path):
+    db = tmp_path / 'mission.db'
+    fleet = spawn(FakeFleet, agents=['robot1', 'robot2'], xy=[(0.0, 0.0), (4.0, 4.0)])
+    spawn(TaskServer, parameter_overrides=overrides(mission_file=plain_mission,
+                                                    database=str(db)))
+    probe = make_node('probe')
+    assert spin_until(executor, lambda: fleet.add_pub.get_subscription_count() > 0)
+    fleet.add_pub.publish(messages.pose_stamped_msg(0.5, 3.5, 'map', probe.get_clock().now()
+                                                    .to_msg()))
+    poses = latest(executor, probe, PoseArray, 'tasks/poses', lambda m: len(m.poses) == 4)
+    assert (poses.poses[3].position.x, poses.poses[3].position.y) == (0.5, 3.5)
+    status = wait_status(executor, probe, lambda s: len(s) == 4)
+    assert status == [0, 0, 0, 0]
+    mission = load_mission(plain_mission)
+    mission = mission.with_tasks(mission.tasks + (replace(mission.tasks[0], x=0.5, y=3.5),))
+    want = expected_costs(mission, [(0.0, 0.0), (4.0, 4.0)])
+    latest(executor, probe, Float32MultiArray, 'tasks/costs',
+           lambda m: costs_of(m).shape == (2, 4) and np.allclose(costs_of(m), want))
+    with MissionStore(str(db)) as store:
+        records = store.tasks()
+    assert [r.source for r in records] == ['mission'] * 3 + ['added']
+    assert (records[3].spec.x, records[3].spec.y, records[3].spec.radius) == (0.5, 3.5, 0.05)
+
+
+def test_store_resume_on_a_second_server(spawn, executor, make_node, plain_mission, tmp_path):
+    db = str(tmp_path / 'mission.db')
+    fleet = spawn(FakeFleet, agents=['robot1', 'robot2'], xy=[(0.0, 0.0), (4.0, 4.0)])
+    params = overrides(mission_file=plain_mission, database=db)
+    first = spawn(TaskServer, parameter_overrides=params)
+    probe = make_node('probe')
+    t0 = first.mission_time
+    assert spin_until(executor, lambda: fleet.add_pub.get_subscription_count() > 0)
+    fleet.add_pub.publish(messages.pose_stamped_msg(0.5, 3.5, 'map',
+                                                    probe.get_clock().now().to_msg()))
+    wait_status(executor, probe, lambda s: len(s) == 4)
+    fleet.allocate([0, -1])
+    fleet.xy['robot1'] = (1.0, 1.0)
+    assert wait_status(executor, probe, lambda s: s[0] == 2) == [2, 0, 0, 0]
+    spawn.stop(first)
+    fleet.allocate([-1, -1])
+
+    second = spawn(TaskServer, parameter_overrides=params)
+    late = make_node('late_joiner')
+    assert second.mission_time >= t0  # the mission clock continues
+    assert status_of(latest(executor, late, UInt8MultiArray, 'tasks/status')) == [2, 0, 0, 0]
+    assert len(latest(executor, late, PoseArray, 'tasks/poses').poses) == 4
+    costs = costs_of(latest(executor, late, Float32MultiArray, 'tasks/costs'))
+    assert costs.shape == (2, 4) and not costs[:, 0].any() and costs[:, 1:].all()
+    with MissionStore(db) as store:
+        assert len(store.tasks()) == 4
+
+
+@pytest.mark.multiprocess
+def test_sigkilled_server_resumes_from_its_database(spawn, executor, make_node, plain_mission,
+                                                    tmp_path):
+    db = str(tmp_path / 'mission.db')
+    proc = subprocess.Popen(
+        [sys.executable, '-m', NODE_MODULES['task_server'], '--ros-args', '-p',
+         f'mission_file:={plain_mission}', '-p', f'database:={db}', '--log-level', 'warn'],
+        env=child_env())
+    try:
+        fleet = spawn(FakeFleet, agents=['robot1', 'robot2'], xy=[(1.0, 1.0), (4.0, 4.0)])
+        probe = make_node('probe')
+        wait_status(executor, probe, lambda s: s == [0, 0, 0], timeout_sec=15.0)
+        fleet.allocate([0, -1])
+        assert wait_status(executor, probe, lambda s: s[0] == 2) == [2, 0, 0]
+        proc.send_signal(signal.SIGKILL)
+        assert proc.wait(timeout=10) == -signal.SIGKILL
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    fleet.allocate([-1, -1])
+    server = spawn(TaskServer, parameter_overrides=overrides(mission_file=plain_mission,
+                                                             database=db))
+    assert list(server.task_status) == [2, 0, 0]
+    with MissionStore(db) as store:
+        records = store.tasks()
+    assert len(records) == 3 and records[0].completed_by == 'robot1'
+
+
+def test_restart_keeps_dwell_and_reopens_tasks_that_were_only_allocated(spawn, executor,
+                                                                        make_node, tmp_path):
+    db = str(tmp_path / 'mission.db')
+    path = write_mission(tmp_path / 'dwell.yaml',
+                         [{'name': 'robot1', 'x': 1.0, 'y': 1.0},
+                          {'name': 'robot2', 'x': 4.0, 'y': 4.0}],
+                         [{'x': 1.0, 'y': 1.0, 'dwell': 30.0}, {'x': 3.0, 'y': 3.0}])
+    fleet = spawn(FakeFleet, agents=['robot1', 'robot2'], xy=[(1.0, 1.0), (4.0, 4.0)])
+    params = overrides(mission_file=path, database=db)
+    first = spawn(TaskServer, parameter_overrides=params)
+    probe = make_node('probe')
+    fleet.allocate([0, 1])
+    assert wait_status(executor, probe, lambda s: s == [1, 1]) == [1, 1]
+    assert spin_until(executor, lambda: stored_tasks(db)[0].dwell_done > 0.1)
+    spawn.stop(first)
+    assert [r.status for r in stored_tasks(db)] == [1, 1]
+    fleet.allocate([-1, -1])
+
+    # Before any message reaches it, the new server has reopened task 1 (only allocated) and
+    # kept task 0 in progress (dwell partly done), in memory and in the database.
+    second = spawn(TaskServer, parameter_overrides=params)
+    assert list(second.task_status) == [1, 0]
+    records = stored_tasks(db)
+    assert [r.status for r in records] == [1, 0]
+    assert records[0].dwell_done > 0.1 and not records[0].done
