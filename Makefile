@@ -1,5 +1,5 @@
-# Build, test and demo entry points. This file (with tests/conftest.py for pytest) is the one
-# place where the run environment is set.
+# Build, test and demo entry points. This file (with mission_common/testing.py for pytest) is the
+# one place where the run environment is set.
 
 VENV ?= .venv
 PYTHON ?= python3.11

@@ -19,16 +19,25 @@ published), between the last status before the flood and the first after it:
 - **decisions kept**: regular decisions (``timer_decisions``) against the decision periods
   spanned. The timer keeps its grid and skips a period whose decision would be more than one
   period late, so all kept means no decision was late by more than a period; **late** is the
-  worst status stamp behind that grid (its phase taken from the statuses before the flood);
+  worst status stamp behind that grid (a skipped period counts as a period late). Starting the
+  senders (DDS discovery of new participants) has stalled even a do-nothing node here for
+  200-500 ms: that is reported apart, and ``--lead`` keeps it before the flood;
 - **probe**: every ``--probe-every`` s the probe agent's odometry resumes after a dropout
   (``odom_timeout``), an urgent decision that gives it the task it stands on: from that
   odometry leaving this process to the allocations leaving the planner (DDS source timestamps,
   as in ``bench_ros.py``).
 
-Run (about 3 minutes; a table of medians over ``--repeats`` runs, machine load beside it)::
+``--floor`` adds, per executor, the same flood against a node that only counts the odometry
+(raw, an empty callback) and reports like the planner: the most an rclpy node on that executor
+takes in on this machine. The machine's load and CPU pressure (PSI: the share of time a
+runnable task waited for a CPU) are reported beside every run: on 2 shared cores they decide
+much of the result. ``--planner-src`` runs the planner from another ``src`` tree (a patched
+copy) against the same benchmark.
+
+Run (about 2 minutes, 4 with ``--floor``; a table of medians over ``--repeats`` runs)::
 
     ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=64 .venv/bin/python \
-        bench/bench_odom_throughput.py --repeats 3
+        bench/bench_odom_throughput.py --repeats 3 --floor
 """
 
 import argparse
@@ -42,6 +51,7 @@ import time
 
 import bench_env  # noqa: F401 (first: source-tree packages, local DDS)
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 import numpy as np
 import rclpy
@@ -50,6 +60,8 @@ from rclpy.serialization import serialize_message
 from ros_probe import planner_command, probe, Session, summarize
 
 from mission_common import messages, qos
+from mission_common.input_guard import diagnostic_array, diagnostic_status
+from mission_common.node_main import make_executor
 from mission_common.topics import ODOM
 from ros_helpers import child_env
 
@@ -124,6 +136,42 @@ def start_senders(n_senders, n_agents, rate, seconds, start_at, workdir):
     return procs
 
 
+def floor_node(executor_kind, n_agents, decision_rate):
+    """Count odometry (raw, an empty callback) and report it like the planner: the floor.
+
+    The most an rclpy node on this executor takes in on this machine, whatever it does.
+    """
+    rclpy.init()
+    node = Node('planner')
+    names = agent_names(n_agents) + [PROBE]
+    count, ticks = [0], [0]
+
+    def on_odom(msg):
+        count[0] += 1
+
+    def tick():
+        ticks[0] += 1
+        values = {'odom_received': count[0], 'timer_decisions': ticks[0], 'event_decisions': 0,
+                  'allocation': ' '.join(['-1'] * len(names))}
+        pub.publish(diagnostic_array(node.get_clock().now().to_msg(), diagnostic_status(
+            'planner: floor', node.get_fully_qualified_name(), values)))
+
+    for a in names:
+        node.create_subscription(Odometry, ODOM.of(a), on_odom, qos.SENSOR, raw=True)
+    pub = node.create_publisher(DiagnosticArray, '/diagnostics', qos.RELIABLE)
+    node.create_timer(1.0 / decision_rate, tick)
+    executor = make_executor(executor_kind)
+    executor.add_node(node)
+    try:
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.5)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        rclpy.try_shutdown()
+    return 0
+
+
 # -- one run ---------------------------------------------------------------------------------
 
 def cpu_seconds(pid):
@@ -132,16 +180,28 @@ def cpu_seconds(pid):
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def grid_lateness(stamps, before, period):
-    """Return how far each stamp is behind the timer grid phased by the ``before`` stamps."""
-    ref = min(before)
-    phase = min(((t - ref + 0.5 * period) % period) - 0.5 * period for t in before)
-    ref += phase
-    return [((t - ref + 0.05 * period) % period) - 0.05 * period for t in stamps]
+def cpu_pressure():
+    """Return the share of the last 10 s some runnable task waited for a CPU (PSI), or nan."""
+    try:
+        line = Path('/proc/pressure/cpu').read_text().splitlines()[0]
+    except OSError:
+        return math.nan
+    return float(line.split()[1].split('=')[1])
 
 
-def run(executor_kind, n_senders, n_agents, rate, seconds, opts, workdir):
-    """Flood the planner once; return the measured figures."""
+def grid_lateness(during, before, period):
+    """Return how late each status of ``during`` is behind the decision timer's grid.
+
+    A status is ``(stamp, timer_decisions)``: the k-th regular decision is due at ``ref + k *
+    period``, ``ref`` phased by the earliest of the statuses ``before``. A period the timer
+    skipped (its decision more than a period late) shifts every later one by a period.
+    """
+    ref = min(t - k * period for t, k in before)
+    return [t - k * period - ref for t, k in during]
+
+
+def run(executor_kind, n_senders, n_agents, rate, seconds, opts, workdir, floor=False):
+    """Flood the planner (or with ``floor`` the floor node) once; return the measured figures."""
     names = agent_names(n_agents) + [PROBE]
     xy = [agent_xy(i) for i in range(n_agents)] + [PROBE_XY]
     period = 1.0 / opts.decision_rate
@@ -149,26 +209,32 @@ def run(executor_kind, n_senders, n_agents, rate, seconds, opts, workdir):
               'event_decisions': opts.event_decisions, 'livelock_steps': 0,
               'odom_timeout': opts.odom_timeout, 'max_input_rate': opts.max_input_rate}
     params.update({'fallback': 'greedy'} if opts.fallback else {'policy': 'greedy'})
-    session = Session(planner_command(executor_kind, params),
-                      workdir / f'planner_{executor_kind}_{n_senders}x{n_agents}@{rate}.log',
+    command = planner_command(executor_kind, params)
+    if floor:
+        command = [sys.executable, str(Path(__file__).resolve()), '--floor-node', executor_kind,
+                   '--agents', str(n_agents), '--decision-rate', str(opts.decision_rate)]
+    name = f'{"floor" if floor else "planner"}_{executor_kind}_{n_senders}x{n_agents}@{rate}'
+    session = Session(command, workdir / f'{name}.log',
                       names, TASKS, own_odom=(PROBE,), src=opts.planner_src)
     player = session.player
     p = names.index(PROBE)
     load = os.getloadavg()[0]
     try:
         player.publish_tasks(xy)
-        if not session.wait(lambda: int(player.diag.get('timer_decisions', 0)) >= 3, 30.0):
+        if not session.wait(lambda: int(player.diag.get('timer_decisions', 0)) >= 3, 30.0,
+                            step=0.02):
             raise RuntimeError(f'planner ({executor_kind}) made no regular decisions; see '
                                f'{workdir}')
-        start_at = time.time() + opts.lead
+        t_launch, start_at = time.time(), time.time() + opts.lead
         senders = start_senders(n_senders, n_agents, rate, seconds, start_at, workdir)
-        session.wait(lambda: time.time() >= start_at, opts.lead + 1.0)
+        session.wait(lambda: time.time() >= start_at, opts.lead + 1.0, step=0.02)
         cpu0, t0 = cpu_seconds(session.proc.pid), time.perf_counter()
+        own0 = time.process_time()
         samples, missed, probes = [], 0, 0
-        while time.time() < start_at + seconds - 0.5:
+        while not floor and time.time() < start_at + seconds - 0.5:
             # Wait until the planner took the silent probe agent out, then bring it back.
             if not session.wait(lambda: player.alloc is not None and player.alloc[p] == -1,
-                                2.0):
+                                2.0, step=0.02):
                 missed += 1
                 continue
             session.spin_for(0.05)
@@ -179,9 +245,11 @@ def run(executor_kind, n_senders, n_agents, rate, seconds, opts, workdir):
             else:
                 samples.append(sample)
             session.spin_for(opts.probe_every)
-        session.wait(lambda: all(s.poll() is not None for s, _ in senders), seconds + 30.0)
+        session.wait(lambda: all(s.poll() is not None for s, _ in senders), seconds + 30.0,
+                     step=0.02)
         cpu = cpu_seconds(session.proc.pid) - cpu0
         busy = time.perf_counter() - t0
+        own = time.process_time() - own0
         sent_by = []
         for proc, err in senders:
             out, _ = proc.communicate(timeout=30)
@@ -189,6 +257,7 @@ def run(executor_kind, n_senders, n_agents, rate, seconds, opts, workdir):
             sent_by.append(json.loads(out.strip().splitlines()[-1]))
         t_start = min(s['start'] for s in sent_by)
         t_end = max(s['end'] for s in sent_by)
+        pressure = cpu_pressure()
         session.spin_for(2.5 * period)
     finally:
         session.close()
@@ -198,25 +267,48 @@ def run(executor_kind, n_senders, n_agents, rate, seconds, opts, workdir):
     if not before or not after:
         raise RuntimeError('no planner status before or after the flood')
     (ta, da), (tb, db) = before[-1], after[0]
-    during = [t for t, _ in log if ta < t < tb]
+    during = [(t, int(d['timer_decisions'])) for t, d in log if ta < t <= tb]
     periods = round((tb - ta) / period)
     duration = t_end - t_start
     sent = sum(s['sent'] for s in sent_by) + probes
     processed = int(db['odom_received']) - int(da['odom_received'])
-    late = grid_lateness(during, [t for t, _ in before[-20:]], period)
+    # The grid phased by the earliest of the last status before the flood and those during it
+    # (the timer is phased to the first decision: statuses from the first regular one on): a
+    # period skipped during the flood shows as a period late. Those while the senders started
+    # (new DDS participants to discover) are measured against the grid from before that.
+    grid = [(t, int(d['timer_decisions'])) for t, d in before if int(d['timer_decisions'])]
+    late = grid_lateness(during, grid[-1:] + during, period)
+    quiet = [g for g in grid if g[0] < t_launch]
+    lead_late = grid_lateness([g for g in grid if g[0] >= t_launch], quiet[-10:] or grid[:1],
+                              period)
     flood = sum(int(v) for k, v in db.items() if k.endswith(':flood'))
-    return {
-        'executor': executor_kind, 'senders': n_senders, 'agents': n_agents, 'rate': rate,
+    out = {
+        'executor': f'{executor_kind} (floor)' if floor else executor_kind,
+        'senders': n_senders, 'agents': n_agents, 'rate': rate,
         'seconds': duration, 'sent': sent, 'sent_per_s': sent / duration,
         'processed': processed, 'processed_per_s': processed / duration,
         'processed_pct': 100.0 * processed / max(sent, 1), 'rejected_flood': flood,
         'timer_decisions': int(db['timer_decisions']) - int(da['timer_decisions']),
         'periods': periods, 'max_late_ms': 1e3 * max(late, default=0.0),
         'event_decisions': int(db['event_decisions']) - int(da['event_decisions']),
-        'planner_cpu_pct': 100.0 * cpu / busy,
+        'planner_cpu_pct': 100.0 * cpu / busy, 'bench_cpu_pct': 100.0 * own / busy,
         'sender_cpu_pct': [round(s['cpu_pct'], 1) for s in sent_by],
         'senders_matched': all(s['matched'] for s in sent_by), 'load_1min': load,
-        'probe': {**summarize(samples), 'missed': missed}}
+        'cpu_pressure_pct': pressure,
+        'probe': {**summarize(samples), 'missed': missed},
+        'late_ms': [round(1e3 * v, 2) for v in late], 'decision_rate': opts.decision_rate,
+        'lead_max_late_ms': 1e3 * max(lead_late, default=0.0)}
+    print(f'  {out["executor"]}, {n_senders} senders x {n_agents} agents @ {rate:.0f}/s: sent '
+          f'{out["sent_per_s"]:,.0f}/s, processed {out["processed_per_s"]:,.0f}/s '
+          f'({out["processed_pct"]:.1f}%), decisions {out["timer_decisions"]}/{periods}, late '
+          f'{out["max_late_ms"]:.1f} ms (while the senders started: '
+          f'{out["lead_max_late_ms"]:.1f} ms), probe median '
+          f'{out["probe"].get("median_ms", math.nan):.2f} ms (n={out["probe"].get("n", 0)}, '
+          f'missed {missed}), CPU: planner '
+          f'{out["planner_cpu_pct"]:.0f}%, senders {out["sender_cpu_pct"]}, this process '
+          f'{out["bench_cpu_pct"]:.0f}%; load {load:.2f}, CPU pressure {pressure:.0f}%',
+          flush=True)
+    return out
 
 
 # -- the table -------------------------------------------------------------------------------
@@ -229,7 +321,7 @@ def median_row(runs):
     """Median of the numbers of ``runs`` (one configuration), plus worst-case decisions."""
     first = runs[0]
     keys = ('sent_per_s', 'processed_per_s', 'processed_pct', 'max_late_ms', 'planner_cpu_pct',
-            'load_1min')
+            'load_1min', 'cpu_pressure_pct')
     row = {k: first[k] for k in ('executor', 'senders', 'agents', 'rate')}
     row.update({k: float(np.median([r[k] for r in runs])) for k in keys})
     row['decisions'] = ' '.join(f'{r["timer_decisions"]}/{r["periods"]}' for r in runs)
@@ -245,18 +337,21 @@ def median_row(runs):
 def table(rows):
     head = ('| executor | senders | agents | rate/agent | sent/s | processed/s | % processed '
             '| decisions kept (per run) | worst late | probe median / p99 | planner CPU '
-            '| load |')
+            '| load, CPU pressure |')
     lines = [head, '|' + '---|' * head.count(' | ') + '---|']
     for r in rows:
         rate = 'max' if r['rate'] <= 0 else f'{r["rate"]:.0f}/s'
         missed = f' ({r["probe_missed"]} missed)' if r['probe_missed'] else ''
+        probe_text = ('-' if math.isnan(r['probe_median_ms']) else
+                      f'{r["probe_median_ms"]:.2f} / {r["probe_p99_ms"]:.2f} ms{missed}')
         lines.append(
             f'| {r["executor"]} | {r["senders"]} | {r["agents"]} | {rate} '
             f'| {r["sent_per_s"]:,.0f} | {r["processed_per_s"]:,.0f} '
             f'| {r["processed_pct"]:.1f}% | {r["decisions"]} '
             f'{"(all kept)" if r["all_kept"] else "(MISSED)"} | {r["max_late_ms"]:.1f} ms '
-            f'| {r["probe_median_ms"]:.2f} / {r["probe_p99_ms"]:.2f} ms{missed} '
-            f'| {r["planner_cpu_pct"]:.0f}% | {r["load_1min"]:.2f} |')
+            f'| {probe_text} '
+            f'| {r["planner_cpu_pct"]:.0f}% '
+            f'| {r["load_1min"]:.2f}, {r["cpu_pressure_pct"]:.0f}% |')
     return '\n'.join(lines)
 
 
@@ -278,51 +373,46 @@ def main(argv=None):
     parser.add_argument('--max-input-rate', type=float, default=2000.0,
                         help='the planner max_input_rate (its default)')
     parser.add_argument('--probe-every', type=float, default=0.2)
-    parser.add_argument('--lead', type=float, default=3.0,
+    parser.add_argument('--lead', type=float, default=5.0,
                         help='seconds for the senders to start and match before the flood')
     parser.add_argument('--fallback', action='store_true',
                         help='fallback:=greedy instead of policy:=greedy')
+    parser.add_argument('--floor', action='store_true',
+                        help='also run the floor node (empty raw callbacks) per executor')
     parser.add_argument('--planner-src', default='',
                         help="the planner's packages from this src directory (a patched copy)")
     parser.add_argument('--json', default='')
     parser.add_argument('--workdir', default='/tmp/bench_odom_throughput')
     parser.add_argument('--sender', help=argparse.SUPPRESS)
+    parser.add_argument('--floor-node', choices=('events', 'single'), help=argparse.SUPPRESS)
     parser.add_argument('--rate', type=float, default=0.0, help=argparse.SUPPRESS)
     parser.add_argument('--start-at', type=float, default=0.0, help=argparse.SUPPRESS)
     opts = parser.parse_args(argv)
     if opts.sender:
         return sender([int(i) for i in opts.sender.split(',')], opts.rate, opts.seconds,
                       opts.start_at)
+    if opts.floor_node:
+        return floor_node(opts.floor_node, opts.agents, opts.decision_rate)
     workdir = Path(opts.workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     print(f'load average at start: {os.getloadavg()}; {os.cpu_count()} cores', flush=True)
     runs, rows = [], []
     for kind in opts.executors:
-        for n_senders in opts.senders:
-            for rate in opts.rates:
-                these = []
-                for k in range(opts.repeats):
-                    r = run(kind, n_senders, opts.agents, rate, opts.seconds, opts, workdir)
-                    r['decision_rate'] = opts.decision_rate
-                    these.append(r)
-                    print(f'  {kind} {n_senders} senders x {opts.agents} agents @ {rate:.0f}/s '
-                          f'run {k + 1}: sent {r["sent_per_s"]:,.0f}/s, processed '
-                          f'{r["processed_per_s"]:,.0f}/s ({r["processed_pct"]:.1f}%), '
-                          f'decisions {r["timer_decisions"]}/{r["periods"]}, late '
-                          f'{r["max_late_ms"]:.1f} ms, probe median '
-                          f'{r["probe"].get("median_ms", math.nan):.2f} ms (n='
-                          f'{r["probe"].get("n", 0)}, missed {r["probe"]["missed"]}), planner '
-                          f'CPU {r["planner_cpu_pct"]:.0f}%, senders CPU '
-                          f'{r["sender_cpu_pct"]}, load {r["load_1min"]:.2f}', flush=True)
-                runs += these
-                rows.append(median_row(these))
+        for floor in (False, True) if opts.floor else (False,):
+            for n_senders in opts.senders:
+                for rate in opts.rates:
+                    these = [run(kind, n_senders, opts.agents, rate, opts.seconds, opts,
+                                 workdir, floor) for _ in range(opts.repeats)]
+                    runs += these
+                    rows.append(median_row(these))
     print(f'load average at end: {os.getloadavg()}')
     print(f'\nmedians of {opts.repeats} runs of {opts.seconds:.0f} s; event_decisions:='
           f'{opts.event_decisions}, decision_rate {opts.decision_rate:g} Hz, '
           f'{"fallback" if opts.fallback else "policy"}:=greedy, +1 probe agent\n')
     print(table(rows))
-    ok = all(r['processed_per_s'] >= TARGET_PER_S and r['all_kept'] for r in rows
-             if r['agents'] >= TARGET_AGENTS and r['executor'] == 'events')
+    judged = [r for r in rows if r['agents'] >= TARGET_AGENTS and r['executor'] == 'events']
+    ok = bool(judged) and all(r['processed_per_s'] >= TARGET_PER_S and r['all_kept']
+                              for r in judged)
     print(f'\ntarget (events executor, >= {TARGET_AGENTS} agents): >= {TARGET_PER_S:,.0f}/s '
           f'processed, every regular decision kept -> {"PASS" if ok else "FAIL"}')
     if opts.json:

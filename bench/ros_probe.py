@@ -85,6 +85,8 @@ class Player(Node):
             self.tag_source_ns[msg.header.stamp.sec] = info['source_timestamp']
 
     def _on_alloc(self, msg, info):
+        if len(msg.data) != len(self.agents):
+            return  # another planner (a test on the same ROS_DOMAIN_ID)
         self.alloc_at = time.perf_counter()
         self.alloc_source_ns = info['source_timestamp']
         self.alloc = tuple(msg.data)
@@ -93,9 +95,11 @@ class Player(Node):
     def _on_diag(self, msg):
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         for status in msg.status:
-            if status.name.startswith('planner'):
-                self.diag = {kv.key: kv.value for kv in status.values}
-                self.diag_log.append((stamp, self.diag))
+            values = {kv.key: kv.value for kv in status.values}
+            if (status.name.startswith('planner')
+                    and len(values.get('allocation', '').split()) == len(self.agents)):
+                self.diag = values
+                self.diag_log.append((stamp, values))
 
     def publish_tasks(self, agent_xy):
         """Publish the task topics, costs as distances from the agents at ``agent_xy``."""
@@ -154,21 +158,32 @@ class Session:
         self.proc, self.log = start_process(command, log_path, src)
 
     def spin_for(self, seconds, every=None, period=0.02):
-        """Spin ``seconds``; call ``every()`` each ``period`` (background odometry)."""
+        """Spin ``seconds``; call ``every()`` each ``period`` (background odometry).
+
+        Without ``every`` it waits for messages up to ``period`` at a time (less CPU).
+        """
         end = time.perf_counter() + seconds
         next_at = time.perf_counter()
+        step = 0.002 if every is not None else period
         while (now := time.perf_counter()) < end:
             if every is not None and now >= next_at:
                 every()
                 next_at = now + period
-            self.executor.spin_once(timeout_sec=min(0.002, max(end - now, 0.0)))
+            self.executor.spin_once(timeout_sec=min(step, max(end - now, 0.0)))
 
-    def wait(self, condition, timeout, every=None):
+    def wait(self, condition, timeout, every=None, step=0.002):
+        """Spin until ``condition()``; False after ``timeout`` or when the process ended.
+
+        ``step``: how long one spin may wait for a message (without ``every``).
+        """
         end = time.perf_counter() + timeout
         while not condition():
             if time.perf_counter() > end or self.proc.poll() is not None:
                 return False
-            self.spin_for(0.002, every)
+            if every is None:
+                self.spin_for(step, period=step)
+            else:
+                self.spin_for(0.002, every)
         return True
 
     def close(self):

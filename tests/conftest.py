@@ -6,15 +6,7 @@ matplotlib. The Makefile sets the same variables for `make test`; a ROS_DOMAIN_I
 already set is kept.
 """
 
-from mission_common.testing import (
-    executor,
-    make_node,
-    pytest_configure,
-    ros_context,
-    set_test_environment,
-    spawn,
-)
-
-__all__ = ['executor', 'make_node', 'pytest_configure', 'ros_context', 'spawn']
+from mission_common.testing import *  # noqa: F401,F403 (the fixtures and the marker hook)
+from mission_common.testing import set_test_environment
 
 set_test_environment()

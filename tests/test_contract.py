@@ -44,7 +44,7 @@ def pure_modules():
 
 
 def source_files(pkg):
-    """The package's code (its tests are checked by its own package.xml test)."""
+    """Return the package's code files (its own tests check its test files)."""
     return sorted(p for p in (SRC / pkg).rglob('*.py') if not {'build', 'test'} & set(p.parts))
 
 

@@ -18,6 +18,9 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
+  <!-- the package checks use these where installed, else ruff (test/test_flake8.py) -->
+  <test_depend>ament_flake8</test_depend>
+  <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>builtin_interfaces</test_depend>
   <test_depend>python3-hypothesis</test_depend>

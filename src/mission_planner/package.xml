@@ -28,6 +28,9 @@
   <exec_depend>python3-tqdm</exec_depend>
   <!-- gymnasium has no rosdep key; the Gymnasium env (mission_planner.env) is optional. -->
 
+  <!-- the package checks use these where installed, else ruff (test/test_flake8.py) -->
+  <test_depend>ament_flake8</test_depend>
+  <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>builtin_interfaces</test_depend>
 

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """A simulated agent: publishes odometry, drives to its goal, wanders when unallocated.
 
 One agent per node, run in the agent's namespace (e.g. ``/robot1``). A thin shell over

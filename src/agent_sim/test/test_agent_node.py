@@ -32,8 +32,6 @@ from mission_common.testing import (
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 
 
-
-
 class Recorder:
     """Every odometry message on ``topic``, as (x, y, speed, yaw, msg)."""
 

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Cost model of the paper's Eq. 1-2: ``J[n][m] = j_nm(coupling) + j_m(spatial, temporal)``.
 
 Every function broadcasts over leading batch dimensions, so the batched trainer, the one-episode

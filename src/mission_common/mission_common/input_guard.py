@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Rejecting bad input without losing state: per-reason counters, throttled logs, diagnostics.
 
 Used by every node of the stack. A node wraps each message conversion in :meth:`InputGuard.check`;
@@ -79,10 +82,15 @@ class RateLimiter:
     def allow(self, key) -> bool:
         now = self._clock()
         tokens, last = self._tokens.get(key, (self._burst, now))
-        tokens = min(self._burst, tokens + (now - last) * self._rate)
-        allowed = tokens >= 1.0
-        self._tokens[key] = (tokens - 1.0 if allowed else tokens, now)
-        return allowed
+        # Asked for every message of every topic: plain comparisons, no builtin calls.
+        tokens += (now - last) * self._rate
+        if tokens > self._burst:
+            tokens = self._burst
+        if tokens >= 1.0:
+            self._tokens[key] = (tokens - 1.0, now)
+            return True
+        self._tokens[key] = (tokens, now)
+        return False
 
 
 def diagnostic_status(name: str, hardware_id: str, values, *, level=DiagnosticStatus.OK,

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Conversions between standard ROS messages and the core's numpy types, with validation.
 
 Every ``*_from_msg`` either returns clean core data or raises :class:`RejectedInput` with a short

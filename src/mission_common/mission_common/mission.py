@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Mission model: agents, tasks and their constraint sets (spatial, temporal, coupling).
 
 Pure Python + numpy + yaml. A :class:`Mission` is immutable; :meth:`Mission.task_arrays` gives the

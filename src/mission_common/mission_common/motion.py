@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Agent motion model: straight-line goal following and random wandering.
 
 The same functions drive the simulated ROS agents (small ``step`` at the odometry rate) and the

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The ``main(args=None)`` of the stack's executables, in the Jazzy demo style, written once.
 
 :func:`run_node` parses the executable's own options (``--help`` and any a node adds), builds

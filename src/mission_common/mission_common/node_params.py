@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Declaring node parameters from a frozen dataclass, and validating updates.
 
 Each node describes its parameters once, as a frozen dataclass whose fields carry a default and a

@@ -7,10 +7,10 @@ Each check takes the package folder (the one holding ``package.xml``; in a colco
 package's source folder) and returns ``(tool, problems)``: the tool that checked and one line
 per problem. :class:`CheckUnavailable` says that no tool for the check is installed.
 
-- :func:`flake8_problems`: code style, with ``ament_flake8`` where it is importable, else ruff
-  with the stack's lint rules (``share/mission_common/lint/ruff.toml``) minus the docstring ones.
-- :func:`pep257_problems`: docstrings, with ``ament_pep257``, else ruff's pydocstyle rules of
-  the same file.
+- :func:`flake8_problems`: code style, with ruff and the stack's lint rules
+  (``share/mission_common/lint/ruff.toml``) minus the docstring ones, else ``ament_flake8``.
+- :func:`pep257_problems`: docstrings, with ruff's pydocstyle rules of the same file, else
+  ``ament_pep257``.
 - :func:`copyright_problems`: every ``.py`` file starts (after a shebang) with a copyright line
   and an SPDX license identifier naming a license of package.xml.
 - :func:`manifest_problems`: package.xml against the structure of package_format3.xsd (format,
@@ -21,7 +21,7 @@ per problem. :class:`CheckUnavailable` says that no tool for the check is instal
 
 import ast
 import configparser
-from contextlib import redirect_stdout
+from contextlib import redirect_stderr, redirect_stdout
 import importlib
 import io
 import json
@@ -29,10 +29,13 @@ from pathlib import Path
 import re
 import shutil
 import subprocess
+import tempfile
 import xml.etree.ElementTree as ET
 
 from mission_common.package_files import package_file
 
+#: The stack's packages (first-party imports everywhere).
+FIRST_PARTY = ('mission_common', 'task_server', 'agent_sim', 'mission_planner')
 #: Folders that hold build output or caches, never package sources.
 SKIP_DIRS = {'build', 'install', 'log', '__pycache__', '.pytest_cache', '.ruff_cache',
              '.hypothesis'}
@@ -89,25 +92,60 @@ def python_files(package_dir) -> list:
 # -- style and docstrings ---------------------------------------------------------------------
 
 def flake8_problems(package_dir):
-    """Check code style: ament_flake8, else ruff's non-docstring rules of the stack."""
+    """Check code style: ruff's non-docstring rules of the stack, else ament_flake8.
+
+    ruff first: its rules are the ones the stack is written to (``make test`` enforces them);
+    ament_flake8's plugins flag a few more shapes (continuation indents, ...) than ruff does.
+    """
     try:
-        ament = importlib.import_module('ament_flake8.main')
+        ament = None if ruff_command() else importlib.import_module('ament_flake8.main')
     except ImportError:
-        return 'ruff', [p for p in _ruff_problems(package_dir) if not _is_docstring_rule(p)]
-    rc, problems = ament.main_with_errors(argv=[str(package_dir)])
+        ament = None
+    if ament is None:
+        return 'ruff', [p for p in ruff_problems(package_dir) if not _is_docstring_rule(p)]
+    with tempfile.TemporaryDirectory() as tmp:
+        config = Path(tmp, 'flake8.ini')
+        config.write_text(ament_flake8_config(ament, package_dir), encoding='utf-8')
+        rc, problems = ament.main_with_errors(argv=['--config', str(config), str(package_dir)])
     return 'ament_flake8', problems or ([] if rc == 0 else [f'ament_flake8 exited {rc}'])
 
 
+def ament_flake8_config(ament, package_dir):
+    """Return ament_flake8's own configuration with the stack's choices of lint/ruff.toml.
+
+    Those are: its line length, its ignored rules, and a group of their own (after the
+    third-party one) for the stack's packages and the tests' helper modules.
+    """
+    cfg = configparser.ConfigParser(interpolation=None)
+    cfg.read(Path(ament.__file__).parent / 'configuration' / 'ament_flake8.ini')
+    rules = lint_rules()
+    section = cfg['flake8']
+    section['max-line-length'] = str(rules.get('line-length', 99))
+    ignored = [c for c in section.get('extend-ignore', '').split(',') if c.strip()]
+    ignored += [c for c in rules.get('lint', {}).get('ignore', []) if c not in ignored]
+    section['extend-ignore'] = ','.join(ignored)
+    helpers = sorted(p.stem for p in Path(package_dir, 'test').glob('*.py')
+                     if p.stem != 'conftest' and not p.stem.startswith('test_'))
+    section['application-import-names'] = ','.join([*FIRST_PARTY, *helpers])
+    text = io.StringIO()
+    cfg.write(text)
+    return text.getvalue()
+
+
 def pep257_problems(package_dir):
-    """Check docstrings: ament_pep257, else ruff's pydocstyle rules of the stack."""
+    """Check docstrings: ruff's rules, else ament_pep257 (ignoring what lint/ruff.toml does)."""
     try:
-        ament = importlib.import_module('ament_pep257.main')
+        ament = None if ruff_command() else importlib.import_module('ament_pep257.main')
     except ImportError:
-        return 'ruff', [p for p in _ruff_problems(package_dir) if _is_docstring_rule(p)]
+        ament = None
+    if ament is None:
+        return 'ruff', [p for p in ruff_problems(package_dir) if _is_docstring_rule(p)]
+    ignored = [c for c in lint_rules().get('lint', {}).get('ignore', []) if c.startswith('D')]
     out = io.StringIO()
-    with redirect_stdout(out):
-        rc = ament.main(argv=[str(package_dir)])
-    return 'ament_pep257', [] if rc == 0 else out.getvalue().splitlines()
+    with redirect_stdout(out), redirect_stderr(out):
+        rc = ament.main(argv=[str(package_dir), *(['--add-ignore', *ignored] if ignored else [])])
+    problems = [line for line in out.getvalue().splitlines() if re.search(r': D\d{3}: ', line)]
+    return 'ament_pep257', problems or ([] if rc == 0 else [f'ament_pep257 exited {rc}'])
 
 
 def _is_docstring_rule(problem):
@@ -132,7 +170,18 @@ def lint_config() -> Path:
     return path
 
 
-def _ruff_problems(package_dir):
+def lint_rules() -> dict:
+    """Return the stack's lint rules: :func:`lint_config` as a dict."""
+    # Imported here: flake8-import-order 0.18 (Ubuntu 24.04's, under ament_flake8) does not know
+    # tomllib is in the standard library.
+    import tomllib
+
+    with lint_config().open('rb') as f:
+        return tomllib.load(f)
+
+
+def ruff_problems(package_dir):
+    """Return ruff's findings over the package with the stack's rules, one line each."""
     ruff = ruff_command()
     if ruff is None:
         raise CheckUnavailable('neither the ament linter nor ruff is installed')
@@ -298,7 +347,7 @@ def dependency_problems(root, manifest):
         ros_packages = set(get_packages_with_prefixes())
     except (ImportError, OSError, LookupError):
         ros_packages = set()
-    ros_packages.update({'mission_common', 'task_server', 'agent_sim', 'mission_planner'})
+    ros_packages.update(FIRST_PARTY)
 
     def declared(*tags):
         return {e.text.strip() for tag in tags for e in manifest.iter(tag) if e.text}

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Finding a package's data files: the installed share directory, else the source tree."""
 
 from pathlib import Path

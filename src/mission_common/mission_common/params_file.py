@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """ROS 2 params files written from, and checked against, a node's parameter dataclass.
 
 Defaults live only in the dataclasses (:func:`mission_common.node_params.param` fields). The

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Where each agent's map pose comes from: its odometry, or Nav2's localisation.
 
 ``odom`` is ``<agent>/odom`` (nav_msgs/Odometry, its pose already in the map frame: the

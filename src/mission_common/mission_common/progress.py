@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Task progress bookkeeping: completion radius, time windows, dwell and status.
 
 Shared by the simulators and the task server node so that "done" means the same everywhere.

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The QoS profiles of every topic in the stack, defined once (used by :mod:`.topics`)."""
 
 from rclpy.qos import (

@@ -23,6 +23,8 @@ import time
 
 import pytest
 
+#: What a conftest takes with ``from mission_common.testing import *``: fixtures and the hook.
+__all__ = ['executor', 'make_node', 'pytest_configure', 'ros_context', 'spawn']
 #: The stack's packages, below-first.
 PACKAGES = ('mission_common', 'task_server', 'agent_sim', 'mission_planner')
 #: Module of each node executable (``python -m <module>`` in a child process).
@@ -95,10 +97,11 @@ def executor(ros_context):
 
 @pytest.fixture
 def spawn(ros_context, executor):
-    """Return a factory ``spawn(cls, **kwargs)`` for nodes of class ``cls`` in the test context.
+    """Return a factory of nodes of a given class in the test context.
 
-    Each node is added to ``executor`` and destroyed at teardown; ``spawn.stop(node)`` destroys
-    one earlier (a node that goes away mid-test).
+    ``spawn(cls, **kwargs)`` makes a node of class ``cls``. Each node is added to
+    ``executor`` and destroyed at teardown; ``spawn.stop(node)`` destroys one earlier (a node
+    that goes away mid-test).
     """
     nodes = []
 
@@ -124,9 +127,10 @@ def spawn(ros_context, executor):
 
 @pytest.fixture
 def make_node(spawn):
-    """Return a factory `make_node(name, **kwargs)` for plain nodes in `ros_context`.
+    """Return a factory of plain nodes in `ros_context`.
 
-    Each node is added to `executor` and destroyed at teardown (see `spawn`).
+    ``make_node(name, **kwargs)`` makes a plain rclpy Node. Each node is added to `executor`
+    and destroyed at teardown (see `spawn`).
     """
     from rclpy.node import Node
 

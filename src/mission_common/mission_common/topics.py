@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Every topic of the stack (name, message type, QoS, meaning), defined once.
 
 Nodes create their publishers and subscriptions from these constants and build the topic part

@@ -89,7 +89,7 @@ def test_cost_matrix_round_trip_and_rejections():
     costs = np.array([[0.0, 1.5, math.inf], [2.0, 0.0, 0.25]])
     msg = messages.cost_matrix_msg(costs)
     assert [(d.label, d.size, d.stride) for d in msg.layout.dim] == [('agents', 2, 6),
-                                                                    ('tasks', 3, 3)]
+                                                                     ('tasks', 3, 3)]
     np.testing.assert_array_equal(messages.cost_matrix_from_msg(msg, 2, 3), costs)
     assert reason(messages.cost_matrix_from_msg, msg, 3, 3) == 'wrong_size'
     assert reason(messages.cost_matrix_from_msg, msg, 2, 2) == 'wrong_size'

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Per-agent pose sources: validation, timeouts, conversion of Nav2's amcl_pose."""
 
 import math

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The default mission as separate processes: task server, one agent per name, planner.
 
     ros2 launch mission_planner mission.launch.py

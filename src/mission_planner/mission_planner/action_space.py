@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Joint actions of ``n`` agents and ``m`` tasks, their index and the masks on them.
 
 A joint action (docs/design.md) is the next allocation vector; its index is the mixed radix of

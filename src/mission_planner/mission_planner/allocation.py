@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The decision itself: which policy decides, and its allocation checked before it is used.
 
 :class:`PolicyTable` holds the policy of every task count (resolved by the node, maybe to

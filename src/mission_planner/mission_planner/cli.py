@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """``mission-planner``: train, evaluate, reproduce Table III and the shipped policies.
 
 Examples::
@@ -9,8 +12,10 @@ Examples::
 """
 
 import argparse
+from concurrent.futures import as_completed, ProcessPoolExecutor
 import json
 import math
+import os
 from pathlib import Path
 import sys
 import time
@@ -34,6 +39,8 @@ from mission_planner.simulator import MissionSim
 
 TASK_COUNTS = (1, 2, 3, 4)
 ROBUSTNESS_SPEED = 0.25
+#: Training processes of table3 / ship: the runs are independent and each is one core's work.
+DEFAULT_JOBS = min(2, os.cpu_count() or 1)
 
 
 def _train(cfg, quiet, label=''):
@@ -42,6 +49,26 @@ def _train(cfg, quiet, label=''):
               leave=False) as bar:
         result = train(cfg, progress=bar.update)
     return result
+
+
+def _train_many(cfgs, quiet, jobs):
+    """Train every configuration, ``jobs`` processes at a time (longest first); in order.
+
+    Each run is seeded by its configuration alone, so the results do not depend on ``jobs``.
+    """
+    if jobs <= 1 or len(cfgs) <= 1:
+        return [_train(cfg, quiet) for cfg in cfgs]
+    results = [None] * len(cfgs)
+    longest_first = sorted(range(len(cfgs)), key=lambda k: -cfgs[k].total_steps)
+    with tqdm(total=sum(cfg.total_steps for cfg in cfgs), unit='step', unit_scale=True,
+              disable=quiet, desc=f'train ({jobs} processes)', leave=False) as bar, \
+            ProcessPoolExecutor(jobs) as pool:
+        running = {pool.submit(train, cfgs[k]): k for k in longest_first}
+        for done in as_completed(running):
+            k = running[done]
+            results[k] = done.result()
+            bar.update(cfgs[k].total_steps)
+    return results
 
 
 def training_meta(result) -> dict:
@@ -130,26 +157,27 @@ def cmd_table3(args) -> int:
     start = time.perf_counter()
     encodings = args.encodings or list(SHIPPED_ENCODINGS)
     policies, training, results_2x2 = [], {}, {}
-    for m in TASK_COUNTS:
-        for enc in encodings:
-            if args.shipped:
-                path = shipped_policy_path(2, m, enc)
-                if path is None:
-                    print(f'no shipped policy for {enc} 2x{m}', file=sys.stderr)
-                    return 2
-                policy = load_policy(path, 2, m, enc)
-                meta = policy.meta.get('training', {})
-                training[(enc, m)] = {'train_steps': meta.get('env_steps', 0),
-                                      'train_seconds': meta.get('train_seconds', math.nan)}
-            else:
-                cfg = recipe(enc, 2, m, args.seed)
-                result = _train(cfg, args.quiet)
-                policy = _policy_from(result)
-                training[(enc, m)] = {'train_steps': result.env_steps,
-                                      'train_seconds': result.seconds}
-                if m == 2:
-                    results_2x2[enc] = result
+    problems = [(m, enc) for m in TASK_COUNTS for enc in encodings]
+    if args.shipped:
+        for m, enc in problems:
+            path = shipped_policy_path(2, m, enc)
+            if path is None:
+                print(f'no shipped policy for {enc} 2x{m}', file=sys.stderr)
+                return 2
+            policy = load_policy(path, 2, m, enc)
+            meta = policy.meta.get('training', {})
+            training[(enc, m)] = {'train_steps': meta.get('env_steps', 0),
+                                  'train_seconds': meta.get('train_seconds', math.nan)}
             policies.append(policy)
+    else:
+        results = _train_many([recipe(enc, 2, m, args.seed) for m, enc in problems],
+                              args.quiet, args.jobs)
+        for (m, enc), result in zip(problems, results):
+            policies.append(_policy_from(result))
+            training[(enc, m)] = {'train_steps': result.env_steps,
+                                  'train_seconds': result.seconds}
+            if m == 2:
+                results_2x2[enc] = result
     labels = [f'{p.encoding} 2x{p.n_tasks}' for p in policies]
     with tqdm(total=2 * len(policies), desc='evaluate', disable=args.quiet, leave=False) as bar:
         rows = table3(policies, args.episodes, args.seed, training=training,
@@ -196,13 +224,14 @@ def _table3_plots(out, rows, policies, results_2x2, args):
 
 def cmd_ship(args) -> int:
     out = Path(args.out)
-    for m in TASK_COUNTS:
-        for enc in args.encodings or SHIPPED_ENCODINGS:
-            result = _train(recipe(enc, 2, m, args.seed), args.quiet)
-            path = save_policy(out / shipped_filename(2, m, enc), _policy_from(result))
-            print(f'{path}: {result.env_steps} steps, {result.seconds:.1f} s, '
-                  f'{result.policy().n_states_visited} states, '
-                  f'{path.stat().st_size / 1024:.0f} KiB')
+    problems = [(m, enc) for m in TASK_COUNTS for enc in args.encodings or SHIPPED_ENCODINGS]
+    results = _train_many([recipe(enc, 2, m, args.seed) for m, enc in problems], args.quiet,
+                          args.jobs)
+    for (m, enc), result in zip(problems, results):
+        path = save_policy(out / shipped_filename(2, m, enc), _policy_from(result))
+        print(f'{path}: {result.env_steps} steps, {result.seconds:.1f} s, '
+              f'{result.policy().n_states_visited} states, '
+              f'{path.stat().st_size / 1024:.0f} KiB')
     return 0
 
 
@@ -245,6 +274,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--shipped', action='store_true', help='use the shipped policies')
     p.add_argument('--encodings', nargs='+', default=None, choices=ENCODING_NAMES)
     p.add_argument('--robustness-speed', type=float, default=ROBUSTNESS_SPEED)
+    p.add_argument('--jobs', type=int, default=DEFAULT_JOBS,
+                   help='training processes (results do not depend on it)')
     p.add_argument('--quiet', action='store_true')
     p.set_defaults(func=cmd_table3)
 
@@ -252,6 +283,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--out', required=True)
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--encodings', nargs='+', default=None, choices=ENCODING_NAMES)
+    p.add_argument('--jobs', type=int, default=DEFAULT_JOBS,
+                   help='training processes (results do not depend on it)')
     p.add_argument('--quiet', action='store_true')
     p.set_defaults(func=cmd_ship)
     return parser

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """When an input decides at once, instead of waiting for the regular decision.
 
 **Event-driven decisions.** The planner decides regularly (the node's ``decision_rate`` timer)
@@ -72,9 +75,14 @@ class DecisionTrigger:
         self._signature = None
         self._left = None
 
-    def is_urgent(self, n_tasks: int, available: np.ndarray) -> bool:
-        """Whether availability or the task count changed since the last decision."""
-        return (n_tasks, available.tobytes()) != self._urgent_key
+    def is_urgent(self, n_tasks: int, available) -> bool:
+        """Whether availability or the task count changed since the last decision.
+
+        :param available: ``(n,)`` bool array, or its ``tobytes()`` (asked on every message:
+            :meth:`~mission_planner.fleet_odometry.FleetOdometry.available_key`).
+        """
+        key = available if isinstance(available, bytes) else available.tobytes()
+        return (n_tasks, key) != self._urgent_key
 
     def holding(self, now: float, hold_s: float) -> bool:
         """Whether the last allocation change is less than ``hold_s`` old."""

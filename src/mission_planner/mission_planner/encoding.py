@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Reduced-state encodings (paper Table I and richer ones): the registry and the public names.
 
 An encoding maps the live inputs of a decision, ``(alloc, costs, done)`` (costs in unit-square

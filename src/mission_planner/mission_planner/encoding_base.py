@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The base of every reduced-state encoding (:mod:`mission_planner.encoding` has the registry)."""
 
 import numpy as np

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The order encoding: the joint order of the open agent-task costs and threshold cuts."""
 
 import bisect
@@ -34,6 +37,8 @@ class OrderEncoding(Encoding):
     DEFAULT_THRESHOLDS = (0.185, 0.37)
     DEFAULT_SUMMARY_ABOVE = 3
     DEFAULT_SUMMARY_THRESHOLDS = RankEncoding.DEFAULT_THRESHOLDS
+    #: Sorted pair orders whose code and perm :meth:`encode` keeps (bounded memory).
+    PATTERN_CACHE = 100_000
 
     def __init__(self, n_agents, n_tasks, thresholds=DEFAULT_THRESHOLDS,
                  summary_above=DEFAULT_SUMMARY_ABOVE,
@@ -62,6 +67,8 @@ class OrderEncoding(Encoding):
         self._agent_offset = np.arange(self.pairs) // m * m
         self._task_of = tuple(f % m for f in range(self.pairs))
         self._digit_base = tuple(1 + f // m * m for f in range(self.pairs))
+        self._pair_range = range(self.pairs)
+        self._patterns = {}
 
     def params(self):
         return {'thresholds': list(self.thresholds), 'summary_above': self.summary_above,
@@ -69,14 +76,30 @@ class OrderEncoding(Encoding):
                 'summary': self.summary_kind}
 
     def encode_batch(self, alloc, costs, done):
-        codes, perm = self._order_batch(alloc, costs, done)
-        if self.summary is not None:
-            many = (~np.asarray(done, dtype=bool)).sum(-1) > self.summary_above
-            if many.any():
-                sc, sp = self.summary.encode_batch(alloc[many], costs[many], done[many])
-                codes[many] = self.order_states + sc
-                perm[many] = sp
-        return codes, perm
+        if self.summary is None:
+            return self._order_batch(alloc, costs, done)
+        costs = np.asarray(costs, dtype=float)
+        done = np.asarray(done, dtype=bool)
+        n_done = np.zeros(len(done), dtype=np.int8)
+        for j in range(self.n_tasks):
+            n_done += done[:, j].view(np.int8)
+        many = n_done < self.n_tasks - self.summary_above
+        if not many.any():
+            return self._order_batch(alloc, costs, done)
+        # Each env through one encoder only: the summary where many tasks are open. Both work
+        # pair-major (n, m, B): split the batch in that layout, hand over (B, n, m) views.
+        by_pair = np.ascontiguousarray(costs.transpose(1, 2, 0))
+        codes = np.empty(len(done), dtype=np.int64)
+        perm = np.empty(done.shape[::-1], dtype=np.int64)     # slot-major, returned as .T
+        for which, encode, offset in ((np.flatnonzero(many), self.summary.encode_batch,
+                                       self.order_states),
+                                      (np.flatnonzero(~many), self._order_batch, 0)):
+            if which.size:
+                part = by_pair.take(which, 2).transpose(2, 0, 1)
+                code, slots = encode(None, part, done.take(which, 0))
+                codes[which] = code + offset
+                perm[:, which] = slots.T
+        return codes, perm.T
 
     def encode(self, alloc, costs, done):
         if self.summary is not None and done.count(False) > self.summary_above:
@@ -90,42 +113,84 @@ class OrderEncoding(Encoding):
         b, n, m = costs.shape
         pairs = self.pairs
         # Pair-major layout (pairs, B): every step below is a contiguous op over the batch.
-        flat = costs.transpose(1, 2, 0).reshape(pairs, b)
-        done_pair = np.tile(done.T, (n, 1))
-        flat = np.where(done_pair, np.inf, flat)
-        # rank[p] = position of pair p when sorting by (cost, pair index), done pairs counting
-        # as infinite: pairwise counting (numpy sorts of short rows are much slower).
-        rank = np.zeros((pairs, b), dtype=np.int64)
-        for q in range(pairs):
-            rank[:q + 1] += flat[q] < flat[:q + 1]
-            rank[q + 1:] += flat[q] <= flat[q + 1:]
+        # Branch-free throughout (boolean algebra, int8 counts): np.where and masked stores
+        # over an irregular mask cost several times more than a comparison.
+        flat = np.ascontiguousarray(costs.transpose(1, 2, 0)).reshape(pairs, b)
+        done_t = np.ascontiguousarray(done.T)
+        done_pair = np.concatenate([done_t] * n)
+        open_pair = ~done_pair
+        # Done pairs count as infinite: `f[q] <= f[p]` is done[p], else inf(c[p]) for a done q,
+        # else c[q] <= c[p]. Forbidden (infinite) open costs only need the middle term.
+        any_inf = not np.isfinite(flat.sum())
+        inf_open = np.isinf(flat) & open_pair if any_inf else None
+        # rank[p] = position of pair p when sorting by (cost, pair index): one comparison per
+        # pair of pairs, `f[q] <= f[p]` for q < p counts for p and against q (numpy sorts of
+        # short rows are much slower).
+        rank = np.zeros((pairs, b), dtype=np.int8)
+        for p in range(1, pairs):
+            before = flat[:p] <= flat[p]
+            before &= open_pair[:p]
+            before |= done_pair[p]
+            if any_inf:
+                before |= done_pair[:p] & inf_open[p]
+            rank[:p] -= before.view(np.int8)
+            rank[p] += before.sum(0, dtype=np.int8)
+        rank += np.arange(pairs - 1, -1, -1, dtype=np.int8)[:, None]
         first = rank[:m].copy()
         for i in range(1, n):
             np.minimum(first, rank[i * m:(i + 1) * m], out=first)
-        # Done tasks take the last canonical slots, in index order.
-        first = np.where(done.T, pairs + np.arange(m)[:, None], first)
+        # Done tasks take the last canonical slots, in index order (above every rank).
+        np.maximum(first, done_t * (pairs + np.arange(m, dtype=np.int8))[:, None], out=first)
         # label[j] = canonical slot of task j (first appearances are distinct positions).
-        label = np.zeros((m, b), dtype=np.int64)
+        label = np.zeros((m, b), dtype=np.int8)
         for k in range(m):
-            label += first[k] < first
-        perm = np.empty((b, m), dtype=np.int64)
-        perm[np.arange(b)[None, :], label] = np.arange(m)[:, None]
-        digit = np.where(done_pair, 0, 1 + self._agent_offset[:, None] + np.tile(label, (n, 1)))
-        weight = self._weights[rank]
-        code = (digit * weight).sum(0)
+            label += (first[k] < first).view(np.int8)
+        # perm[c] = the task labelled c (built task-major, returned as its (B, m) view).
+        tasks = np.arange(m, dtype=np.int8)[:, None]
+        perm = np.empty((m, b), dtype=np.int64)
+        for c in range(m):
+            perm[c] = ((label == c).view(np.int8) * tasks).sum(0, dtype=np.int8)
+        digit = np.concatenate([label] * n)
+        digit += (1 + self._agent_offset[:, None]).astype(np.int8)
+        digit *= open_pair.view(np.int8)
+        value = self._weights[rank.astype(np.intp)]
+        value *= digit
+        code = value.sum(0)
         for thr in self.thresholds:
-            code = code * self.radix + (flat <= thr).sum(0)
-        return code, perm
+            near = flat <= thr
+            near &= open_pair
+            code = code * self.radix + near.sum(0, dtype=np.int8)
+        return code, perm.T
 
     def _order(self, alloc, costs, done):
         m = self.n_tasks
-        inf = math.inf
-        if True in done:
-            flat = [inf if done[j] else c for row in costs for j, c in enumerate(row)]
-        else:
-            flat = [c for row in costs for c in row]
+        flat = costs[0] + costs[1] if len(costs) == 2 else [c for row in costs for c in row]
+        any_done = True in done
+        if any_done:
+            inf = math.inf
+            for j in range(m):
+                if done[j]:
+                    for f in range(j, self.pairs, m):
+                        flat[f] = inf
         # sorted() is stable: ties by pair index (agent, then task), as in the batch rank.
-        order = sorted(range(self.pairs), key=flat.__getitem__)
+        order = sorted(self._pair_range, key=flat.__getitem__)
+        # The order part of the code and perm depend on the order and the done tasks only:
+        # cached per pattern (live decisions meet a few thousand).
+        pattern = (tuple(order), tuple(done)) if any_done else tuple(order)
+        known = self._patterns.get(pattern)
+        if known is None:
+            known = self._order_pattern(order, done)
+            if len(self._patterns) < self.PATTERN_CACHE:
+                self._patterns[pattern] = known
+        code, perm = known
+        radix = self.radix
+        for thr in self.thresholds:
+            code = code * radix + bisect.bisect_right(order, thr, key=flat.__getitem__)
+        return code, perm
+
+    def _order_pattern(self, order, done):
+        """Order part of the code and perm of one sorted pair order (before the cuts)."""
+        m = self.n_tasks
         label = [-1] * m
         perm = []
         code = 0
@@ -143,8 +208,4 @@ class OrderEncoding(Encoding):
             code = code * radix + base_of[f] + c
         if len(perm) < m:
             perm.extend(j for j in range(m) if done[j])
-        if self.thresholds:
-            values = [flat[f] for f in order]
-            for thr in self.thresholds:
-                code = code * radix + bisect.bisect_right(values, thr)
         return code, tuple(perm)

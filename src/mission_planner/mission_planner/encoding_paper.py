@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The paper's Table I encoding: allocations and three cost levels per agent-task pair."""
 
 import numpy as np
@@ -36,10 +39,16 @@ class PaperEncoding(Encoding):
 
     def encode_batch(self, alloc, costs, done):
         costs = np.asarray(costs, dtype=float)
-        # Levels as floats, 2 - near, zeroed where done; a float matmul is exact here (codes
-        # stay far below 2**53) and much faster than an integer one.
-        lv = (2.0 - (costs <= self.threshold)) * ~np.asarray(done, dtype=bool)[:, None, :]
-        code = lv.reshape(len(costs), -1) @ self._level_weights_f
+        done = np.asarray(done, dtype=bool)
+        b, n, m = costs.shape
+        # Pair-major (n m, B) levels as floats, 2 - near, zeroed where done; a float matmul is
+        # exact here (every partial sum is an integer far below 2**53, in any order) and much
+        # faster than an integer one.
+        by_pair = np.ascontiguousarray(costs.transpose(1, 2, 0)).reshape(n * m, b)
+        open_pair = ~np.concatenate([np.ascontiguousarray(done.T)] * n)
+        lv = 2.0 - (by_pair <= self.threshold)
+        lv *= open_pair
+        code = self._level_weights_f @ lv
         code += (np.asarray(alloc, dtype=float) + 1.0) @ self._alloc_weights_f
         code = code.astype(np.int64)
         perm = np.broadcast_to(np.arange(self.n_tasks, dtype=np.int64), done.shape).copy()

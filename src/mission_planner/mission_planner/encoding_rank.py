@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The rank encoding: per open task, the agents' distance ranks, distance bins, nearest agent."""
 
 import math
@@ -13,8 +16,8 @@ class _TaskFeatureEncoding(Encoding):
     Each open task gets a digit describing it from the agents' points of view; the state is the
     sorted multiset of digits (tasks with equal digits are interchangeable for the policy), with
     done tasks last (digit 0). ``perm`` sorts the tasks by ``(done, digit, index)``.
-    Subclasses define :meth:`_digits_batch`, :meth:`_digits` and ``radix`` (digits are
-    ``1 .. radix - 1``).
+    Subclasses define :meth:`_digits_batch_t` (task-major ``(m, B)`` digits; those of done
+    tasks are ignored), :meth:`_digits` and ``radix`` (digits are ``1 .. radix - 1``).
     """
 
     canonical = True
@@ -29,12 +32,26 @@ class _TaskFeatureEncoding(Encoding):
     def encode_batch(self, alloc, costs, done):
         costs = np.asarray(costs, dtype=float)
         done = np.asarray(done, dtype=bool)
-        digits = np.where(done, 0, self._digits_batch(costs, done))
-        # Open tasks first (digit 0 sorts last via the key), stable by index for equal digits.
-        key = np.where(done, self.radix, digits)
-        perm = np.argsort(key, axis=-1, kind='stable')
-        sorted_digits = np.take_along_axis(digits, perm, -1)
-        return sorted_digits @ self._weights, perm
+        m, radix = self.n_tasks, self.radix
+        open_t = ~np.ascontiguousarray(done.T)
+        # Task-major (m, B) digits, 0 for done tasks.
+        digits = self._digits_batch_t(costs, done) * open_t
+        # Open tasks first (done ones get the key radix), ties by index: slot[j] counts the
+        # tasks before j, one comparison per pair of tasks (numpy sorts of short rows are slow).
+        key = np.where(open_t, digits, radix)
+        slot = np.zeros((m, len(costs)), dtype=np.int8)
+        for j in range(1, m):
+            before = key[:j] <= key[j]
+            slot[:j] -= before.view(np.int8)
+            slot[j] += before.sum(0, dtype=np.int8)
+        slot += np.arange(m - 1, -1, -1, dtype=np.int8)[:, None]
+        tasks = np.arange(m, dtype=np.int8)[:, None]
+        perm = np.empty((m, len(costs)), dtype=np.int64)
+        for c in range(m):
+            perm[c] = ((slot == c).view(np.int8) * tasks).sum(0, dtype=np.int8)
+        value = self._weights[slot.astype(np.intp)]
+        value *= digits
+        return value.sum(0), perm.T
 
     def encode(self, alloc, costs, done):
         digits = self._digits(costs, done)
@@ -74,20 +91,59 @@ class RankEncoding(_TaskFeatureEncoding):
     def params(self):
         return {'thresholds': list(self.thresholds)}
 
-    def _digits_batch(self, costs, done):
+    def encode(self, alloc, costs, done):
+        if len(costs) == 2 and len(self.thresholds) == 1 and True not in done:
+            return self._encode_two_all_open(costs)
+        return super().encode(alloc, costs, done)
+
+    def _encode_two_all_open(self, costs):
+        """:meth:`encode` of two agents, one bin edge, every task open, in one function.
+
+        The live hot path (the ``order`` summary decides with every task open): the same
+        digits as :meth:`_digits_two_agents`, the same sort and code, no intermediate lists.
+        """
+        tasks, nb, pa, t0 = self._tasks, self.n_bins, self.per_agent, self.thresholds[0]
+        row0, row1 = costs
+        digits = [0] * self.n_tasks
+        for rank, j in enumerate(sorted(tasks, key=row0.__getitem__)):
+            digits[j] = (rank * nb + (row0[j] > t0)) * pa + 1
+        top = self._top
+        for rank, j in enumerate(sorted(tasks, key=row1.__getitem__)):
+            c = row1[j]
+            digits[j] += (top if c < row0[j] else 0) + rank * nb + (c > t0)
+        perm = sorted(tasks, key=digits.__getitem__)
+        code = 0
+        radix = self.radix
+        for j in perm:
+            code = code * radix + digits[j]
+        return code, tuple(perm)
+
+    def _digits_batch_t(self, costs, done):
         n, m = self.n_agents, self.n_tasks
-        c = np.where(done[:, None, :], np.inf, costs)
-        # rank[b, i, j] = open tasks strictly before j for agent i (ties by index).
-        idx = np.arange(m)
-        before = (c[:, :, None, :] < c[:, :, :, None]) | (
-            (c[:, :, None, :] == c[:, :, :, None]) & (idx[None, :] < idx[:, None]))
-        rank = (before & ~done[:, None, None, :]).sum(-1)
-        bins = np.searchsorted(np.array(self.thresholds), costs, side='left')
-        per = rank * self.n_bins + bins
-        digit = np.zeros(costs.shape[:1] + (m,), dtype=np.int64)
-        for i in range(n):
-            digit = digit * self.per_agent + per[:, i]
-        nearest = np.argmin(costs, axis=1)
+        # Agent- and task-major (n, m, B): contiguous ops over the batch, no np.where.
+        c = np.ascontiguousarray(costs.transpose(1, 2, 0))
+        open_t = ~np.ascontiguousarray(done.T)
+        # rank[i, j] = open tasks before j for agent i (ties by index): for k < j,
+        # `c[k] <= c[j]` counts for j if k is open, its negation for k if j is open.
+        rank = np.zeros((n, m, len(costs)), dtype=np.int8)
+        for j in range(1, m):
+            before = c[:, :j] <= c[:, j:j + 1]
+            rank[:, j] += (before & open_t[:j]).sum(1, dtype=np.int8)
+            rank[:, :j] += (~before & open_t[j]).view(np.int8)
+        # bins = thresholds below the cost (searchsorted, side left).
+        per = rank.astype(np.int64) * self.n_bins
+        for t in self.thresholds:
+            per += (c > t).view(np.int8)
+        digit = per[0]
+        for i in range(1, n):
+            digit = digit * self.per_agent + per[i]
+        # The first agent of least cost.
+        nearest = np.zeros((m, len(costs)), dtype=np.int64)
+        low = c[0].copy()
+        for i in range(1, n):
+            nearer = c[i] < low
+            nearest += nearer * (i - nearest)
+            np.minimum(low, c[i], out=low)
         return 1 + nearest * self.per_agent ** n + digit
 
     def _digits(self, costs, done):

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The relative encoding: per open task, the nearest agent, its lead and the agents' ranks."""
 
 import math

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Paired evaluation of allocation policies (paper Table III, Fig. 3-4).
 
 Episode ``e`` of an evaluation seeded ``s`` draws its mission from ``default_rng([s, e, 0])``

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The last odometry of every agent: where it is, and whether it counts as available.
 
 An agent whose odometry is older than the planner's ``odom_timeout`` is unavailable: its
@@ -22,16 +25,31 @@ class FleetOdometry:
         self.xy = np.full((n_agents, 2), np.nan)
         self.time = np.full(n_agents, -math.inf)
         self.count = np.zeros(n_agents, dtype=np.int64)
+        # The times again as plain floats: availability is asked on every odometry message,
+        # and a few agents are compared faster without numpy.
+        self._times = [-math.inf] * n_agents
 
-    def update(self, i: int, xy, now: float) -> None:
-        """Agent ``i`` is at ``xy`` (validated) at time ``now``."""
+    def update(self, i: int, xy, now: float) -> bool:
+        """Agent ``i`` is at ``xy`` (validated) at time ``now``; return whether it is its first."""
+        first = self._times[i] == -math.inf
         self.xy[i] = xy
         self.time[i] = now
+        self._times[i] = now
         self.count[i] += 1
+        return first
 
-    def available(self, now: float, timeout: float) -> np.ndarray:
-        """``(n,)`` bool: agents whose odometry is at most ``timeout`` old."""
+    def available(self, now: float, timeout) -> np.ndarray:
+        """``(n,)`` bool: agents whose odometry is at most ``timeout`` old.
+
+        :param timeout: seconds, one for all agents or one per agent.
+        """
         return (now - self.time) <= timeout
+
+    def available_key(self, now: float, timeout) -> bytes:
+        """Return :meth:`available` as its bytes (``.tobytes()``), computed without numpy."""
+        if isinstance(timeout, (int, float)):
+            return bytes([now - t <= timeout for t in self._times])
+        return bytes([now - t <= limit for t, limit in zip(self._times, timeout)])
 
     def distance(self, i: int, xy) -> float:
         """Distance from agent ``i`` to the point ``xy`` (nan until the agent is seen)."""

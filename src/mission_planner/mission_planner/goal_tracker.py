@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Which agents need their ``goal_pose`` (again): on an allocation change, and without progress.
 
 A goal is sent when an agent's allocation changes to a task. It is sent again when the agent's

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """RViz markers of a mission: tasks coloured by status, agents, allocation lines.
 
 :func:`mission_markers` builds one ``visualization_msgs/MarkerArray`` from plain arrays, so the

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The whole stack in one process: task server, one agent per name, planner (``mission``).
 
 ``mission`` runs the default mission of ``config/mission.yaml``: a seeded random 2-agent x

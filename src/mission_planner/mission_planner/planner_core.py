@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The planner's state and decisions, without ROS (no rclpy).
 
 :class:`PlannerCore` is what the planner node (``planner_node.py``) is a thin shell around, and
@@ -175,8 +178,9 @@ class PlannerCore:
 
     def set_odom(self, i: int, xy, now: float) -> None:
         """Agent ``i`` is at ``xy`` (validated) at time ``now``."""
-        self._odometry.update(i, xy, now)
-        self._tasks.adopt_first_position(i, xy)
+        if self._odometry.update(i, xy, now):
+            # Only a first position is adopted: costs stored later have the agent's position.
+            self._tasks.adopt_first_position(i, xy)
 
     def _resized(self, changed: bool) -> None:
         if not changed:
@@ -197,7 +201,8 @@ class PlannerCore:
 
     @property
     def n_tasks(self):
-        return None if self.snapshot is None else self.snapshot.n_tasks
+        snap = self._tasks.snapshot
+        return None if snap is None else snap.n_tasks
 
     @property
     def ready(self) -> bool:
@@ -251,7 +256,11 @@ class PlannerCore:
         if self.snapshot is None:
             return None
         s = self.settings
-        urgent = self._trigger.is_urgent(self.n_tasks, self.available(now))
+        if s.events == 'none':  # (what may_decide says) before the work of every message
+            return None
+        # This runs on every odometry message: the availability as bytes, without numpy.
+        urgent = self._trigger.is_urgent(self.n_tasks,
+                                         self._odometry.available_key(now, s.odom_timeout))
         if not self._trigger.may_decide(now, urgent, events=s.events, hold_s=s.hold_s):
             return None
         policy, label = self._policies.select(self.n_tasks, self.watchdog_active)

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The planner node: the learned (or greedy) task allocation over standard topics.
 
 A thin shell over :class:`~mission_planner.planner_core.PlannerCore`: messages are converted and

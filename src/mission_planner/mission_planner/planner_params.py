@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The planner node's parameters: one frozen dataclass, the only place their defaults live."""
 
 from dataclasses import dataclass

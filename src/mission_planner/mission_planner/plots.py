@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Figures of the paper (PNG, matplotlib Agg backend): Fig. 3a-c and Fig. 4."""
 
 from pathlib import Path

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Allocation policies: greedy (the paper's baseline), learned (Q-table) and the exact optimum.
 
 Every policy here implements :class:`~mission_planner.policy_protocol.Policy` (the ``decide``
@@ -156,6 +159,16 @@ class LearnedPolicy:
             if self._uses_alloc else None
         code, perm = self.enc.encode(alloc_l, costs_l, done_l)
         self.decisions += 1
+        if available is None or all(available):
+            for r in costs_l:
+                if _INF in r:
+                    break
+            else:
+                # The usual case, decided before for this (state, relabelling): one lookup.
+                known = self._answers.get((code, perm))
+                if known is not None:
+                    self.last = known[1]
+                    return known[0].copy()
         row = self._row.get(code)
         if row is None:
             self.fallbacks += 1
@@ -171,12 +184,9 @@ class LearnedPolicy:
             trace = self._traces[row] = DecisionTrace(code, self._value[row], False)
         self.last = trace
         # The answer only depends on (state, relabelling): cached arrays, returned as copies.
-        key = (row, perm)
-        out = self._answers.get(key)
-        if out is None:
-            out = np.array([perm[j] if j >= 0 else -1 for j in self._best[row]], dtype=np.int64)
-            if len(self._answers) < 100_000:
-                self._answers[key] = out
+        out = np.array([perm[j] if j >= 0 else -1 for j in self._best[row]], dtype=np.int64)
+        if len(self._answers) < 100_000:
+            self._answers[(code, perm)] = (out, trace)
         return out.copy()
 
     def decide_batch(self, alloc, costs, done):

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Policy files: a learned Q table and everything needed to use it, in one ``.npz``.
 
 Format version 1 (``numpy.savez_compressed``, loaded with ``allow_pickle=False``):

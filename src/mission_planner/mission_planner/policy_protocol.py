@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The one interface every allocation policy implements, and who-decided labels.
 
 A policy maps the live reduced inputs to the next joint allocation::

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Which policy decides a fleet of ``n`` agents and ``m`` tasks, and why.
 
 The planner resolves a policy once per task count it meets: ``policy:=greedy`` is greedy; a

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Tabular Q-learning of the paper's Eq. 3, batched over thousands of simulated episodes.
 
 ``Q(s, a) <- (1 - alpha) Q(s, a) + alpha [r + gamma max_a' Q(s', a')]`` with epsilon falling
@@ -204,40 +207,73 @@ def cohort_curve(start_t, steps, horizon, bins):
 
 
 class NStepRing:
-    """Per-env ring of the last ``n`` (state, action) with their discounted reward sums."""
+    """Per-env ring of the last ``n`` (state, action) with their discounted reward sums.
+
+    Every env pushes once per batch, so all entries of one slot were written in the same batch
+    and share one age: the age is kept per slot, the discounts ``gamma^k`` come from a table
+    and an entry no longer valid (its episode ended) keeps stale values until its slot is
+    written again.
+    """
 
     def __init__(self, n, num_envs, gamma):
         self.n, self.gamma = n, gamma
         self.rows = np.zeros((n, num_envs), dtype=np.int64)
         self.act = np.zeros((n, num_envs), dtype=np.int64)
         self.ret = np.zeros((n, num_envs))
-        self.age = np.zeros((n, num_envs), dtype=np.int64)
         self.valid = np.zeros((n, num_envs), dtype=bool)
+        self.age = [0] * n
+        # The discounts as numpy computes gamma ** age over an int64 array (same bits).
+        self.discount = (gamma ** np.arange(n + 1, dtype=np.int64)).tolist()
         self.slot = 0
 
     def push(self, rows, action, reward, terminal, ended, next_v, batch):
         """Add this step; return ``(rows, actions, targets)`` of the entries now due.
 
         An entry is due when it holds n rewards or its episode just ended (terminal: no
-        bootstrap; cut by the step cap: bootstrap).
+        bootstrap; cut by the step cap: bootstrap). Entries come out slot by slot, envs in
+        order within a slot.
         """
-        gamma = self.gamma
-        # Older entries gain this reward at their discount.
-        self.ret += np.where(self.valid, gamma ** self.age * reward, 0.0)
-        self.age += self.valid
-        k = self.slot
-        self.rows[k], self.act[k], self.ret[k], self.age[k] = rows, action, reward, 1
+        n, k, age, discount = self.n, self.slot, self.age, self.discount
+        for s in range(n):
+            # Older entries gain this reward at their discount (slot k is about to be reused:
+            # its entries were all due last batch).
+            if s != k and age[s]:
+                self.ret[s] += discount[age[s]] * reward
+                age[s] += 1
+        self.rows[k], self.act[k], self.ret[k], age[k] = rows, action, reward, 1
         self.valid[k] = True
-        self.slot = (k + 1) % self.n
-        due = self.valid & ((self.age >= self.n) | ended)
-        due[:, batch:] = False
+        self.slot = (k + 1) % n
         boot = np.where(terminal, 0.0, next_v)
-        target = self.ret + gamma ** self.age * boot
-        out = (self.rows[due], self.act[due], target[due])
-        self.valid &= ~due
+        out_rows, out_act, out_target = [], [], []
+        for s in range(n):
+            if not age[s]:
+                continue
+            due = self.valid[s] if age[s] >= n else self.valid[s] & ended
+            idx = np.flatnonzero(due[:batch])
+            out_rows.append(self.rows[s, idx])
+            out_act.append(self.act[s, idx])
+            out_target.append(self.ret[s, idx] + discount[age[s]] * boot[idx])
+            self.valid[s, idx] = False
         # Entries of an ended episode never carry over into the next one.
         self.valid[:, ended] = False
-        return out
+        return np.concatenate(out_rows), np.concatenate(out_act), np.concatenate(out_target)
+
+
+def _merge_updates(key, target, key_space):
+    """Return the unique keys (sorted), their counts and mean targets (sums in input order).
+
+    A dense ``bincount`` over the key space when it is small against the batch (no sort),
+    else ``np.unique``; both sum each key's targets in input order, so the means are the same.
+    """
+    if key_space <= 32 * max(key.size, 1):
+        counts = np.bincount(key, minlength=key_space)
+        uniq = np.flatnonzero(counts)
+        cnt = counts[uniq]
+        total = np.bincount(key, weights=target, minlength=key_space)[uniq]
+    else:
+        uniq, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
+        total = np.bincount(inv, weights=target)
+    return uniq, cnt, total / cnt
 
 
 def train(cfg: QLearningConfig, progress=None) -> TrainResult:
@@ -246,13 +282,16 @@ def train(cfg: QLearningConfig, progress=None) -> TrainResult:
     enc = cfg.make_encoding()
     space = ActionSpace(cfg.n_agents, cfg.n_tasks)
     rules = cfg.rules()
-    table = QTable(space.size, cfg.q_init, enc.n_states if enc.dense else None)
+    _, penalty, choices, n_choices = space.rule_tables(**rules)
+    table = QTable(space.size, cfg.q_init, enc.n_states if enc.dense else None, penalty)
     num_envs = min(cfg.num_envs, cfg.total_steps)
     sim = BatchSim(cfg.n_agents, cfg.n_tasks, num_envs, rng, speed=cfg.speed)
     env_idx = np.arange(num_envs)
+    n_act = space.size
+    flat_choices = choices.ravel()
 
     def observe(which=None):
-        """Rows, canonical perms and open bits of all envs (or of the envs ``which``)."""
+        """Rows and canonical perms of all envs (or of the envs ``which``), open bits."""
         if which is None:
             codes, perm = enc.encode_batch(sim.alloc, sim.costs(), sim.done)
             open_bits = enc.open_bits_batch(sim.done)
@@ -268,16 +307,7 @@ def train(cfg: QLearningConfig, progress=None) -> TrainResult:
     ep_steps, ep_end = [], []
     truncated = 0
     visits_schedule = cfg.alpha_schedule == 'visits'
-    _, penalty, choices, n_choices = space.rule_tables(**rules)
-    n_act = space.size
-
-    def greedy_of(rows, open_bits):
-        """Masked Q rows, their argmax (ties: lowest index) and max."""
-        q = np.take(table.q, rows, axis=0) + np.take(penalty, open_bits, axis=0)
-        best = q.argmax(-1)
-        return best, np.take_along_axis(q, best[:, None], -1)[:, 0]
-
-    greedy, _ = greedy_of(rows, open_bits)
+    greedy = table.best[rows]
     n_step = cfg.n_step
     ring = NStepRing(n_step, num_envs, cfg.gamma) if n_step > 1 else None
     t = 0
@@ -286,16 +316,35 @@ def train(cfg: QLearningConfig, progress=None) -> TrainResult:
         batch = min(num_envs, cfg.total_steps - t)
         explore = rng.random(num_envs) < epsilon_at(cfg, t + 1 + env_idx)
         pick = (rng.random(num_envs) * n_choices[open_bits]).astype(np.int64)
-        action = np.where(explore, choices[open_bits, pick], greedy)
+        action = np.where(explore, flat_choices[open_bits * n_act + pick], greedy)
         alloc = space.table[action]
-        real = np.where(alloc >= 0, perm[env_idx[:, None], np.clip(alloc, 0, None)], -1)
+        if enc.canonical:
+            real = np.where(alloc >= 0, np.take_along_axis(perm, np.clip(alloc, 0, None), 1),
+                            -1)
+        else:
+            real = alloc        # perm is the identity
         res = sim.step(real)
         reward = step_reward(cfg, res.terminal, res.dual, res.completed)
-        next_rows, next_perm, next_open = observe()
-        # One gather serves both the bootstrap V(s') and the next greedy action (which thus
-        # sees Q before this batch's update: the usual one-batch lag of parallel actors).
-        next_greedy, next_v = greedy_of(next_rows, next_open)
         ended = res.terminal | (sim.steps >= cfg.max_episode_steps)
+        any_ended = ended.any()
+        if any_ended:
+            # Episodes cut by the step cap bootstrap from their last state: look it up before
+            # the reset; then one observation serves every env (fresh episodes included).
+            cut = np.flatnonzero(ended & ~res.terminal)
+            cut_v = table.value[observe(cut)[0]] if cut.size else None
+            fin = np.flatnonzero(res.terminal[:batch])
+            ep_steps.append(sim.steps[fin].copy())
+            # Every env steps once per iteration: the episode began `steps` iterations ago.
+            ep_end.append(t + batch - sim.steps[fin] * num_envs)
+            truncated += int((ended & ~res.terminal)[:batch].sum())
+            sim.reset(ended)
+        next_rows, next_perm, next_open = observe()
+        # One lookup serves both the bootstrap V(s') and the next greedy action (which thus
+        # sees Q before this batch's update: the usual one-batch lag of parallel actors).
+        next_v = table.value[next_rows]
+        next_greedy = table.best[next_rows]
+        if any_ended and cut.size:
+            next_v[cut] = cut_v
         if n_step == 1:
             upd_rows, upd_act = rows[:batch], action[:batch]
             upd_target = (reward + cfg.gamma * np.where(res.terminal, 0.0, next_v))[:batch]
@@ -303,31 +352,26 @@ def train(cfg: QLearningConfig, progress=None) -> TrainResult:
             upd_rows, upd_act, upd_target = ring.push(rows, action, reward, res.terminal,
                                                       ended, next_v, batch)
         # Duplicate (s, a): mean target applied as cnt updates (order-independent).
-        key = upd_rows * n_act + upd_act
-        uniq, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
-        mean_target = np.bincount(inv, weights=upd_target) / cnt
-        u_rows, u_act = np.divmod(uniq, n_act)
-        old = table.q[u_rows, u_act]
+        uniq, cnt, mean_target = _merge_updates(upd_rows * n_act + upd_act, upd_target,
+                                                table.size * n_act)
+        q_flat, n_flat = table.q.reshape(-1), table.n.reshape(-1)
+        old = q_flat[uniq]
         if visits_schedule:
-            alpha = cfg.alpha_d / (cfg.alpha_d + table.n[u_rows, u_act])
+            alpha = cfg.alpha_d / (cfg.alpha_d + n_flat[uniq])
         else:
             alpha = cfg.alpha_d / (cfg.alpha_d + t + 1)
         new = old + (1.0 - (1.0 - alpha) ** cnt) * (mean_target - old)
-        table.q[u_rows, u_act] = new
-        table.n[u_rows, u_act] += cnt.astype(np.int32)
+        q_flat[uniq] = new
+        n_flat[uniq] += cnt.astype(np.int32)
+        changed = uniq // n_act
+        table.refresh(changed[np.flatnonzero(np.diff(changed, prepend=-1))])
         bellman[it] = np.abs(new - old).max() if new.size else 0.0
         t += batch
         bellman_t[it] = t
-        if ended.any():
-            fin = np.flatnonzero(res.terminal[:batch])
-            ep_steps.append(sim.steps[fin].copy())
-            # Every env steps once per iteration: the episode began `steps` iterations ago.
-            ep_end.append(t - sim.steps[fin] * num_envs)
-            truncated += int((ended & ~res.terminal)[:batch].sum())
-            sim.reset(ended)
+        if any_ended:
+            # Fresh episodes start from the updated table.
             which = np.flatnonzero(ended)
-            next_rows[which], next_perm[which], next_open[which] = observe(which)
-            next_greedy[which], _ = greedy_of(next_rows[which], next_open[which])
+            next_greedy[which] = table.best[next_rows[which]]
         rows, perm, open_bits, greedy = next_rows, next_perm, next_open, next_greedy
         if progress is not None:
             progress(batch)

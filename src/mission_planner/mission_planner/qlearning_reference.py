@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Tabular Q-learning one env, one step, one update at a time: two loops on the trainer's problem.
 
 Both solve the problem of :func:`mission_planner.qlearning.train` (same encoding, masks,

@@ -1,30 +1,45 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The Q table of the trainer: Q values and visit counts of the states seen so far."""
 
 import numpy as np
 
 
 class QTable:
-    """Q values and visit counts of the states seen so far.
+    """Q values and visit counts of the states seen so far, with each row's masked argmax.
 
     Dense encodings index rows directly by state code (``n_states`` rows up front); sparse ones
-    give rows in order of first visit and find them through a sorted key array and
-    ``searchsorted``, growing by doubling.
+    give rows in order of first visit, growing by doubling, and find them through an
+    open-addressing hash table (multiplicative hash, linear probing, at most half full): one
+    gather and one comparison per lookup where ``searchsorted`` took a dozen dependent ones.
+
+    With ``penalty`` (``(2^m, A)`` 0 / -inf per open-task bitmask, see
+    :meth:`~.action_space.ActionSpace.rule_tables`) the table also keeps, per row, the allowed
+    action of highest Q (ties: lowest index) and its value, so the trainer's greedy action and
+    ``max Q(s')`` are two 1-D gathers instead of a masked argmax over ``(B, A)`` every step;
+    :meth:`refresh` recomputes the rows whose Q changed.
 
     :ivar q: ``(capacity, A)`` float64 Q values; :ivar n: ``(capacity, A)`` int32 visits N(s, a).
+    :ivar best: ``(capacity,)`` masked argmax per row; :ivar value: its Q value.
     """
 
-    def __init__(self, n_actions: int, q_init: float = 0.0, dense_states: int | None = None):
+    def __init__(self, n_actions: int, q_init: float = 0.0, dense_states: int | None = None,
+                 penalty=None):
         self.n_actions = n_actions
         self.q_init = q_init
         self.dense = dense_states is not None
+        self.penalty = None if penalty is None else np.asarray(penalty, dtype=float)
         cap = dense_states if self.dense else 4096
         self.q = np.full((cap, n_actions), q_init)
         self.n = np.zeros((cap, n_actions), dtype=np.int32)
+        self.best = np.zeros(cap, dtype=np.int64)
+        self.value = np.full(cap, float(q_init))
         self._open = np.zeros(cap, dtype=np.int64)
         self._seen = np.zeros(cap, dtype=bool)
         self._keys = np.arange(cap, dtype=np.int64) if self.dense else np.zeros(cap, np.int64)
-        self._sorted_keys = np.zeros(0, dtype=np.int64)
-        self._sorted_rows = np.zeros(0, dtype=np.int64)
+        self._hash_keys = np.full(0 if self.dense else 2 * cap, -1, dtype=np.int64)
+        self._hash_rows = np.zeros(self._hash_keys.size, dtype=np.int64)
         self.size = cap if self.dense else 0
 
     def _grow(self, need):
@@ -32,39 +47,95 @@ class QTable:
         if need <= cap:
             return
         new = max(need, 2 * cap)
-        for name, fill in (('q', self.q_init), ('n', 0), ('_open', 0), ('_seen', False),
-                           ('_keys', 0)):
+        for name, fill in (('q', self.q_init), ('n', 0), ('best', 0), ('value', self.q_init),
+                           ('_open', 0), ('_seen', False), ('_keys', 0)):
             old = getattr(self, name)
             arr = np.full((new,) + old.shape[1:], fill, dtype=old.dtype)
             arr[:cap] = old
             setattr(self, name, arr)
 
     def rows(self, codes, open_bits) -> np.ndarray:
-        """Rows of ``codes`` (inserting unseen states); ``open_bits`` is stored for new rows."""
+        """Rows of ``codes`` (>= 0), inserting unseen states with their ``open_bits``."""
         codes = np.asarray(codes, dtype=np.int64)
         if self.dense:
             rows = codes
         else:
-            pos = np.searchsorted(self._sorted_keys, codes)
-            found = pos < self._sorted_keys.size
-            found[found] = self._sorted_keys[pos[found]] == codes[found]
-            if not found.all():
-                new = np.unique(codes[~found])
+            rows = self._find(codes)
+            missing = rows < 0
+            if missing.any():
+                new = np.unique(codes[missing])
                 start = self.size
                 self._grow(start + new.size)
                 new_rows = np.arange(start, start + new.size, dtype=np.int64)
                 self._keys[new_rows] = new
                 self.size += new.size
-                ins = np.searchsorted(self._sorted_keys, new)
-                self._sorted_keys = np.insert(self._sorted_keys, ins, new)
-                self._sorted_rows = np.insert(self._sorted_rows, ins, new_rows)
-                pos = np.searchsorted(self._sorted_keys, codes)
-            rows = self._sorted_rows[pos]
+                if 2 * self.size > self._hash_keys.size:
+                    self._hash_keys = np.full(4 * self._hash_keys.size, -1, dtype=np.int64)
+                    self._hash_rows = np.zeros(self._hash_keys.size, dtype=np.int64)
+                    self._insert(self._keys[:self.size], np.arange(self.size, dtype=np.int64))
+                else:
+                    self._insert(new, new_rows)
+                rows[missing] = self._find(codes[missing])
         fresh = ~self._seen[rows]
         if fresh.any():
-            self._seen[rows[fresh]] = True
-            self._open[rows[fresh]] = np.asarray(open_bits, dtype=np.int64)[fresh]
+            new_rows = rows[fresh]
+            self._seen[new_rows] = True
+            self._open[new_rows] = np.asarray(open_bits, dtype=np.int64)[fresh]
+            self.refresh(new_rows)
         return rows
+
+    def _slots(self, codes):
+        """Home slot of every code: the top bits of a 64-bit multiplicative hash."""
+        bits = self._hash_keys.size.bit_length() - 1
+        mixed = codes.astype(np.uint64) * np.uint64(0x9E3779B97F4A7C15)
+        return (mixed >> np.uint64(64 - bits)).astype(np.intp)
+
+    def _find(self, codes) -> np.ndarray:
+        """Rows of ``codes``, -1 for codes not in the table."""
+        slot = self._slots(codes)
+        key = self._hash_keys[slot]
+        rows = self._hash_rows[slot]
+        hit = key == codes
+        if hit.all():
+            return rows
+        rows[~hit] = -1
+        # Linear probing for the codes whose home slot holds another key.
+        wait = np.flatnonzero(~hit & (key >= 0))
+        mask = self._hash_keys.size - 1
+        while wait.size:
+            slot_w = (slot[wait] + 1) & mask
+            slot[wait] = slot_w
+            key_w = self._hash_keys[slot_w]
+            found = key_w == codes[wait]
+            rows[wait[found]] = self._hash_rows[slot_w[found]]
+            wait = wait[~found & (key_w >= 0)]
+        return rows
+
+    def _insert(self, keys, rows) -> None:
+        """Add distinct ``keys`` (absent from the table) with their ``rows``."""
+        slot = self._slots(keys)
+        mask = self._hash_keys.size - 1
+        todo = np.arange(keys.size)
+        while todo.size:
+            free = self._hash_keys[slot[todo]] < 0
+            # One key per free slot per round (the first asking for it); the rest probe on.
+            cand = todo[free]
+            taken_slots, first = np.unique(slot[cand], return_index=True)
+            placed = cand[first]
+            self._hash_keys[taken_slots] = keys[placed]
+            self._hash_rows[taken_slots] = rows[placed]
+            left = np.ones(todo.size, dtype=bool)
+            left[np.flatnonzero(free)[first]] = False
+            todo = todo[left]
+            slot[todo] = (slot[todo] + 1) & mask
+
+    def refresh(self, rows) -> None:
+        """Recompute :attr:`best` and :attr:`value` of ``rows`` from their Q and open bits."""
+        if self.penalty is None or not len(rows):
+            return
+        masked = self.q[rows] + self.penalty[self._open[rows]]
+        self.best[rows] = masked.argmax(-1)
+        self.value[rows] = masked.max(-1)
 
     def state_keys(self) -> np.ndarray:
         return self._keys[:self.size]

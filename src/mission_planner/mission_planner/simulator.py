@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The paper's system model (Fig. 2): one decision step of agents, tasks and progress.
 
 Two front ends share one code path, :func:`decision_step`, which calls the core functions of
@@ -49,22 +52,24 @@ def decision_step(xy, task_xy, tasks: TaskArrays, done, dwell_done, t, action, s
     """
     action = np.asarray(action, dtype=np.int64)
     m = task_xy.shape[-2]
-    safe = np.clip(action, 0, max(m - 1, 0))
-    batch = np.arange(action.shape[0])[:, None]
     if m:
-        target_done = done[batch, safe]
-        goals = task_xy[batch, safe]
+        # Flat gathers of each agent's task (cheaper than 2-D fancy indexing on a big batch).
+        flat_task = np.minimum(np.maximum(action, 0), m - 1)
+        flat_task += (np.arange(action.shape[0]) * m)[:, None]
+        target_done = np.ascontiguousarray(done).reshape(-1)[flat_task]
+        goals = np.ascontiguousarray(task_xy).reshape(-1, 2)[flat_task]
     else:
         target_done = np.ones(action.shape, dtype=bool)
         goals = xy
-    alloc = np.where((action >= 0) & ~target_done, action, -1)
-    xy = move_agents(xy, goals, alloc >= 0, step, rng, world_size, heading=heading)
+    allocated = (action >= 0) & ~target_done
+    alloc = np.where(allocated, action, -1)
+    xy = move_agents(xy, goals, allocated, step, rng, world_size, heading=heading)
     t = t + dt
     if m:
         done, dwell_done, completed_by = update_progress(
             xy, alloc, task_xy, tasks, done, dwell_done, t, dt)
-        now_done = done[batch, safe]
-        alloc = np.where((alloc >= 0) & now_done, -1, alloc)
+        now_done = done.reshape(-1)[flat_task]
+        alloc = np.where(allocated & now_done, -1, alloc)
     else:
         completed_by = np.zeros(done.shape, dtype=np.int64)
     return xy, done, dwell_done, alloc, t, completed_by
@@ -244,6 +249,9 @@ class BatchSim:
         self.alloc = np.full(shape + (self.n,), -1, dtype=np.int64)
         self.t = np.zeros(shape)
         self.steps = np.zeros(shape, dtype=np.int64)
+        # The paper setting takes the column-wise path below (same arithmetic, same stream).
+        self._paper = (weights == DISTANCE_ONLY and radius == 0.0 and dwell == 0.0
+                       and self.dt > 0 and m > 0)
         self.reset(np.ones(shape, dtype=bool))
 
     def reset(self, which: np.ndarray) -> None:
@@ -262,6 +270,8 @@ class BatchSim:
 
     def costs(self, which=None) -> np.ndarray:
         """``(B, n, m)`` normalised cost matrices (of the envs ``which`` if given)."""
+        if self._paper:
+            return self._paper_costs(which)
         if which is None:
             cost = cost_matrix(self.xy, self.tasks, self.done, t=self.t,
                                dwell_done=self.dwell_done, weights=self.weights,
@@ -275,9 +285,12 @@ class BatchSim:
     def step(self, action) -> BatchStep:
         action = np.asarray(action, dtype=np.int64)
         before = self.done
-        self.xy, self.done, self.dwell_done, self.alloc, self.t, _ = decision_step(
-            self.xy, self.task_xy, self.tasks, self.done, self.dwell_done, self.t, action,
-            self.step_len, self.dt, self.world_size, self.rng)
+        if self._paper:
+            self._paper_step(action)
+        else:
+            self.xy, self.done, self.dwell_done, self.alloc, self.t, _ = decision_step(
+                self.xy, self.task_xy, self.tasks, self.done, self.dwell_done, self.t, action,
+                self.step_len, self.dt, self.world_size, self.rng)
         self.steps += 1
         # Per-task loops instead of reductions over the short task axis (faster on a batch).
         terminal = np.ones(self.num_envs, dtype=bool)
@@ -286,3 +299,79 @@ class BatchSim:
             terminal &= self.done[:, j]
             completed += self.done[:, j] & ~before[:, j]
         return BatchStep(terminal=terminal, completed=completed, dual=count_dual(action))
+
+    # --- the paper setting, laid out for a big batch ------------------------------------------
+    # decision_step and cost_matrix broadcast over tiny trailing axes (agents, tasks, x/y),
+    # where numpy's per-inner-loop overhead dominates; at radius 0, no dwell, no time windows
+    # and distance-only costs the same element-wise arithmetic runs on whole columns instead
+    # (tests check both paths equal bit for bit, random stream included).
+
+    def _paper_costs(self, which=None):
+        """cost_matrix's distances (0 for done tasks), computed pair-major.
+
+        Returned as the ``(B, n, m)`` view of an ``(n, m, B)`` array: the batch encoders work
+        pair-major too, so they need no transposed copy.
+        """
+        xy, task_xy, done = ((self.xy, self.task_xy, self.done) if which is None else
+                             (self.xy[which], self.task_xy[which], self.done[which]))
+        agent_cols = np.ascontiguousarray(xy.transpose(1, 2, 0))      # (n, 2, B)
+        task_cols = np.ascontiguousarray(task_xy.transpose(1, 2, 0))  # (m, 2, B)
+        dx = agent_cols[:, None, 0] - task_cols[None, :, 0]
+        dy = agent_cols[:, None, 1] - task_cols[None, :, 1]
+        dx *= dx
+        dy *= dy
+        dx += dy
+        np.sqrt(dx, out=dx)
+        # A product, not np.where: selects over an irregular mask are slow.
+        dx *= ~np.ascontiguousarray(done.T)
+        cost = dx.transpose(2, 0, 1)
+        return cost if self.world_size == 1.0 else cost / self.world_size
+
+    def _paper_step(self, action):
+        """:func:`decision_step` at radius 0, no dwell, no windows (same arithmetic)."""
+        b, n, m = self.num_envs, self.n, self.m
+        step = self.step_len
+        flat_task = np.minimum(np.maximum(action, 0), m - 1)
+        flat_task += (np.arange(b) * m)[:, None]
+        done_flat = self.done.reshape(-1)
+        allocated = (action >= 0) & ~done_flat[flat_task]
+        task_coords = self.task_xy.reshape(-1)
+        flat_task = flat_task.reshape(-1)
+        gx, gy = task_coords[2 * flat_task], task_coords[2 * flat_task + 1]
+        # One row per agent of the batch; x and y are strided views into it.
+        agent_xy = self.xy.reshape(-1, 2)
+        x, y = agent_xy[:, 0], agent_xy[:, 1]
+        # motion.move_agents: a heading drawn for every agent, step_toward or wander.
+        heading = self.rng.uniform(0.0, 2.0 * np.pi, size=(b, n)).reshape(-1)
+        dx, dy = gx - x, gy - y
+        dist = np.sqrt(dx * dx + dy * dy)
+        # step_toward's where(dist > step, step / dist, 1): step / dist rounds to <= 1 exactly
+        # when dist > step, and fmin maps the rest (>= 1, inf or nan at dist 0) to 1.
+        with np.errstate(divide='ignore', invalid='ignore'):
+            scale = np.fmin(step / dist, 1.0)
+        new = np.empty_like(agent_xy)
+        new_x, new_y = new[:, 0], new[:, 1]
+        np.multiply(dx, scale, out=new_x)
+        new_x += x
+        np.multiply(dy, scale, out=new_y)
+        new_y += y
+        # cos and sin (the costly part) only for the wandering agents.
+        allocated = allocated.reshape(-1)
+        wandering = np.flatnonzero(~allocated)
+        if wandering.size:
+            head = heading[wandering]
+            world = self.world_size
+            new_x[wandering] = np.clip(x[wandering] + np.cos(head) * step, 0.0, world)
+            new_y[wandering] = np.clip(y[wandering] + np.sin(head) * step, 0.0, world)
+        # progress.update_progress: an allocated agent on its open task does it at once.
+        ex, ey = new_x - gx, new_y - gy
+        at_task = allocated & (np.sqrt(ex * ex + ey * ey) <= 0.0 + 1e-9)
+        worked = flat_task[at_task]      # repeated indices set / add once
+        done = self.done.copy()
+        done.reshape(-1)[worked] = True
+        dwell_done = self.dwell_done.copy()
+        dwell_done.reshape(-1)[worked] += self.dt
+        self.xy, self.done, self.dwell_done = new.reshape(b, n, 2), done, dwell_done
+        keep = allocated & ~done.reshape(-1)[flat_task]
+        self.alloc = np.where(keep.reshape(b, n), action, -1)
+        self.t = self.t + self.dt

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The task inputs a planner decision uses: a consistent snapshot, and costs kept live.
 
 **Consistent snapshot.** The three task topics are separate messages; while a task is being

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The live-lock watchdog: greedy decides while the policy makes no task progress.
 
 A policy can live-lock: allocate nobody, or keep agents switching between tasks, so that no

@@ -116,7 +116,6 @@ class FakeStack(Node):
         return self.diags[-1] if self.diags else {}
 
 
-
 def no_dual(alloc):
     taken = [j for j in alloc if j >= 0]
     return len(taken) == len(set(taken))
@@ -175,4 +174,3 @@ def policy_for_tests(tmp_path_factory):
                           total_steps=300_000, mask_idle=True)
     out = tmp_path_factory.mktemp('policy') / f'{DEFAULT_ENCODING}_2x3.npz'
     return save_policy(out, train(cfg).policy(), training=cfg.to_dict())
-

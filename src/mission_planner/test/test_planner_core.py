@@ -25,6 +25,7 @@ from planner_helpers import AGENTS, ready_core, Stub
 
 # -- availability --------------------------------------------------------------------------------
 
+
 def test_dropout_returns_the_task_and_odometry_resuming_rejoins_at_once():
     core = ready_core(agent_xy=((0.5, 0.5), (2.6, 0.6)), odom_timeout=1.0)
     d = core.decide(0.5)

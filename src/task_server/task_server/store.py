@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """SQLite persistence of a mission: tasks, their progress and the mission start time.
 
 Pure (standard library ``sqlite3`` + the mission model, no rclpy). The task server writes every

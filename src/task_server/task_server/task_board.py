@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The task server's tasks and their progress: one record per task, no ROS.
 
 A :class:`TaskBoard` holds, per task, its :class:`~mission_common.mission.TaskSpec`, its progress

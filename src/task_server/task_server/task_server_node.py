@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The task server node: publishes the mission's tasks, costs and status, decides completion.
 
 A thin shell over the pure core: tasks come from :mod:`mission_common.mission` (a mission file or

@@ -3,15 +3,7 @@
 
 """Run this package's tests in the stack's test environment, with its ROS fixtures."""
 
-from mission_common.testing import (
-    executor,
-    make_node,
-    pytest_configure,
-    ros_context,
-    set_test_environment,
-    spawn,
-)
-
-__all__ = ['executor', 'make_node', 'pytest_configure', 'ros_context', 'spawn']
+from mission_common.testing import *  # noqa: F401,F403 (the fixtures and the marker hook)
+from mission_common.testing import set_test_environment
 
 set_test_environment()

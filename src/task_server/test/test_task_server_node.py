@@ -98,7 +98,7 @@ def test_cost_matrix_matches_the_core_model_for_the_shipped_mission(spawn, execu
     n, m = len(agents), len(mission.tasks)
     dims = msg.layout.dim
     assert [(d.label, d.size, d.stride) for d in dims] == [('agents', n, n * m),
-                                                          ('tasks', m, m)]
+                                                           ('tasks', m, m)]
     np.testing.assert_array_equal(np.isinf(costs_of(msg)), np.isinf(want))
 
 
@@ -125,7 +125,7 @@ def test_wait_weight_is_applied_over_time(spawn, executor, make_node, tmp_path):
 
 
 def test_status_open_in_progress_done_with_dwell_and_window(spawn, executor, make_node,
-                                                           tmp_path):
+                                                            tmp_path):
     db = tmp_path / 'mission.db'
     path = write_mission(tmp_path / 'm.yaml',
                          [{'name': 'robot1', 'x': 0.0, 'y': 0.0},
@@ -190,7 +190,7 @@ def test_bad_inputs_are_counted_per_reason_and_state_is_kept(spawn, executor, ma
     for reason, publish in bad_odom.items():
         send_until_counted(executor, server, f'robot1/odom:{reason}', publish)
     send_until_counted(executor, server, 'robot2/odom:non_finite_pose',
-                        lambda: fleet.send_odom('robot2', 1.0, math.inf))
+                       lambda: fleet.send_odom('robot2', 1.0, math.inf))
 
     wrong_layout = messages.allocation_msg([0, -1])
     wrong_layout.layout.dim = [MultiArrayDimension(label='tasks', size=2, stride=2)]
@@ -200,7 +200,7 @@ def test_bad_inputs_are_counted_per_reason_and_state_is_kept(spawn, executor, ma
                  'wrong_layout': wrong_layout}
     for reason, msg in bad_alloc.items():
         send_until_counted(executor, server, f'allocations:{reason}',
-                            lambda msg=msg: fleet.alloc_pub.publish(msg))
+                           lambda msg=msg: fleet.alloc_pub.publish(msg))
 
     def add(x, y, frame):
         return lambda: fleet.add_pub.publish(messages.pose_stamped_msg(
@@ -212,7 +212,7 @@ def test_bad_inputs_are_counted_per_reason_and_state_is_kept(spawn, executor, ma
         send_until_counted(executor, server, f'tasks/add:{reason}', publish)
     flood = add(1.0, 1.0, 'odom')
     send_until_counted(executor, server, 'tasks/add:flood',
-                        lambda: [flood() for _ in range(20)])
+                       lambda: [flood() for _ in range(20)])
 
     # Last good state kept: positions, allocation, tasks.
     np.testing.assert_allclose(server.costs(), want)

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The gymnasium wrapper: env_checker, masks in info, rewards, termination, make kwargs."""
 
 import warnings

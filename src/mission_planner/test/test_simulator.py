@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """MissionSim / BatchSim: one dynamics, paper decision-step semantics, exact optimum."""
 
 import math
@@ -32,6 +35,31 @@ def test_batch_of_one_matches_mission_sim_step_for_step(n, m):
             np.testing.assert_array_equal(batch.done[0], sim.done[0])
             np.testing.assert_array_equal(batch.alloc[0], sim.alloc[0])
             assert res.terminal[0] == sim.finished
+
+
+@pytest.mark.parametrize('n, m, world', [(2, 1, 1.0), (2, 4, 1.0), (3, 3, 2.0)])
+def test_batch_paper_path_equals_decision_step_bit_for_bit(n, m, world):
+    # BatchSim steps the paper setting column-wise; the general path is decision_step and
+    # cost_matrix. Same states, same random stream, same bits, with resets, duals and done
+    # targets along the way.
+    fast = BatchSim(n, m, 500, np.random.default_rng(4), world_size=world)
+    slow = BatchSim(n, m, 500, np.random.default_rng(4), world_size=world)
+    assert fast._paper
+    slow._paper = False
+    actions = np.random.default_rng(5)
+    for _ in range(40):
+        np.testing.assert_array_equal(fast.costs(), slow.costs())
+        which = np.flatnonzero(fast.done.any(-1))[:50]
+        np.testing.assert_array_equal(fast.costs(which), slow.costs(which))
+        action = actions.integers(-1, m, (500, n))
+        a, b = fast.step(action), slow.step(action)
+        for name in ('xy', 'done', 'dwell_done', 'alloc', 't', 'steps'):
+            np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name))
+        for name in ('terminal', 'completed', 'dual'):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+        ended = a.terminal | (fast.steps >= 12)
+        fast.reset(ended)
+        slow.reset(ended)
 
 
 def _mission(agents, tasks, **task_kw):

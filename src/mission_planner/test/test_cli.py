@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The mission-planner CLI: help, train, evaluate, table3 (shipped), errors."""
 
 import json

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Greedy, learned and route policies: the protocol, decide contract, masks, fallback, batch."""
 
 import math

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Q-learning: schedules, table, reproducibility, and learning that can fail."""
 
 import numpy as np
@@ -69,6 +72,31 @@ def test_sparse_table_finds_and_inserts_rows():
     for k in range(3000):   # growth keeps everything
         table.rows(np.array([10_000 + k]), np.array([0]))
     assert table.rows(np.array([7]), np.array([0]))[0] == rows[1]
+
+
+def test_sparse_table_hash_survives_growth_and_collisions():
+    rng = np.random.default_rng(0)
+    codes = rng.choice(2 ** 40, 20_000, replace=False)
+    codes[:64] = np.arange(64) << 56        # equal low bits: a poor hash would collide
+    table = QTable(3)
+    seen = {}
+    for chunk in np.array_split(rng.permutation(np.concatenate([codes, codes[:5000]])), 37):
+        rows = table.rows(chunk, np.zeros(chunk.size, dtype=np.int64))
+        for code, row in zip(chunk.tolist(), rows.tolist()):
+            assert seen.setdefault(code, row) == row
+    assert table.size == codes.size == len(set(seen.values()))
+    np.testing.assert_array_equal(table.state_keys()[table.rows(codes, np.zeros_like(codes))],
+                                  codes)
+
+
+def test_table_keeps_the_masked_argmax_of_every_row():
+    penalty = np.array([[0.0, -np.inf, 0.0], [0.0, 0.0, 0.0]])
+    table = QTable(3, penalty=penalty)
+    rows = table.rows(np.array([5, 9]), np.array([0, 1]))
+    assert table.best[rows].tolist() == [0, 0] and table.value[rows].tolist() == [0.0, 0.0]
+    table.q[rows] = [[1.0, 5.0, 2.0], [1.0, 5.0, 2.0]]
+    table.refresh(rows)
+    assert table.best[rows].tolist() == [2, 1] and table.value[rows].tolist() == [2.0, 5.0]
 
 
 def test_training_is_reproducible_and_seeded():

@@ -1,7 +1,10 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """The planner node against its topic contract (docs/design.md), in process.
 
-The fake task server and agents are tests/planner_stack.py; policies and startup errors are
-tests/test_planner_startup.py.
+The fake task server and agents are planner_stack.py; policies and startup errors are
+test_planner_startup.py.
 """
 
 import dataclasses
@@ -15,20 +18,21 @@ from std_msgs.msg import Int32MultiArray, MultiArrayDimension
 
 from mission_common import messages, qos
 from mission_common.node_params import read_config
+from mission_common.testing import spin_for, spin_until
 from mission_planner.planner_node import Planner, PlannerParams
 from mission_planner.policy_protocol import DecidedBy
 from planner_helpers import AGENTS, distance_costs, TASKS
 from planner_stack import odom, overrides, policy_for_tests, stack_factory, stamp
-from ros_helpers import spin_for, spin_until
 
 #: The planner parameters that only take effect at startup.
-STARTUP_ONLY = {'agents', 'policy', 'policy_file', 'encoding', 'fallback', 'world_size',
-                'frame_id', 'odom_frame_id'}
+STARTUP_ONLY = {'agents', 'pose_sources', 'policy', 'policy_file', 'encoding', 'fallback',
+                'world_size', 'frame_id', 'odom_frame_id'}
 
-# The fake stack and the 2 x 3 policy of tests/planner_stack.py, as this module's fixtures.
+# The fake stack and the 2 x 3 policy of planner_stack.py, as this module's fixtures.
 stack = pytest.fixture(stack_factory, name='stack')
 policy_path = pytest.fixture(policy_for_tests, scope='module', name='policy_path')
-CONFIG = Path(__file__).resolve().parents[1] / 'src' / 'mission_planner' / 'config'
+# The package's own config folder (colcon runs the tests from the package's source folder).
+CONFIG = Path(__file__).resolve().parents[1] / 'config'
 
 
 # -- the contract ----------------------------------------------------------------------------

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Policy files: round trip, validation errors (one line naming the file), shipped policies."""
 
 import json

@@ -1,3 +1,6 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
 """Encodings: paper index bijection, batch/scalar agreement, canonical order, actions, masks."""
 
 import numpy as np
