@@ -31,6 +31,8 @@ EXECUTORS = ('events', 'single')
 ROS_ARGS_USAGE = '[--ros-args -p NAME:=VALUE --params-file FILE -r FROM:=TO ...]'
 #: What rcl raises for a malformed ``--ros-args`` part (bad ``-p`` value, missing params file).
 RosArgsError = rclpy_implementation.RCLInvalidROSArgsError
+#: What rcl raises when it cannot start (``RosArgsError`` is one).
+RclError = rclpy_implementation.RCLError
 
 
 class ArgumentError(ValueError):

@@ -45,7 +45,7 @@ from mission_common.node_main import (
     EXECUTORS,
     EXIT_STARTUP,
     make_executor,
-    RosArgsError,
+    RclError,
     spin_until_done,
 )
 from mission_common.node_params import agent_names, read_config
@@ -220,7 +220,7 @@ def _short(policy: str) -> str:
 
 #: What keeps the stack from starting: reported as one line, without a traceback.
 STARTUP_ERRORS = (PlannerStartupError, MissionError, StoreError, ParameterException, ValueError,
-                  RosArgsError)
+                  RclError)
 
 
 @dataclass
