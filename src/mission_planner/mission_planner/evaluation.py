@@ -13,6 +13,7 @@ numbers (tested) much faster for a :class:`~.policy_protocol.BatchPolicy` (greed
 """
 
 from dataclasses import dataclass, field
+import functools
 import math
 
 import numpy as np
@@ -32,8 +33,13 @@ def wander_rng(seed: int, episode: int) -> np.random.Generator:
     return np.random.default_rng([seed, episode, 1])
 
 
+@functools.lru_cache(maxsize=20_000)
 def episode_mission(seed, episode, n_agents, n_tasks, speed=PAPER_SPEED):
-    """Draw the mission of one evaluation episode (unit square, radius 0: the paper setting)."""
+    """Draw the mission of one evaluation episode (unit square, radius 0: the paper setting).
+
+    Cached (a :class:`~mission_common.mission.Mission` is immutable): table3 evaluates every
+    policy, greedy and the optimum on the same episodes, at two speeds.
+    """
     return random_mission(mission_rng(seed, episode), n_agents, n_tasks, speed=speed)
 
 

@@ -242,53 +242,61 @@ class LearnedPolicy:
 
 # --- exact optimum ---------------------------------------------------------------------------
 
-def _route_steps(start, speed_step, order, task_xy, radius, dwell, window_open, dt):
-    """Count the steps for one agent to do ``order`` alone, simulated like ``decision_step``.
+def _route_leg(state, speed_step, goal, radius, dwell, window_open, dt):
+    """Drive one agent from ``state`` = ``(x, y, t, steps)`` onto one task until it is done.
 
     The arithmetic is the scalar twin of ``mission_common.motion.step_toward`` and
     ``mission_common.progress.update_progress`` (same operations in the same order), so the count
-    is the simulator's, including the last partial step of every leg.
+    is the simulator's, including the last partial step of the leg.
     """
-    x, y = start
-    t = 0.0
-    k = 0
+    x, y, t, k = state
+    gx, gy = goal
+    dwell_done = 0.0
+    while True:
+        dx, dy = gx - x, gy - y
+        dist = math.sqrt(dx * dx + dy * dy)
+        scale = speed_step / dist if dist > speed_step else 1.0
+        x, y = x + dx * scale, y + dy * scale
+        t += dt
+        k += 1
+        ex, ey = x - gx, y - gy
+        if math.sqrt(ex * ex + ey * ey) <= radius + 1e-9 and t >= window_open:
+            dwell_done += dt
+            if dwell_done >= dwell - 1e-9:
+                return x, y, t, k
+
+
+def _route_steps(start, speed_step, order, task_xy, radius, dwell, window_open, dt):
+    """Count the steps for one agent to do ``order`` alone, simulated like ``decision_step``."""
+    state = (*start, 0.0, 0)
     for j in order:
-        gx, gy = task_xy[j]
-        dwell_done = 0.0
-        while True:
-            dx, dy = gx - x, gy - y
-            dist = math.sqrt(dx * dx + dy * dy)
-            scale = speed_step / dist if dist > speed_step else 1.0
-            x, y = x + dx * scale, y + dy * scale
-            t += dt
-            k += 1
-            ex, ey = x - gx, y - gy
-            if math.sqrt(ex * ex + ey * ey) <= radius[j] + 1e-9 and t >= window_open[j]:
-                dwell_done += dt
-                if dwell_done >= dwell[j] - 1e-9:
-                    break
-    return k
+        state = _route_leg(state, speed_step, task_xy[j], radius[j], dwell[j], window_open[j],
+                           dt)
+    return state[3]
 
 
 def _best_by_subset(start, speed_step, tasks, allowed, dt):
-    """Fewest steps for one agent to do each subset of tasks (bitmask -> steps), any order."""
+    """Fewest steps for one agent to do each subset of tasks (bitmask -> steps), any order.
+
+    Depth first over task orders, each route extended by one leg from its prefix's end state
+    (the same arithmetic as simulating the whole route again).
+    """
     xy = [tuple(p) for p in tasks.xy.tolist()]
     radius, dwell, w_open = tasks.radius.tolist(), tasks.dwell.tolist(), tasks.window_open.tolist()
     m = len(xy)
     best = {0: 0}
 
-    def visit(order, mask):
+    def visit(state, mask):
         for j in range(m):
             if mask >> j & 1 or not allowed[j]:
                 continue
-            new_order = order + (j,)
-            steps = _route_steps(start, speed_step, new_order, xy, radius, dwell, w_open, dt)
+            after = _route_leg(state, speed_step, xy[j], radius[j], dwell[j], w_open[j], dt)
             new_mask = mask | 1 << j
-            if steps < best.get(new_mask, math.inf):
-                best[new_mask] = steps
-            visit(new_order, new_mask)
+            if after[3] < best.get(new_mask, math.inf):
+                best[new_mask] = after[3]
+            visit(after, new_mask)
 
-    visit((), 0)
+    visit((*start, 0.0, 0), 0)
     return best
 
 
