@@ -5,10 +5,12 @@
 
 import json
 
+import numpy as np
 import pytest
 
-from mission_planner.cli import main
+from mission_planner.cli import _train_many, main
 from mission_planner.evaluation import PolicyResult  # noqa: F401  (import check)
+from mission_planner.qlearning import recipe
 
 TABLE3_KEYS = {'agents', 'tasks', 'encoding', 'states', 'actions', 'train_steps',
                'train_seconds', 'learned_steps', 'greedy_steps', 'optimal_steps',
@@ -62,3 +64,13 @@ def test_table3_with_shipped_policies(tmp_path):
     for name in ('fig3a_trajectories', 'fig3b_bellman_error', 'fig3c_learning_curve',
                  'fig4_steps_by_tasks'):
         assert (tmp_path / 'plots' / f'{name}.png').stat().st_size > 1000
+
+
+def test_training_in_processes_gives_the_same_tables():
+    cfgs = [recipe('order', 2, 2, seed=1, total_steps=40_000),
+            recipe('paper', 2, 3, seed=2, total_steps=60_000)]
+    alone, pooled = _train_many(cfgs, True, 1), _train_many(cfgs, True, 2)
+    for a, b in zip(alone, pooled):
+        assert a.config == b.config
+        np.testing.assert_array_equal(a.table.q[:a.table.size], b.table.q[:b.table.size])
+        np.testing.assert_array_equal(a.table.state_keys(), b.table.state_keys())
