@@ -81,7 +81,7 @@ policies: install
 	$(BIN)/mission-planner ship --out src/mission_planner/mission_planner/policies
 
 # The per-node params files are generated from the parameter dataclasses.
-params: install
+params: venv
 	$(BIN)/python tools/write_params_files.py
 
 clean:

@@ -1,9 +1,13 @@
 """Fault and bad-input benchmark: faults survived, tasks lost, malformed messages.
 
 1. **Faults survived**: each fault scenario of ``tests/test_faults.py`` (agent SIGKILL, planner
-   SIGKILL + restart, task server SIGKILL + restart on its database), ``--runs`` times on seeded
-   random 2 x 3 missions, every node in its own process. A run survives when the mission
-   completes and every check of the scenario holds; tasks lost = tasks not done at the end.
+   SIGKILL + restart, task server SIGKILL + restart on its database), of
+   ``tests/test_signals.py`` (SIGINT twice to every node mid-mission, then a restart on the same
+   database) and of ``bench/fault_scenarios.py`` (a second task server on the same database, a
+   rogue ``allocations`` publisher, an agent host's link down and back: network namespaces,
+   root only, else the row is skipped with the reason), ``--runs`` times on seeded random 2 x 3
+   missions, every node in its own process. A run survives when the mission completes and every
+   check of the scenario holds; tasks lost = tasks not done at the end.
 2. **Malformed messages**: the whole stack in separate processes; this process publishes
    ``--messages`` malformed messages (random categories: NaN/inf poses, empty or wrong frames,
    wrong sizes and layouts, NaN/negative costs, statuses out of range, allocations naming unknown
@@ -12,7 +16,8 @@
    ``/diagnostics``, counts the processes that died (crashes), adds a task on ``tasks/add`` and
    checks that the mission, now four tasks, still completes.
 
-Run (about 2 minutes on 2 cores)::
+Run (17 minutes measured with other jobs on the 2 cores, load 4-7; ``--runs 1`` about a third;
+``--only rogue,duplicate`` runs only the rows whose names hold those words)::
 
     ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=94 .venv/bin/python bench/bench_faults.py
 """
@@ -28,6 +33,7 @@ import traceback
 
 import bench_env  # noqa: F401 (first: source-tree packages, local DDS)
 from diagnostic_msgs.msg import DiagnosticArray
+import fault_scenarios as scenarios
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -45,16 +51,25 @@ from std_msgs.msg import (
 from mission_common import messages, qos
 from ros_helpers import spin_for, spin_until
 import test_faults as faults
+import test_signals as signals
 
 FRAME = 'map'
 WRONG_FRAMES = ['odom', '/odom', 'base_link', 'world', 'MAP', 'map ', 'robot1/map', '/']
 NON_FINITE = [math.nan, math.inf, -math.inf]
 N_AGENTS, N_TASKS = len(faults.AGENTS), 3
 
+#: Rows on a test_faults Stack: name -> scenario(stack).
 SCENARIOS = {
     'agent kill': faults.agent_kill,
     'planner kill/restart': faults.planner_restart,
     'task server kill/restart': faults.task_server_restart,
+    'repeated SIGINT + restart': signals.repeated_sigint,
+    'duplicate task server': scenarios.duplicate_task_server,
+    'rogue allocations': scenarios.rogue_allocations,
+}
+#: Rows with processes of their own: name -> (why it cannot run here or '', scenario(workdir)).
+OWN_PROCESS_ROWS = {
+    'host partition': (scenarios.host_partition_unavailable, scenarios.host_partition),
 }
 
 
@@ -257,27 +272,48 @@ def malformed(executor, probe, workdir, per_topic, rate, seed, log):
 
 # -- main ------------------------------------------------------------------------------------
 
-def run_faults(executor, probe, runs, workdir, log):
-    results = {name: [] for name in SCENARIOS}
-    for name, scenario in SCENARIOS.items():
+def _one_run(name, run, n_tasks):
+    """Run one scenario; return ``(survived, tasks lost, detail)``."""
+    try:
+        result = run()
+        detail = ', '.join(f'{k}={v}' for k, v in result.notes.items())
+        return result.survived, result.lost, detail
+    except AssertionError as exc:
+        return False, n_tasks(), str(exc).splitlines()[0][:300]
+    except Exception:
+        return False, n_tasks(), traceback.format_exc(limit=2)
+
+
+def run_faults(executor, probe, runs, workdir, log, only=()):
+    """Run every row (``only``: the rows whose name holds one of these); return name -> runs.
+
+    Each run is ``(survived, tasks lost)``; a row that cannot run here maps to its reason.
+    """
+    results = {}
+    wanted = [n for n in [*SCENARIOS, *OWN_PROCESS_ROWS] if not only or any(o in n for o in only)]
+    for name in wanted:
+        if name in OWN_PROCESS_ROWS:
+            unavailable, scenario = OWN_PROCESS_ROWS[name]
+            reason = unavailable()
+            if reason:
+                results[name] = reason
+                log(f'  {name}: skipped ({reason})')
+                continue
+        results[name] = []
         for k in range(runs):
             path = Path(workdir) / f'{name.replace(" ", "_").replace("/", "_")}_{k}'
             path.mkdir(parents=True)
-            stack = faults.Stack(executor, probe, path, seed=k,
-                                 planner_args=faults.PLANNER_ARGS)
-            try:
-                result = scenario(stack)
-                ok = result.complete and result.lost == 0
-                lost = result.lost
-                detail = ', '.join(f'{k}={v}' for k, v in result.notes.items())
-            except AssertionError as exc:
-                ok, lost = False, stack.n_tasks - sum(
-                    v == faults.DONE for v in (stack.status.last or []))
-                detail = str(exc).splitlines()[0]
-            except Exception:
-                ok, lost, detail = False, stack.n_tasks, traceback.format_exc(limit=2)
-            finally:
-                stack.close()
+            if name in OWN_PROCESS_ROWS:
+                ok, lost, detail = _one_run(name, lambda: scenario(path, seed=k),
+                                            lambda: N_TASKS)
+            else:
+                stack = faults.Stack(executor, probe, path, seed=k,
+                                     planner_args=faults.PLANNER_ARGS)
+                try:
+                    ok, lost, detail = _one_run(name, lambda: SCENARIOS[name](stack), lambda: (
+                        stack.n_tasks - sum(v == faults.DONE for v in stack.status.last or [])))
+                finally:
+                    stack.close()
             results[name].append((ok, lost))
             log(f'  {name} run {k + 1}/{runs} (seed {k}): '
                 f'{"survived" if ok else "FAILED"}, {lost} tasks lost; {detail}')
@@ -294,6 +330,8 @@ def main(argv=None):
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--skip-faults', action='store_true')
     parser.add_argument('--skip-malformed', action='store_true')
+    parser.add_argument('--only', default='',
+                        help='comma-separated parts of the fault rows to run (default: all)')
     args = parser.parse_args(argv)
 
     def log(line):
@@ -309,9 +347,13 @@ def main(argv=None):
         with tempfile.TemporaryDirectory(prefix='bench_faults_') as workdir:
             if not args.skip_faults:
                 log(f'== faults ({args.runs} runs each, every node in its own process)')
-                results = run_faults(executor, probe, args.runs, workdir, log)
+                only = [o for o in args.only.split(',') if o]
+                results = run_faults(executor, probe, args.runs, workdir, log, only)
                 log(f'{"fault":<26} {"runs":>5} {"survived":>9} {"tasks lost":>11}')
                 for name, runs in results.items():
+                    if isinstance(runs, str):
+                        log(f'{name:<26} {"-":>5} {"skipped":>9} {"-":>11}  ({runs})')
+                        continue
                     survived = sum(ok for ok, _ in runs)
                     lost = sum(lost for _, lost in runs)
                     log(f'{name:<26} {len(runs):>5} {survived:>9} {lost:>11}')

@@ -13,6 +13,10 @@
 Run (from the repository root)::
 
     PYTHONPATH=src/mission_common:src/mission_planner python bench/bench_learning.py
+
+The machine is shared and its speed swings within minutes: compare two versions only in runs
+interleaved with each other (e.g. alternate ``PYTHONPATH`` between two trees), short ones via
+``--problems order:4 --latency-tasks 4 --plain-steps 0``.
 """
 
 import argparse
@@ -31,18 +35,32 @@ from mission_planner.simulator import MissionSim
 
 
 def throughput(encoding, n_tasks, batched_steps, plain_steps, numpy_steps, repeats):
-    """Median env steps/s of the batched trainer, the plain loop and the numpy loop."""
+    """Median env steps/s of the batched trainer, the plain loop and the numpy loop.
+
+    ``plain_steps`` 0 skips both one-env loops (no ratio). Every batched run is listed too
+    (``batched_runs``): its range shows how much the machine swung.
+    """
     cfg = recipe(encoding, 2, n_tasks, seed=0, total_steps=batched_steps)
-    batched = float(np.median([train(cfg).steps_per_second for _ in range(repeats)]))
-    plain_cfg = recipe(encoding, 2, n_tasks, seed=0, total_steps=plain_steps)
-    runs = [train_plain(plain_cfg) for _ in range(repeats)]
-    plain = float(np.median([r['env_steps'] / r['seconds'] for r in runs]))
-    numpy_loop = train_reference(recipe(encoding, 2, n_tasks, seed=0, total_steps=numpy_steps))
-    return {'encoding': encoding, 'tasks': n_tasks, 'batched_steps_per_s': batched,
-            'plain_steps_per_s': plain, 'ratio': batched / plain,
-            'numpy_loop_steps_per_s': numpy_loop['env_steps'] / numpy_loop['seconds'],
-            'batched_steps': cfg.total_steps, 'plain_steps': plain_steps,
-            'num_envs': cfg.num_envs, 'repeats': repeats}
+    runs = [train(cfg).steps_per_second for _ in range(repeats)]
+    batched = float(np.median(runs))
+    row = {'encoding': encoding, 'tasks': n_tasks, 'batched_steps_per_s': batched,
+           'batched_runs': runs, 'batched_steps': cfg.total_steps, 'num_envs': cfg.num_envs,
+           'repeats': repeats, 'plain_steps': plain_steps, 'plain_steps_per_s': None,
+           'ratio': None, 'numpy_loop_steps_per_s': None}
+    if plain_steps:
+        plain_cfg = recipe(encoding, 2, n_tasks, seed=0, total_steps=plain_steps)
+        plain_runs = [train_plain(plain_cfg) for _ in range(repeats)]
+        plain = float(np.median([r['env_steps'] / r['seconds'] for r in plain_runs]))
+        numpy_loop = train_reference(recipe(encoding, 2, n_tasks, seed=0,
+                                            total_steps=numpy_steps))
+        row.update(plain_steps_per_s=plain, ratio=batched / plain,
+                   numpy_loop_steps_per_s=numpy_loop['env_steps'] / numpy_loop['seconds'])
+    return row
+
+
+def _problems(text):
+    """``'paper:2,order:4'`` -> ``[('paper', 2), ('order', 4)]``."""
+    return [(enc, int(m)) for enc, m in (item.split(':') for item in text.split(',') if item)]
 
 
 def live_states(n_tasks, episodes=200):
@@ -89,21 +107,29 @@ def main(argv=None):
                         help='steps of the numpy batch-of-one loop (printed for reference)')
     parser.add_argument('--repeats', type=int, default=3, help='runs per rate (median)')
     parser.add_argument('--passes', type=int, default=5, help='latency passes over the states')
+    parser.add_argument('--problems', type=_problems, default='paper:2,paper:4,order:4',
+                        help='throughput problems, encoding:tasks (2 agents); empty: none')
+    parser.add_argument('--latency-tasks', default='1,2,3,4',
+                        help='task counts of the latency part (shipped policies); empty: none')
     parser.add_argument('--json', default=None)
     args = parser.parse_args(argv)
     report = {'throughput': [], 'latency': [], 'load_before': os.getloadavg()}
     print(f'load average {report["load_before"][0]:.2f} (2 shared cores)')
     print(f'training throughput (env steps/s, median of {args.repeats}), same problem')
-    for encoding, m in (('paper', 2), ('paper', 4), ('order', 4)):
+    for encoding, m in args.problems:
         row = throughput(encoding, m, args.steps, args.plain_steps, args.numpy_steps,
                          args.repeats)
         report['throughput'].append(row)
-        print(f"  {encoding:>6} 2x{m}: batched {row['batched_steps_per_s']:>12,.0f}  "
-              f"plain Python loop {row['plain_steps_per_s']:>9,.0f}  ratio {row['ratio']:6.1f}x"
-              f"  (numpy batch-of-one loop {row['numpy_loop_steps_per_s']:,.0f})")
+        runs = ', '.join(f'{r / 1e6:.2f}' for r in row['batched_runs'])
+        line = f"  {encoding:>6} 2x{m}: batched {row['batched_steps_per_s']:>12,.0f} ({runs} M)"
+        if row['ratio'] is not None:
+            line += (f"  plain Python loop {row['plain_steps_per_s']:>9,.0f}  ratio "
+                     f"{row['ratio']:6.1f}x  (numpy batch-of-one loop "
+                     f"{row['numpy_loop_steps_per_s']:,.0f})")
+        print(line)
     print(f'live decision latency (LearnedPolicy.decide, shipped policies, all calls of '
           f'{args.passes} passes)')
-    for m in (1, 2, 3, 4):
+    for m in (int(x) for x in args.latency_tasks.split(',') if x):
         states = live_states(m)
         for encoding in SHIPPED_ENCODINGS:
             path = shipped_policy_path(2, m, encoding)

@@ -23,13 +23,12 @@ import os
 from pathlib import Path
 import re
 import shutil
-import signal
 import subprocess
 import sys
 import sysconfig
 import time
 
-from mission_common.testing import child_env
+from mission_common.testing import child_env, stop_processes
 
 #: Every namespace made here is named ``mh<pid>_<n>...`` (pid of the test process).
 PREFIX = 'mh'
@@ -246,16 +245,7 @@ class Processes:
 
     def stop(self) -> None:
         """Stop every process: SIGINT (a clean exit), then SIGKILL after 5 s."""
-        procs = list(self.procs.values())
-        for proc in procs:
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-        for proc in procs:
-            try:
-                proc.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(timeout=10)
+        stop_processes(self.procs.values())
 
 
 class ProbeLog:

@@ -7,11 +7,14 @@ from mission_common.testing import (
     child_env,
     NODE_MODULES,
     overrides,
+    send_signals,
     send_until_counted,
     spin_for,
     spin_until,
+    stop_processes,
     wait_for_message,
+    wait_for_text,
 )
 
-__all__ = ['child_env', 'NODE_MODULES', 'overrides', 'send_until_counted', 'spin_for',
-           'spin_until', 'wait_for_message']
+__all__ = ['child_env', 'NODE_MODULES', 'overrides', 'send_signals', 'send_until_counted',
+           'spin_for', 'spin_until', 'stop_processes', 'wait_for_message', 'wait_for_text']

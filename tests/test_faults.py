@@ -29,7 +29,7 @@ from agent_sim.agent_node import Agent
 from mission_common import qos
 from mission_common.mission import random_mission, save_mission
 from mission_planner.policy_file import DEFAULT_ENCODING, shipped_policy_path
-from ros_helpers import child_env, NODE_MODULES, spin_until
+from ros_helpers import child_env, NODE_MODULES, spin_until, stop_processes
 from task_server.store import MissionStore
 from task_server.task_server_node import TaskServer
 
@@ -120,8 +120,11 @@ class Stack:
         return ['-r', f'__ns:=/{name}', '-r', 'allocations:=/allocations', '-p', agents,
                 '-p', f'start_x:={spec.x!r}', '-p', f'start_y:={spec.y!r}', '-p', f'seed:={i}']
 
-    def start(self, name):
-        """Start ``name`` (``task_server``, ``planner`` or an agent name) in a new process."""
+    def start(self, name, preexec_fn=None):
+        """Start ``name`` (``task_server``, ``planner`` or an agent name) in a new process.
+
+        :param preexec_fn: run in the child before it execs (e.g. to make it inherit SIG_IGN).
+        """
         assert name not in self.procs, name
         module = NODE_MODULES.get(name, NODE_MODULES['agent'])
         self.starts[name] += 1
@@ -131,20 +134,23 @@ class Stack:
             self.procs[name] = subprocess.Popen(
                 [sys.executable, '-m', module, '--ros-args', *self._args(name)],
                 env=child_env(), stdin=subprocess.DEVNULL, stdout=out,
-                stderr=subprocess.STDOUT)
+                stderr=subprocess.STDOUT, preexec_fn=preexec_fn)
 
-    def start_all(self):
+    def start_all(self, preexec_fn=None, together=False):
         """Start the task server and the planner, then, once the probe sees both, the agents.
 
         The mission starts when the planner gets the agents' odometry, so the probe's
         timelines cover it from its start (discovery of a new process can take a second here).
+
+        :param together: start the agents at once too (the timelines may miss the start).
         """
         for name in ('task_server', 'planner'):
-            self.start(name)
-        self.wait(lambda: None not in (self.status.last, self.poses.last, self.alloc.last),
-                  START_TIMEOUT, 'task server and planner')
+            self.start(name, preexec_fn)
+        if not together:
+            self.wait(lambda: None not in (self.status.last, self.poses.last, self.alloc.last),
+                      START_TIMEOUT, 'task server and planner')
         for name in AGENTS:
-            self.start(name)
+            self.start(name, preexec_fn)
 
     def kill(self, name):
         """SIGKILL ``name`` and reap it."""
@@ -178,16 +184,7 @@ class Stack:
 
     def close(self):
         """Stop every process: SIGINT (a clean exit leaves no stale endpoints), then SIGKILL."""
-        procs = [self.procs.pop(name) for name in list(self.procs)]
-        for proc in procs:
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-        for proc in procs:
-            try:
-                proc.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(timeout=10)
+        stop_processes([self.procs.pop(name) for name in list(self.procs)])
         for sub in self._subs:
             self.probe.destroy_subscription(sub)
         self._subs = []
@@ -270,13 +267,21 @@ PLANNER_ARGS = ('-p', f'policy:={POLICY}', '-p', f'decision_rate:={1 / DECISION_
 
 @dataclass
 class FaultResult:
-    """What a fault scenario observed (``lost``: tasks not done at the end)."""
+    """What a fault scenario observed (``lost``: tasks not done at the end).
+
+    ``held``: the scenario's own checks held (one that measures rather than asserts says so).
+    """
 
     fault: str
     complete: bool
     lost: int
     seconds: float
     notes: dict = field(default_factory=dict)
+    held: bool = True
+
+    @property
+    def survived(self) -> bool:
+        return self.complete and self.lost == 0 and self.held
 
 
 def _open_tasks(status):

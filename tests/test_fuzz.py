@@ -501,7 +501,7 @@ def bad_status(draw, m):
     msg = UInt8MultiArray()
     if reason == 'status_out_of_range':
         for k in draw(st.lists(st.integers(0, m - 1), min_size=1, max_size=m)):
-            values[k] = draw(st.integers(3, 255))
+            values[k] = draw(st.integers(4, 255))  # 3 is cancelled
         msg.layout.dim = draw(st.sampled_from([[], [_dim('tasks', m)]]))
     else:
         how = draw(st.sampled_from(['label', 'size', 'dims', 'offset']))

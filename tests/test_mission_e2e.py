@@ -9,18 +9,26 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rclpy.node import Node
+from std_msgs.msg import UInt8MultiArray
 
+from mission_common import messages, qos
 from mission_common.mission import random_mission
+from mission_common.progress import DONE
 from mission_planner.mission_main import (
+    BOARD_PERIOD,
     EXIT_OK,
     EXIT_STARTUP,
     EXIT_TIMEOUT,
     find_config,
     main,
+    mission_result,
     run_mission,
+    running_stack,
     task_server_config_from_file,
 )
 from mission_planner.policy_file import DEFAULT_ENCODING, shipped_filename
+from ros_helpers import spin_for, spin_until
 
 SCALE = 5.0
 FAST = ['-p', f'decision_rate:={2.0 * SCALE}', '-p', f'speed:={1.48 * SCALE}',
@@ -69,6 +77,37 @@ def test_the_events_executor_runs_the_mission_too():
     result = run_mission(ros_args('-p', 'seed:=3', '-p', 'random_tasks:=2'), timeout=30.0,
                          echo=None, executor='events')
     check_complete(result, 3, n_tasks=2)
+
+
+def test_a_spoofed_status_does_not_end_the_mission():
+    """The verdict is the in-process task server's board, not what ``tasks/status`` carries."""
+    args = ['mission', '--ros-args', '--log-level', 'error', '--params-file',
+            str(find_config('mission.yaml')), '-p', 'speed:=0.05']
+    with running_stack(args) as (stack, spinner):
+        spoofer = Node('spoofer', context=stack.context)
+        spinner.add_node(spoofer)
+        try:
+            pub = spoofer.create_publisher(UInt8MultiArray, '/tasks/status', qos.LATCHED)
+            # Under way first: the task server's own status is in.
+            assert spin_until(spinner, lambda: stack.monitor.allocations, 10.0)
+
+            def spoofed():
+                """Send 'every task done' until the planner (it reads the topic) believes it."""
+                if stack.planner.core.mission_complete:
+                    return True
+                pub.publish(messages.status_msg([DONE] * 3))
+                return False
+
+            assert spin_until(spinner, spoofed, 10.0)
+            spin_for(spinner, 10 * BOARD_PERIOD)
+            assert not stack.monitor.finished.done()
+            assert not stack.finished.done()
+            result = mission_result(stack)
+            assert result.exit_code == EXIT_TIMEOUT and not result.complete
+            assert not result.completed
+        finally:
+            spinner.remove_node(spoofer)
+            spoofer.destroy_node()
 
 
 def test_main_prints_progress_and_summary_and_writes_the_png(tmp_path, capsys):

@@ -9,6 +9,7 @@ launch API and must describe exactly the processes this test starts.
 """
 
 from pathlib import Path
+import signal
 import subprocess
 import sys
 import time
@@ -22,7 +23,7 @@ from std_msgs.msg import Int32MultiArray, UInt8MultiArray
 from mission_common import qos
 from mission_common.node_params import agent_names
 from mission_planner.mission_main import agent_parameters, task_server_config_from_file
-from ros_helpers import child_env, NODE_MODULES, spin_until
+from ros_helpers import child_env, NODE_MODULES, spin_until, stop_processes
 from task_server.task_server_node import build_mission
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -81,15 +82,7 @@ class Processes:
             for name, log in self.logs.items() if log.exists())
 
     def stop(self):
-        for proc in self.procs.values():
-            if proc.poll() is None:
-                proc.terminate()
-        for proc in self.procs.values():
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(timeout=10)
+        stop_processes(self.procs.values(), 10.0, signal.SIGTERM)
 
 
 @pytest.fixture

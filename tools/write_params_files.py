@@ -7,12 +7,16 @@ descriptions. ``tests/test_contract.py`` fails when a shipped file differs from 
 from pathlib import Path
 import sys
 
-from agent_sim.agent_node import AgentConfig
-from mission_common.params_file import params_file_text
-from mission_planner.planner_params import PlannerParams
-from task_server.task_server_node import TaskServerConfig
-
 SRC = Path(__file__).resolve().parents[1] / 'src'
+# The dataclasses of this source tree, never an installed (maybe stale) copy of the packages.
+sys.path[:0] = [str(SRC / pkg) for pkg in ('mission_common', 'task_server', 'agent_sim',
+                                            'mission_planner')]
+
+from agent_sim.agent_node import AgentConfig  # noqa: E402
+from mission_common.params_file import params_file_text  # noqa: E402
+from mission_planner.planner_params import PlannerParams  # noqa: E402
+from task_server.task_server_node import TaskServerConfig  # noqa: E402
+
 RUN = ('ros2 run {package} {exe} --ros-args --params-file \\\n'
        '    $(ros2 pkg prefix {package})/share/{package}/config/{file}')
 

@@ -23,6 +23,8 @@
   <!-- only with the launch file's rviz:=true -->
   <exec_depend>rviz2</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <!-- linear_sum_assignment of the hungarian peer -->
+  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>

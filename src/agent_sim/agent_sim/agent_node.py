@@ -10,6 +10,11 @@ allocation is -1, along a random heading held for ``wander_period``
 (:func:`~mission_common.motion.wander`, inside the world square). It holds still until it has a
 goal or an allocation.
 
+``speed`` is the agent's true speed; the planner's ``agent_speed`` is the modelled one, so the
+two apart are a speed mismatch its observer learns. ``detour_zones`` (rectangles, 5 numbers
+each: ``x0, y0, x1, y1, factor``) scale the step of an agent inside them, as a path around an
+obstacle would; factors multiply where zones overlap.
+
 Topics: see docs/design.md; ``--help`` lists them. Remap ``allocations`` to the planner's
 (``allocations:=/allocations``).
 
@@ -60,7 +65,12 @@ ROS_ARGS = ('[--ros-args -r __ns:=/robot1 -p NAME:=VALUE --params-file FILE '
 class AgentConfig:
     """Parameters of the agent node."""
 
-    speed: float = param(1.48, 'speed (m/s) when driving to the goal and when wandering')
+    speed: float = param(
+        1.48, "true speed (m/s) when driving to the goal and when wandering (the planner's "
+        'agent_speed is the modelled one)')
+    detour_zones: tuple[float, ...] = param(
+        (), 'detour zones, 5 numbers each: x0, y0, x1, y1 (m), factor: inside the rectangle the '
+        'agent moves at factor x speed (factors multiply where zones overlap)')
     start_x: float = param(0.0, 'start position x (m)', read_only=True)
     start_y: float = param(0.0, 'start position y (m)', read_only=True)
     odom_rate: float = param(50.0, 'Hz at which the agent moves and publishes odom')
@@ -86,10 +96,31 @@ class AgentConfig:
             raise ValueError('start_x and start_y must be finite')
         if not self.frame_id or not self.child_frame_id:
             raise ValueError('frame_id and child_frame_id must not be empty')
+        self.zones()
         check_agent_names(self.agents)
         names = list(agent_names(self.agents))
         if self.agent_name and self.own_name('') not in names:
             raise ValueError(f'agent_name {self.agent_name!r} is not in agents {names}')
+
+    def zones(self) -> tuple:
+        """Return ``detour_zones`` as ``(x0, y0, x1, y1, factor)`` tuples; ValueError if bad."""
+        z = self.detour_zones
+        if len(z) % 5 or not all(math.isfinite(v) for v in z):
+            raise ValueError(f'detour_zones must be finite numbers, 5 per zone, got {list(z)}')
+        zones = tuple(tuple(z[k:k + 5]) for k in range(0, len(z), 5))
+        for x0, y0, x1, y1, factor in zones:
+            if not (x0 < x1 and y0 < y1 and factor > 0):
+                raise ValueError(f'a detour zone needs x0 < x1, y0 < y1 and factor > 0, got '
+                                 f'{[x0, y0, x1, y1, factor]}')
+        return zones
+
+    def zone_factor(self, xy) -> float:
+        """Return the product of the factors of the zones ``xy`` is in (1 outside every zone)."""
+        factor = 1.0
+        for x0, y0, x1, y1, f in self.zones():
+            if x0 <= xy[0] <= x1 and y0 <= xy[1] <= y1:
+                factor *= f
+        return factor
 
     def own_name(self, namespace: str) -> str:
         """Return this agent's name: ``agent_name``, else ``namespace``, without slashes."""
@@ -171,7 +202,7 @@ class Agent(Node):
     def _on_tick(self):
         cfg = self._cfg
         dt = 1.0 / cfg.odom_rate
-        step = cfg.speed * dt
+        step = cfg.speed * dt * (cfg.zone_factor(self._xy) if cfg.detour_zones else 1.0)
         before = self._xy
         mode = self.mode
         if mode == 'goal':
@@ -242,6 +273,7 @@ class Agent(Node):
             'goal': '' if self._goal is None else f'{self._goal[0]:.3f} {self._goal[1]:.3f}',
             'allocation': '' if self._allocation is None else str(self._allocation),
             'speed': self._cfg.speed, 'odom_rate': self._cfg.odom_rate,
+            'zone_factor': f'{self._cfg.zone_factor(self._xy):.3f}',
         }
         status = diagnostic_status(f'agent {self._name}', self._name, values,
                                    message=self.mode)

@@ -7,8 +7,12 @@
 # per-agent values (start_x, start_y, seed, agent_name) go after the file with -p.
 /**/agent:
   ros__parameters:
-    # speed (m/s) when driving to the goal and when wandering
+    # true speed (m/s) when driving to the goal and when wandering (the planner's agent_speed is
+    # the modelled one)
     speed: 1.48
+    # detour zones, 5 numbers each: x0, y0, x1, y1 (m), factor: inside the rectangle the agent
+    # moves at factor x speed (factors multiply where zones overlap)
+    detour_zones: []
     # start position x (m) (read-only: set at startup)
     start_x: 0.0
     # start position y (m) (read-only: set at startup)

@@ -333,3 +333,25 @@ def test_help_prints_usage_without_ros(capsys):
 
 def test_node_attributes_do_not_shadow_node_properties(make_node):
     assert not shadowed_node_attributes(agent_node, make_node('plain'))
+
+
+def test_detour_zones_slow_the_agent_inside_them(spawn, executor, make_node):
+    # Inside x <= 1 the agent moves at half its (true) speed, outside at full speed.
+    agent = spawn(Agent, namespace='robot1', parameter_overrides=overrides(
+        speed=2.0, odom_rate=100.0, detour_zones=[0.0, 0.0, 1.0, 4.0, 0.5]))
+    probe = make_node('probe')
+    rec = Recorder(probe, '/robot1/odom')
+    pub = probe.create_publisher(PoseStamped, '/robot1/goal_pose', qos.RELIABLE)
+    publish_when_matched(executor, pub, goal_msg(probe, 2.0, 0.0))
+    assert spin_until(executor, lambda: rec.msgs and rec.last_xy()[0] >= 2.0 - 1e-12)
+    moving = [(m.pose.pose.position.x, m.twist.twist.linear.x) for m in rec.msgs
+              if m.twist.twist.linear.x > 0]
+    inside = [v for x, v in moving if x < 1.0 - 1e-9]
+    outside = [v for x, v in moving[:-1] if x > 1.0 + 0.02 + 1e-9]  # last step lands on goal
+    assert inside and outside
+    np.testing.assert_allclose(inside, 1.0)
+    np.testing.assert_allclose(outside, 2.0)
+    assert agent._cfg.zones() == ((0.0, 0.0, 1.0, 4.0, 0.5),)
+    for bad in ([0.0, 0.0, 1.0], [1.0, 0.0, 0.0, 1.0, 0.5], [0.0, 0.0, 1.0, 1.0, 0.0]):
+        result = agent.set_parameters([Parameter('detour_zones', value=bad)])[0]
+        assert not result.successful and 'detour' in result.reason, bad

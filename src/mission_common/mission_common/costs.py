@@ -38,6 +38,10 @@ class CostWeights:
 
 
 DISTANCE_ONLY = CostWeights()
+#: The largest cost of an allowed pair. Finite but absurd inputs (a pose of 1e300, a weight or
+#: penalty of 1e300, a priority of 1e-300) saturate here instead of overflowing to ``inf``,
+#: which means forbidden; two of them still fit a float32 (``tasks/costs``).
+MAX_COST = 1e30
 
 
 def coupling_costs(mission: Mission) -> np.ndarray:
@@ -51,9 +55,10 @@ def coupling_costs(mission: Mission) -> np.ndarray:
                     c.required_capability and c.required_capability not in agent.capabilities):
                 out[i, j] = math.inf
                 continue
-            out[i, j] = penalties.get(agent.name, 0.0)
+            cost = penalties.get(agent.name, 0.0)
             if c.preferred and agent.name not in c.preferred:
-                out[i, j] += c.preference_cost
+                cost += c.preference_cost   # Python floats: an overflow is inf, no warning
+            out[i, j] = min(cost, MAX_COST)
     return out
 
 
@@ -81,25 +86,35 @@ def cost_matrix(agent_xy: np.ndarray, tasks: TaskArrays, done: np.ndarray, *, t=
     :param t: mission time in seconds, scalar or ``(...)``.
     :param dwell_done: seconds of dwell accumulated per task ``(..., m)``.
     :param coupling: j_nm ``(n, m)`` from :func:`coupling_costs`, or None for no coupling.
+    :returns: ``inf`` only where ``coupling`` forbids the pair; any other cost is at most
+        ``2 * MAX_COST``, whatever finite inputs it comes from, and no overflow warning is given.
     """
     xy = tasks.xy if task_xy is None else task_xy
-    spatial = distances(agent_xy, xy)
-    # The skipped operations (subtracting a zero radius, scaling by 1) would not change a bit.
-    if np.any(tasks.radius):
-        spatial = np.maximum(spatial - tasks.radius[..., None, :], 0.0)
-    cost = spatial if weights.spatial == 1.0 else weights.spatial * spatial
-    if weights.wait or weights.lateness or weights.dwell:
-        t = np.asarray(t, dtype=float)[..., None]
-        temporal = (weights.wait * np.maximum(tasks.window_open - t, 0.0)
-                    + weights.lateness * np.maximum(
-                        np.where(np.isinf(tasks.window_close), 0.0, t - tasks.window_close), 0.0))
-        if dwell_done is not None:
-            temporal = temporal + weights.dwell * np.maximum(tasks.dwell - dwell_done, 0.0)
-        else:
-            temporal = temporal + weights.dwell * tasks.dwell
-        cost = cost + temporal[..., None, :]
-    if np.any(tasks.priority != 1.0):
-        cost = cost / tasks.priority[..., None, :]
+    # Nothing may overflow to inf (forbidden) or warn: see MAX_COST. Every array below is new,
+    # so saturating in place is safe.
+    with np.errstate(over='ignore'):
+        spatial = distances(agent_xy, xy)
+        # The skipped operations (subtracting a zero radius, scaling by 1) would not change a
+        # bit. (Array methods: np.any costs several microseconds more per call.)
+        if tasks.radius.any():
+            spatial = np.maximum(spatial - tasks.radius[..., None, :], 0.0)
+        cost = spatial if weights.spatial == 1.0 else weights.spatial * spatial
+        if weights.wait or weights.lateness or weights.dwell:
+            t = np.asarray(t, dtype=float)[..., None]
+            temporal = (weights.wait * np.maximum(tasks.window_open - t, 0.0)
+                        + weights.lateness * np.maximum(
+                            np.where(np.isinf(tasks.window_close), 0.0,
+                                     t - tasks.window_close), 0.0))
+            if dwell_done is not None:
+                temporal = temporal + weights.dwell * np.maximum(tasks.dwell - dwell_done, 0.0)
+            else:
+                temporal = temporal + weights.dwell * tasks.dwell
+            cost = cost + temporal[..., None, :]
+        if (tasks.priority != 1.0).any():
+            cost = cost / tasks.priority[..., None, :]
+        # A write pass costs a batch several times a reduction; on a few entries the ufunc wins.
+        if cost.size <= 64 or not cost.max() <= MAX_COST:
+            np.minimum(cost, MAX_COST, out=cost)
     if coupling is not None:
-        cost = cost + coupling
+        cost = cost + coupling   # both <= MAX_COST unless forbidden (inf): no overflow
     return np.where(np.asarray(done, dtype=bool)[..., None, :], 0.0, cost)

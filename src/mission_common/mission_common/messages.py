@@ -17,6 +17,9 @@ import numpy as np
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float32MultiArray, Int32MultiArray, MultiArrayDimension, UInt8MultiArray
 
+from mission_common.operator_state import parse_state_message
+from mission_common.progress import CANCELLED
+
 
 class RejectedInput(ValueError):
     """A message that fails validation; ``reason`` is the diagnostics counter name."""
@@ -59,6 +62,8 @@ def _finite_xy(what, x, y, z, qx, qy, qz, qw) -> tuple[float, float]:
 _CDR_KINDS = {0x0000: ('>', 8), 0x0001: ('<', 8), 0x0006: ('>', 4), 0x0007: ('<', 4)}
 _CDR_UINT32 = {order: struct.Struct(f'{order}I') for order in '<>'}
 _CDR_POSE = {order: struct.Struct(f'{order}7d') for order in '<>'}
+#: Bytes of an Odometry from its pose on: pose, its covariance, twist, its covariance (float64s).
+_CDR_POSE_TO_END = 8 * (7 + 36 + 6 + 36)
 
 
 def odometry_pose_from_cdr(data: bytes):
@@ -66,8 +71,8 @@ def odometry_pose_from_cdr(data: bytes):
 
     Reads only the header's frame and the pose out of the CDR bytes a raw subscription takes,
     as the full deserialisation would give them (a string ends at its first NUL; invalid UTF-8
-    is replaced). None for an encapsulation it does not know or bytes it cannot read: then
-    deserialise the whole message.
+    is replaced). None for an encapsulation it does not know or bytes it cannot read (also
+    too few for the fixed-size rest of the message): then deserialise the whole message.
     """
     kind = _CDR_KINDS.get(int.from_bytes(data[:2], 'big'))
     if kind is None:
@@ -85,7 +90,7 @@ def odometry_pose_from_cdr(data: bytes):
         pose = _CDR_POSE[order].unpack_from(data, 4 + offset)
     except struct.error:
         return None
-    if len(frame) != n:
+    if len(frame) != n or len(data) < 4 + offset + _CDR_POSE_TO_END:
         return None
     return frame.split(b'\0', 1)[0].decode('utf-8', 'replace'), pose
 
@@ -94,14 +99,19 @@ def xy_from_odometry(msg, frame_id: str) -> tuple[float, float]:
     """Position of a nav_msgs/Odometry in ``frame_id`` (its whole pose must be finite).
 
     ``msg`` may also be the message's serialised bytes (a raw subscription): the same result,
-    without building the Python message (read by :func:`odometry_pose_from_cdr`).
+    without building the Python message (read by :func:`odometry_pose_from_cdr`). Bytes that
+    are no Odometry are rejected as ``malformed_message``.
     """
     if isinstance(msg, bytes):
         read = odometry_pose_from_cdr(msg)
         if read is not None:
             _check_frame(read[0], frame_id)
             return _finite_xy('odometry', *read[1])
-        msg = deserialize_message(msg, Odometry)
+        try:
+            msg = deserialize_message(msg, Odometry)
+        except Exception as exc:  # rclpy raises RMWError (a RuntimeError) or worse
+            raise RejectedInput('malformed_message',
+                                f'{len(msg)} bytes that are no nav_msgs/Odometry') from exc
     _check_frame(msg.header.frame_id, frame_id)
     return _finite_pose_xy(msg.pose.pose, 'odometry')
 
@@ -212,9 +222,24 @@ def status_from_msg(msg: UInt8MultiArray, n_tasks=None) -> np.ndarray:
         raise RejectedInput('wrong_layout', 'expected one dim labelled tasks')
     if n_tasks is not None and len(status) != n_tasks:
         raise RejectedInput('wrong_size', f'{len(status)} statuses, expected {n_tasks}')
-    if (status > 2).any():
+    if (status > CANCELLED).any():
         raise RejectedInput('status_out_of_range')
     return status
+
+
+def operator_state_from_msg(msg, n_agents=None):
+    """Return the ``operator/state`` JSON (std_msgs/String) as an ``OperatorState``.
+
+    :raises RejectedInput: ``malformed_state`` (not the task server's JSON), ``wrong_agents``
+        (another fleet size than ``n_agents``).
+    """
+    try:
+        state, agents, _ = parse_state_message(msg.data)
+    except ValueError as exc:
+        raise RejectedInput('malformed_state', str(exc)) from None
+    if n_agents is not None and len(agents) != n_agents:
+        raise RejectedInput('wrong_agents', f'{len(agents)} agents, expected {n_agents}')
+    return state
 
 
 def allocation_msg(alloc) -> Int32MultiArray:

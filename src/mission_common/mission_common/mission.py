@@ -157,6 +157,86 @@ def validate_mission(mission: Mission) -> None:
             raise MissionError(f'task {k.name} preference_cost must be >= 0')
 
 
+def pose_outside_world(x: float, y: float, world_size: float, margin: float = 0.0) -> str:
+    """Return why ``(x, y)`` lies outside the world square grown by ``margin``, or ``''``.
+
+    A task whose completion radius reaches into ``[0, world_size]^2`` can be done by an agent
+    inside the world, so a task is checked with its radius as ``margin``. Non-finite
+    coordinates are outside.
+    """
+    lo, hi = -margin, world_size + margin
+    if not (lo <= x <= hi and lo <= y <= hi):   # False for nan too
+        return (f'({x:.6g}, {y:.6g}) is outside the world [0, {world_size:g}]^2'
+                + (f' grown by {margin:g}' if margin else ''))
+    return ''
+
+
+@dataclass(frozen=True)
+class TaskProblem:
+    """A task the fleet can never do, or one whose coupling names an agent it does not have.
+
+    :ivar reason: the diagnostics name: ``outside_world``, ``no_capable_agent`` (no agent has
+        the required capability), ``forbidden_for_all`` (every agent is forbidden, by name or
+        for lack of the capability) or ``unknown_agent`` (forbidden, preferred or penalties
+        name an agent the fleet lacks: a typo the cost model silently ignores).
+    """
+
+    index: int
+    task: str
+    reason: str
+    detail: str
+
+    def __str__(self) -> str:
+        return f'task {self.index} ({self.task}): {self.reason} ({self.detail})'
+
+
+def task_problems(task: TaskSpec, agents, world_size: float | None = None) -> list[tuple]:
+    """Return ``(reason, detail)`` of every :class:`TaskProblem` of ``task`` for ``agents``.
+
+    The same rules as :func:`mission_common.costs.coupling_costs`: a task is infeasible when its
+    cost is ``inf`` for every agent. ``world_size`` None skips the world check.
+    """
+    problems = []
+    if world_size is not None:
+        outside = pose_outside_world(task.x, task.y, world_size, task.radius)
+        if outside:
+            problems.append(('outside_world', outside))
+    names = [a.name for a in agents]
+    c = task.coupling
+    for which, named in (('forbidden', c.forbidden), ('preferred', c.preferred),
+                         ('penalties', [name for name, _ in c.penalties])):
+        unknown = [name for name in named if name not in names]
+        if unknown:
+            problems.append(('unknown_agent', f'{which} names {", ".join(unknown)}; the agents '
+                                              f'are {", ".join(names)}'))
+    capable = [a.name for a in agents
+               if not c.required_capability or c.required_capability in a.capabilities]
+    if not capable:
+        problems.append(('no_capable_agent',
+                         f'no agent has the capability {c.required_capability!r}'))
+    elif all(name in c.forbidden for name in capable):
+        problems.append(('forbidden_for_all', f'forbidden for {", ".join(capable)}'
+                         + (f', the others lack {c.required_capability!r}'
+                            if len(capable) < len(names) else '')))
+    return problems
+
+
+def mission_problems(mission: Mission, *, check_world: bool = True) -> tuple[TaskProblem, ...]:
+    """Return the :class:`TaskProblem` s of every task of ``mission``, by task index."""
+    world = mission.world_size if check_world else None
+    return tuple(TaskProblem(j, task.name, reason, detail)
+                 for j, task in enumerate(mission.tasks)
+                 for reason, detail in task_problems(task, mission.agents, world))
+
+
+def check_tasks_in_world(mission: Mission) -> None:
+    """Raise :class:`MissionError` naming the first task outside the world (within its radius)."""
+    for j, task in enumerate(mission.tasks):
+        outside = pose_outside_world(task.x, task.y, mission.world_size, task.radius)
+        if outside:
+            raise MissionError(f'task {j} ({task.name}) at {outside}')
+
+
 def _coupling_from_dict(d) -> Coupling:
     d = dict(d or {})
     penalties = d.pop('penalties', {}) or {}

@@ -4,21 +4,38 @@
 """The ``main(args=None)`` of the stack's executables, in the Jazzy demo style, written once.
 
 :func:`run_node` parses the executable's own options (``--help`` and any a node adds), builds
-the node, spins it on the chosen executor until its ``finished`` Future (if it has one) is done
-or the context shuts down, and always destroys the node and shuts rclpy down. ``--help`` is
-built by :func:`help_text` from the node's parameter dataclass and its topic constants, so it
-cannot drift from what the node declares.
+the node, spins it on the chosen executor until its ``finished`` Future (if it has one) is done,
+a stop signal comes or the context shuts down, and always destroys the node and shuts rclpy
+down. ``--help`` is built by :func:`help_text` from the node's parameter dataclass and its topic
+constants, so it cannot drift from what the node declares. The one-process ``mission`` uses the
+same pieces: :func:`parse_command_line`, :class:`StopSignals`, :func:`init_without_signals`,
+:func:`spin_until_done` and :func:`empty_list_overrides`.
+
+**Signals.** SIGINT and SIGTERM, once or repeated, end every executable with exit code 0 and no
+traceback. rclpy's own handlers (what ``rclpy.init`` installs by default) shut the context down
+from the signal handler while the node still runs, so a timer's publish can fail ("publisher's
+context is invalid"), and chain to Python's handler, so a second signal raises
+``KeyboardInterrupt`` wherever the process is (inside ``destroy_node()``; inside a callback of
+the C++ EventsExecutor, which aborts). Here rclpy installs none; :class:`StopSignals` only
+records a signal, the spin loop sees it within :data:`STOP_LATENCY`, and the node is then torn
+down in order (executor, node, context) with further signals absorbed.
 """
 
 import argparse
+from dataclasses import dataclass
 from pathlib import Path
+import re
+import signal
 import sys
+import threading
 import time
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from rclpy.utilities import remove_ros_args
 
@@ -33,6 +50,9 @@ ROS_ARGS_USAGE = '[--ros-args -p NAME:=VALUE --params-file FILE -r FROM:=TO ...]
 RosArgsError = rclpy_implementation.RCLInvalidROSArgsError
 #: What rcl raises when it cannot start (``RosArgsError`` is one).
 RclError = rclpy_implementation.RCLError
+#: Longest time (s) a spin loop runs on after a stop signal: a Python signal handler runs only
+#: between two waits of the executor, so every wait is at most this long.
+STOP_LATENCY = 0.1
 
 
 class ArgumentError(ValueError):
@@ -108,19 +128,108 @@ def make_executor(kind: str, context=None):
     raise ValueError(f'unknown executor {kind!r}; known: {", ".join(EXECUTORS)}')
 
 
-def spin_until_done(executor, future, context=None, deadline=None) -> bool:
-    """Spin until ``future`` is done, the context shuts down or ``deadline`` (monotonic) passes.
+def spin_until_done(executor, future, context=None, deadline=None, stop=None) -> bool:
+    """Spin until ``future`` is done, ``stop`` or a deadline comes; return ``future.done()``.
 
-    Uses ``spin_until_future_complete`` with a timeout, which every executor supports (the
-    EventsExecutor's plain ``spin()`` does not return on this rclpy). Returns ``future.done()``.
+    Also stops when the context shuts down; ``deadline`` is ``time.monotonic()`` based. Each
+    wait lasts at most :data:`STOP_LATENCY`. A Python executor spins one callback at a time (its
+    ``spin_until_future_complete`` adds a done callback to the future at every call); the
+    EventsExecutor spins until the future completes (its plain ``spin()`` does not return on
+    this rclpy; it removes its done callback again).
+
+    :param stop: a :class:`StopSignals` (or anything with ``requested``), or None.
     """
     context = context if context is not None else rclpy.get_default_context()
-    while context.ok() and not future.done():
-        timeout = 1.0 if deadline is None else min(1.0, deadline - time.monotonic())
-        if timeout <= 0:
-            break
-        executor.spin_until_future_complete(future, timeout_sec=timeout)
+    one_callback = isinstance(executor, Executor)
+    while context.ok() and not future.done() and not (stop is not None and stop.requested):
+        timeout = STOP_LATENCY
+        if deadline is not None:
+            timeout = min(timeout, deadline - time.monotonic())
+            if timeout <= 0:
+                break
+        if one_callback:
+            executor.spin_once(timeout_sec=timeout)
+        else:
+            executor.spin_until_future_complete(future, timeout_sec=timeout)
     return future.done()
+
+
+class StopSignals:
+    """SIGINT and SIGTERM as a request to stop, while in a ``with`` block (see the module doc).
+
+    The handlers are installed explicitly, so an inherited SIG_IGN (``cmd &`` in a script) is
+    replaced; they only record the signal (no lock, no rclpy call: a handler may run between
+    any two bytecodes of the main thread). Leaving the block restores the previous handlers,
+    unless a signal came: the process is then on its way out and ignores any further one
+    (SIG_IGN, which interpreter finalisation keeps). Outside the main thread it installs
+    nothing (Python allows handlers only there).
+
+    :ivar received: the signal numbers received, in order.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self):
+        self.received = []
+        self._previous = {}
+
+    @property
+    def requested(self) -> bool:
+        return bool(self.received)
+
+    @property
+    def name(self) -> str:
+        """The first signal's name (``SIGINT``), or '' if none came."""
+        return signal.Signals(self.received[0]).name if self.received else ''
+
+    def _record(self, signum, frame):
+        self.received.append(signum)
+
+    def __enter__(self) -> 'StopSignals':
+        if threading.current_thread() is threading.main_thread():
+            for signum in self.SIGNALS:
+                self._previous[signum] = signal.signal(signum, self._record)
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        for signum, previous in self._previous.items():
+            if self.requested:
+                previous = signal.SIG_IGN
+            signal.signal(signum, signal.SIG_DFL if previous is None else previous)
+        self._previous = {}
+
+
+def init_without_signals(args, context=None) -> None:
+    """``rclpy.init`` installing no signal handler of rclpy's (:class:`StopSignals` has them)."""
+    rclpy.init(args=args, context=context, signal_handler_options=SignalHandlerOptions.NO)
+
+
+#: ``-p [node:]name:=[]`` (rcl's syntax; spaces inside the brackets allowed).
+_EMPTY_LIST = re.compile(r'^(?:(?P<node>[^:=]+):)?(?P<name>[A-Za-z_][\w.]*):=\[\s*\]$')
+
+
+def empty_list_overrides(argv, node_name: str) -> list:
+    """Return the ``-p NAME:=[]`` of ``argv``'s ROS arguments for ``node_name`` as overrides.
+
+    rcl gives such a value no type, and when a params file earlier on the command line sets
+    the same parameter, rcl keeps the file's value: the command line would lose against the
+    documented rule. Passed as ``parameter_overrides``, each is an unset parameter, which
+    :mod:`mission_common.node_params` reads as the empty list (and a node that requires a value,
+    as ``agents`` does, refuses with one line). ``-p node:NAME:=[]`` counts for ``node_name``
+    only.
+    """
+    names, in_ros_args, args = [], False, list(argv)
+    for k, arg in enumerate(args):
+        if arg == '--ros-args':
+            in_ros_args = True
+        elif arg == '--':
+            in_ros_args = False
+        elif in_ros_args and arg in ('-p', '--param') and k + 1 < len(args):
+            match = _EMPTY_LIST.match(args[k + 1])
+            node = match and match.group('node')
+            if match and (not node or node.lstrip('/').split('/')[-1] == node_name):
+                names.append(match.group('name'))
+    return [Parameter(name) for name in dict.fromkeys(names)]
 
 
 def option_parser(prog: str, add_options=None) -> argparse.ArgumentParser:
@@ -132,57 +241,83 @@ def option_parser(prog: str, add_options=None) -> argparse.ArgumentParser:
     return parser
 
 
-def command_line(args, default_prog: str, add_options=None):
-    """Return ``(argv, prog, options)`` of a command line, or None after one line on stderr.
+@dataclass(frozen=True)
+class CommandLine:
+    """A parsed command line (:func:`parse_command_line`).
 
-    ``options`` is the argparse namespace of the executable's own options (:func:`option_parser`);
-    a malformed ROS argument or an unknown option is reported as ``<prog>: <problem>``.
+    :ivar argv: the whole command line (for ``rclpy.init``); :ivar prog: the executable's name;
+        :ivar options: the argparse namespace of its own options.
+    """
+
+    argv: list
+    prog: str
+    options: argparse.Namespace
+
+    @property
+    def ros_args(self) -> list:
+        """The command line from the first ``--ros-args`` on ([] if there is none)."""
+        return self.argv[self.argv.index('--ros-args'):] if '--ros-args' in self.argv else []
+
+
+def parse_command_line(args, default_prog: str, describe, add_options=None):
+    """Parse an executable's command line: a :class:`CommandLine`, or the exit code when done.
+
+    ``--help`` prints ``describe(prog)`` (no ROS needed) and gives 0; a malformed ROS argument
+    or an unknown option prints one line ``<prog>: <problem>`` on stderr and gives
+    :data:`EXIT_STARTUP`. The executable's own options are ``--help`` and what
+    ``add_options(parser)`` adds.
     """
     prog = default_prog
     try:
         argv, prog, rest = split_args(args, default_prog)
-        return argv, prog, option_parser(prog, add_options).parse_args(rest)
+        options = option_parser(prog, add_options).parse_args(rest)
     except ArgumentError as exc:
         print(f'{prog}: {exc}', file=sys.stderr)
-        return None
+        return EXIT_STARTUP
+    if options.help:
+        print(describe(prog))
+        return 0
+    return CommandLine(argv, prog, options)
 
 
 def run_node(default_prog: str, make_node, describe, startup_errors=(ValueError,), args=None,
              *, add_options=None, executor: str = 'single') -> int:
-    """Run one node until shutdown (or its ``finished`` Future); return the exit code.
+    """Run one node until shutdown, a stop signal or its ``finished`` Future; return the exit code.
 
-    :param make_node: ``make_node()`` builds the node; raising one of ``startup_errors`` prints
-        one line ``<prog>: <reason>`` (no traceback) and returns :data:`EXIT_STARTUP`.
+    :param make_node: ``make_node(**kwargs)`` builds the node (``parameter_overrides`` when the
+        command line empties a list, :func:`empty_list_overrides`); raising one of
+        ``startup_errors`` prints one line ``<prog>: <reason>`` (no traceback) and returns
+        :data:`EXIT_STARTUP`.
     :param describe: ``describe(prog)`` is the ``--help`` text (printed without rclpy.init).
     :param add_options: adds the executable's own options to the argparse parser; an option
         named ``executor`` chooses the executor (else ``executor``).
+    :returns: 0 after SIGINT / SIGTERM or a plain shutdown, else the ``finished`` result.
     """
-    parsed = command_line(args, default_prog, add_options)
-    if parsed is None:
-        return EXIT_STARTUP
-    argv, prog, opts = parsed
-    if opts.help:
-        print(describe(prog))
-        return 0
-    rclpy.init(args=argv)
+    parsed = parse_command_line(args, default_prog, describe, add_options)
+    if not isinstance(parsed, CommandLine):
+        return parsed
     code = 0
-    try:
+    with StopSignals() as stop:
+        init_without_signals(parsed.argv)
         try:
-            node = make_node()
-        except startup_errors as exc:
-            print(f'{prog}: {exc}', file=sys.stderr)
-            return EXIT_STARTUP
-        spinner = make_executor(getattr(opts, 'executor', executor))
-        spinner.add_node(node)
-        finished = getattr(node, 'finished', None) or Future()
-        try:
-            if spin_until_done(spinner, finished):
-                code = finished.result()
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
+            overrides = empty_list_overrides(parsed.argv, default_prog)
+            try:
+                node = make_node(**({'parameter_overrides': overrides} if overrides else {}))
+            except startup_errors as exc:
+                print(f'{parsed.prog}: {exc}', file=sys.stderr)
+                return EXIT_STARTUP
+            spinner = make_executor(getattr(parsed.options, 'executor', executor))
+            spinner.add_node(node)
+            finished = getattr(node, 'finished', None) or Future()
+            try:
+                if spin_until_done(spinner, finished, stop=stop):
+                    code = finished.result()
+            except ExternalShutdownException:
+                pass
+            finally:
+                # The executor first: no callback runs (or is registered) once the node goes.
+                spinner.shutdown()
+                node.destroy_node()
         finally:
-            spinner.remove_node(node)
-            node.destroy_node()
-    finally:
-        rclpy.try_shutdown()
+            rclpy.try_shutdown()
     return code

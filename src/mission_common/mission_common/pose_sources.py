@@ -59,11 +59,18 @@ def pose_timeouts(sources, odom_timeout: float, amcl_pose_timeout: float) -> np.
 
 
 def subscribe_poses(node, agents, sources, callback) -> list[str]:
-    """Subscribe ``callback(i, msg)`` to every agent's pose topic; return the topic names."""
+    """Subscribe ``callback(i, msg)`` to every agent's pose topic; return the topic names.
+
+    Odometry is taken raw: ``msg`` is then the message's CDR bytes, which the source's
+    ``convert`` (:func:`~mission_common.messages.xy_from_odometry`) reads without building the
+    Python message (odometry is the stack's one high-rate input: this more than doubles the
+    messages a node takes in per second). ``amcl_pose`` arrives as the message.
+    """
     topics = [source.topic.of(agent) for agent, source in zip(agents, sources)]
     for i, (topic, source) in enumerate(zip(topics, sources)):
         node.create_subscription(source.topic.msg_type, topic,
-                                 lambda msg, i=i: callback(i, msg), source.topic.qos)
+                                 lambda msg, i=i: callback(i, msg), source.topic.qos,
+                                 raw=source.topic is ODOM)
     return topics
 
 

@@ -12,6 +12,8 @@ import numpy as np
 from mission_common.mission import TaskArrays
 
 OPEN, IN_PROGRESS, DONE = 0, 1, 2
+#: Status of a task the operator cancelled: finished like a done task, never worked on again.
+CANCELLED = 3
 
 
 def _gather(values, index):
@@ -80,9 +82,16 @@ def update_progress(agent_xy, alloc, task_xy, tasks: TaskArrays, done, dwell_don
     return done | newly, dwell_done, completed_by
 
 
-def task_status(done, alloc, dwell_done, m):
-    """Status per task: OPEN, IN_PROGRESS (allocated or dwell partly done) or DONE."""
+def task_status(done, alloc, dwell_done, m, cancelled=None):
+    """Status per task: OPEN, IN_PROGRESS (allocated or dwell partly done), DONE or CANCELLED.
+
+    :param cancelled: ``(..., m)`` bool, the tasks the operator cancelled (None: none). A
+        cancelled task is CANCELLED whatever its progress or allocation.
+    """
     alloc = np.asarray(alloc)
     allocated = (alloc[..., :, None] == np.arange(m)).any(-2)
     status = np.where(allocated | (np.asarray(dwell_done) > 0), IN_PROGRESS, OPEN)
-    return np.where(done, DONE, status).astype(np.uint8)
+    status = np.where(done, DONE, status)
+    if cancelled is not None:
+        status = np.where(cancelled, CANCELLED, status)
+    return status.astype(np.uint8)

@@ -11,13 +11,16 @@ sets nothing up.
 
 Fixtures: :func:`ros_context`, :func:`executor`, :func:`spawn`, :func:`make_node`. Helpers:
 :func:`wait_for_message`, :func:`spin_until`, :func:`spin_for`, :func:`send_until_counted`,
-:func:`overrides`, :func:`child_env`, :func:`shadowed_node_attributes` and :data:`NODE_MODULES`.
+:func:`overrides`, :func:`child_env`, :func:`shadowed_node_attributes` and :data:`NODE_MODULES`;
+for child processes: :func:`stop_processes`, :func:`send_signals`, :func:`wait_for_text`.
 """
 
 import importlib.util
 import os
 from pathlib import Path
 import re
+import signal
+import subprocess
 import sys
 import time
 
@@ -155,6 +158,61 @@ def child_env():
                 paths.append(root)
     paths += [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]
     return dict(os.environ, PYTHONPATH=os.pathsep.join(paths), PYTHONUNBUFFERED='1')
+
+
+def stop_processes(procs, timeout_sec=5.0, signum=signal.SIGINT) -> list:
+    """Stop child processes (``subprocess.Popen``); return their exit codes, in order.
+
+    ``signum`` (SIGINT: a clean exit leaves no stale DDS endpoints) goes to each one still
+    running, then each is waited for up to ``timeout_sec`` and SIGKILLed if it has not exited.
+    """
+    procs = list(procs)
+    for proc in procs:
+        if proc.poll() is None:
+            proc.send_signal(signum)
+    for proc in procs:
+        try:
+            proc.wait(timeout=timeout_sec)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=10)
+    return [proc.returncode for proc in procs]
+
+
+def send_signals(procs, signals, gap_sec=0.02) -> None:
+    """Send each of ``signals`` to every process of ``procs`` still running, ``gap_sec`` apart.
+
+    ``(SIGINT, SIGINT)``: a second signal while the first one's shutdown is under way, as a
+    group SIGINT plus ``ros2 launch`` forwarding its own gives every node.
+    """
+    for k, signum in enumerate(signals):
+        if k:
+            time.sleep(gap_sec)  # the gap between two signals itself, not a wait for a message
+        for proc in procs:
+            if proc.poll() is None:
+                proc.send_signal(signum)
+
+
+def wait_for_text(path, text: str, timeout_sec: float, proc=None, period_sec=0.05) -> bool:
+    """Read the file ``path`` (a child's output) until it holds ``text``; return whether it did.
+
+    Stops early when ``proc`` (the child writing it) exits; between reads it waits on ``proc``
+    (or for ``period_sec``).
+    """
+    deadline = time.monotonic() + timeout_sec
+    path = Path(path)
+    while True:
+        if path.exists() and text in path.read_text(errors='replace'):
+            return True
+        if time.monotonic() > deadline or (proc is not None and proc.poll() is not None):
+            return path.exists() and text in path.read_text(errors='replace')
+        if proc is None:
+            time.sleep(period_sec)
+        else:
+            try:
+                proc.wait(timeout=period_sec)
+            except subprocess.TimeoutExpired:
+                pass
 
 
 def wait_for_message(executor, node, msg_type, topic, qos, predicate=None, timeout_sec=5.0):

@@ -14,7 +14,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray, PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile
-from std_msgs.msg import Float32MultiArray, Int32MultiArray, UInt8MultiArray
+from std_msgs.msg import Float32MultiArray, Int32, Int32MultiArray, String, UInt8MultiArray
 from visualization_msgs.msg import MarkerArray
 
 from mission_common import qos
@@ -56,16 +56,28 @@ class Topic:
 # One line each: name, type, QoS profile, meaning.
 TASK_POSES = Topic('tasks/poses', PoseArray, 'latched', 'task poses; task index = array index')
 TASK_COSTS = Topic('tasks/costs', Float32MultiArray, 'latched', 'agents x tasks, inf = forbidden')
-TASK_STATUS = Topic('tasks/status', UInt8MultiArray, 'latched', '0 open, 1 in progress, 2 done')
+TASK_STATUS = Topic('tasks/status', UInt8MultiArray, 'latched',
+                    '0 open, 1 in progress, 2 done, 3 cancelled')
 TASK_ADD = Topic('tasks/add', PoseStamped, 'reliable', 'appends a task (RViz goal tool)')
 ODOM = Topic('odom', Odometry, 'sensor', 'agent pose in frame_id', per_agent=True)
 AMCL_POSE = Topic('amcl_pose', PoseWithCovarianceStamped, 'latched', 'map pose (Nav2 AMCL)',
                   per_agent=True)
 GOAL_POSE = Topic('goal_pose', PoseStamped, 'reliable', 'goal (Nav2 convention)', per_agent=True)
 ALLOCATIONS = Topic('allocations', Int32MultiArray, 'latched', 'task per agent, -1 = none')
+TASK_CANCEL = Topic('tasks/cancel', Int32, 'reliable', 'cancels a task (its index)')
+OPERATOR_ASSIGN = Topic('operator/assign', Int32MultiArray, 'reliable',
+                        '[agent, task]: pins the agent (task -1 releases)')
+OPERATOR_FORBID = Topic('operator/forbid', Int32MultiArray, 'reliable', '[agent, task]: forbids')
+OPERATOR_ALLOW = Topic('operator/allow', Int32MultiArray, 'reliable', '[agent, task]: allows')
+OPERATOR_PRIORITY = Topic('operator/priority', Float32MultiArray, 'reliable',
+                          "[task, priority]: the task's priority")
+OPERATOR_STATE = Topic('operator/state', String, 'latched',
+                       'JSON: cancelled, pins, forbidden, priorities, last command')
+EXPLANATION = Topic('mission/explanation', String, 'latched', 'JSON: why each agent has its task')
 MARKERS = Topic('mission/markers', MarkerArray, 'reliable', 'tasks, agents, allocations (RViz)')
 DIAGNOSTICS = Topic('/diagnostics', DiagnosticArray, 'reliable', 'state, counters, rejections')
 
 #: Every topic, in the order of the table in docs/design.md.
-ALL = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_ADD, ODOM, AMCL_POSE, GOAL_POSE, ALLOCATIONS,
-       MARKERS, DIAGNOSTICS)
+ALL = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_ADD, TASK_CANCEL, OPERATOR_ASSIGN,
+       OPERATOR_FORBID, OPERATOR_ALLOW, OPERATOR_PRIORITY, OPERATOR_STATE, ODOM, AMCL_POSE,
+       GOAL_POSE, ALLOCATIONS, EXPLANATION, MARKERS, DIAGNOSTICS)

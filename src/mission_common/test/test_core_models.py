@@ -4,21 +4,26 @@
 """The pure core the learner builds on: mission model, costs (Eq. 1-2), progress, motion."""
 
 import math
+import warnings
 
 import numpy as np
 import pytest
 
-from mission_common.costs import cost_matrix, CostWeights, coupling_costs, distances
+from mission_common.costs import cost_matrix, CostWeights, coupling_costs, distances, MAX_COST
 from mission_common.mission import (
     AgentSpec,
+    check_tasks_in_world,
     Coupling,
     load_mission,
     Mission,
     mission_from_dict,
+    mission_problems,
     mission_to_dict,
     MissionError,
+    pose_outside_world,
     random_mission,
     save_mission,
+    task_problems,
     TaskSpec,
 )
 from mission_common.motion import move_agents, step_toward, wander
@@ -171,3 +176,83 @@ def test_motion():
     move_agents(xy, goal, np.array([True, True]), 0.1, r1, 1.0)
     move_agents(xy, goal, np.array([False, False]), 0.1, r2, 1.0)
     assert r1.random() == r2.random()
+
+
+def test_absurd_finite_inputs_saturate_without_overflow():
+    # (1e300, 1e300) squared overflows a float64; so do a weight of 1e300 times seconds and a
+    # priority of 1e-300. Before: RuntimeWarning and inf (= forbidden for everyone).
+    agents = (AgentSpec('a', 0.0, 0.0), AgentSpec('b', 1e300, -1e300))
+    tasks = (TaskSpec('far', 1e300, 1e300, radius=0.05),
+             TaskSpec('late', 1.0, 1.0, window_close=1.0, priority=1e-300),
+             TaskSpec('paid', 0.5, 0.5, coupling=Coupling(penalties=(('a', 1e308),),
+                                                          preferred=('b',),
+                                                          preference_cost=1e308)),
+             TaskSpec('banned', 0.5, 0.5, coupling=Coupling(forbidden=('a',))))
+    mission = Mission(agents, tasks, world_size=4.0)
+    weights = CostWeights(lateness=1e300, wait=1e300, dwell=1e300)
+    with warnings.catch_warnings(), np.errstate(all='raise'):
+        warnings.simplefilter('error')
+        cost = cost_matrix(mission.agent_xy(), mission.task_arrays(), np.zeros(4, bool), t=1e10,
+                           coupling=coupling_costs(mission), weights=weights)
+        as_sent = cost.astype(np.float32)  # tasks/costs is float32
+    assert np.isinf(cost).tolist() == [[False, False, False, True], [False] * 4]
+    assert np.isfinite(as_sent[:, :3]).all()
+    assert (cost[np.isfinite(cost)] <= 2 * MAX_COST).all() and cost[1, 0] == MAX_COST
+    # A batch (the trainer's shape) saturates the same way.
+    batch_xy = np.zeros((50, 2, 2))
+    batch_xy[7, 1] = (1e300, -1e300)
+    with warnings.catch_warnings(), np.errstate(all='raise'):
+        warnings.simplefilter('error')
+        batch = cost_matrix(batch_xy, mission.task_arrays(), np.zeros((50, 4), bool))
+    assert np.isfinite(batch).all() and batch[7, 1, 1] == MAX_COST
+    assert batch[0, 0, 2] == pytest.approx(math.sqrt(0.5)) and batch[0, 0, 1] == MAX_COST
+    # Ordinary costs are untouched, to the bit.
+    plain = random_mission(np.random.default_rng(3), 2, 3)
+    np.testing.assert_array_equal(
+        cost_matrix(plain.agent_xy(), plain.task_arrays(), np.zeros(3, bool)),
+        np.linalg.norm(plain.agent_xy()[:, None] - plain.task_arrays().xy[None], axis=-1))
+
+
+def test_pose_outside_world_counts_the_radius():
+    assert pose_outside_world(0.0, 4.0, 4.0) == ''
+    assert pose_outside_world(-0.05, 4.05, 4.0, margin=0.05) == ''
+    assert 'outside the world [0, 4]^2' in pose_outside_world(4.1, 1.0, 4.0, margin=0.05)
+    for x, y in [(1e30, 1e30), (-0.2, 1.0), (math.nan, 1.0), (1.0, math.inf)]:
+        assert pose_outside_world(x, y, 4.0, margin=0.1), (x, y)
+    inside = Mission((AgentSpec('r'),), (TaskSpec('edge', 4.04, 0.0, radius=0.05),), 4.0)
+    check_tasks_in_world(inside)
+    with pytest.raises(MissionError, match=r'task 1 \(far\) at \(5, 1\) is outside'):
+        check_tasks_in_world(inside.with_tasks(inside.tasks + (TaskSpec('far', 5.0, 1.0),)))
+
+
+def test_infeasible_tasks_are_named_with_their_reason():
+    agents = (AgentSpec('robot1', capabilities=('camera',)), AgentSpec('robot2'))
+    tasks = (
+        TaskSpec('fine', 1.0, 1.0, coupling=Coupling(forbidden=('robot1',))),
+        TaskSpec('nobody', 1.0, 1.0, coupling=Coupling(forbidden=('robot1', 'robot2'))),
+        TaskSpec('lidar', 1.0, 1.0, coupling=Coupling(required_capability='lidar')),
+        TaskSpec('camera_banned', 1.0, 1.0, coupling=Coupling(required_capability='camera',
+                                                              forbidden=('robot1',))),
+        TaskSpec('typo', 1.0, 1.0, coupling=Coupling(forbidden=('robot9',),
+                                                     preferred=('robto2',),
+                                                     penalties=(('robot3', 1.0),))),
+        TaskSpec('away', 9.0, 1.0),
+    )
+    mission = Mission(agents, tasks, world_size=4.0)
+    found = [(p.index, p.task, p.reason) for p in mission_problems(mission)]
+    assert found == [(1, 'nobody', 'forbidden_for_all'), (2, 'lidar', 'no_capable_agent'),
+                     (3, 'camera_banned', 'forbidden_for_all'),
+                     (4, 'typo', 'unknown_agent'), (4, 'typo', 'unknown_agent'),
+                     (4, 'typo', 'unknown_agent'), (5, 'away', 'outside_world')]
+    # The rule is the cost model's: infeasible = inf for every agent.
+    infeasible = {p.index for p in mission_problems(mission) if p.reason != 'unknown_agent'
+                  and p.reason != 'outside_world'}
+    assert infeasible == {j for j in range(len(tasks))
+                          if np.isinf(coupling_costs(mission)[:, j]).all()}
+    details = [str(p) for p in mission_problems(mission)]
+    assert 'task 3 (camera_banned): forbidden_for_all (forbidden for robot1, the others lack ' \
+           "'camera')" in details
+    assert any('forbidden names robot9; the agents are robot1, robot2' in d for d in details)
+    assert any("no agent has the capability 'lidar'" in d for d in details)
+    assert task_problems(tasks[5], agents) == []          # no world given: not checked
+    assert mission_problems(mission, check_world=False)[-1].reason == 'unknown_agent'

@@ -5,17 +5,20 @@
 
 from dataclasses import dataclass
 import math
+import struct
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import KeyValue
 from geometry_msgs.msg import Pose
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
 from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter
-from std_msgs.msg import MultiArrayDimension
+from rclpy.serialization import deserialize_message, serialize_message
+from std_msgs.msg import MultiArrayDimension, String
 
 from mission_common import messages
 from mission_common.input_guard import diagnostic_status, InputGuard, RateLimiter
@@ -28,6 +31,7 @@ from mission_common.node_params import (
     read_config,
     usage_lines,
 )
+from mission_common.operator_state import OperatorState, state_message
 
 STAMP = Time(sec=12, nanosec=5)
 
@@ -83,6 +87,74 @@ def test_pose_stamped_and_odometry():
     assert reason(messages.xy_from_odometry, odom, 'map') == 'non_finite_pose'
 
 
+# -- odometry as raw CDR bytes (what the raw odometry subscriptions take) --------------------
+
+def big_endian_odometry(frame: bytes, child: bytes, pose) -> bytes:
+    """Serialise an Odometry by hand in big-endian XCDR1 (rclpy writes little-endian)."""
+    def string(text):
+        return struct.pack('>I', len(text) + 1) + text + b'\0'
+
+    body = struct.pack('>iI', 7, 8) + string(frame)
+    body += b'\0' * (-len(body) % 4) + string(child)
+    body += b'\0' * (-len(body) % 8) + struct.pack('>7d', *pose)
+    return b'\x00\x00\x00\x00' + body + bytes(8 * (36 + 6 + 36))
+
+
+@pytest.mark.parametrize('frame', ['map', '', 'm', 'ab', 'abc', 'abcd', '/map', 'odom'])
+@pytest.mark.parametrize('child', ['', 'base_link', 'abcdefg'])
+@pytest.mark.parametrize('stamp', [Time(), STAMP, Time(sec=-(2 ** 31), nanosec=2 ** 32 - 1)])
+def test_serialised_odometry_reads_as_the_message_does(frame, child, stamp):
+    msg = messages.odometry_msg(1.25, -3.5, 0.7, 1.48, frame, child, stamp, yaw_rate=0.5,
+                                position_variance=0.01)
+    data = serialize_message(msg)
+    # The fast path reads it (no deserialisation): frame and pose as the message has them.
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    assert messages.odometry_pose_from_cdr(data) == (frame, (p.x, p.y, p.z, q.x, q.y, q.z,
+                                                             q.w))
+    for expected in ('map', 'odom'):
+        try:
+            want = messages.xy_from_odometry(msg, expected)
+        except RejectedInput as exc:
+            assert reason(messages.xy_from_odometry, data, expected) == exc.reason
+        else:
+            assert messages.xy_from_odometry(data, expected) == want == (1.25, -3.5)
+
+
+def test_serialised_odometry_with_a_bad_pose_is_rejected_like_the_message():
+    for x, y in ((math.nan, 1.0), (1.0, math.inf), (-math.inf, 0.0)):
+        data = serialize_message(messages.odometry_msg(x, y, 0.0, 0.0, 'map', 'b', STAMP))
+        assert reason(messages.xy_from_odometry, data, 'map') == 'non_finite_pose'
+
+
+def test_big_endian_odometry_reads_as_deserialised():
+    for frame, child in ((b'map', b'base_link'), (b'odom', b''), (b'ab', b'abcdef')):
+        data = big_endian_odometry(frame, child, (0.5, 2.5, 0.0, 0.0, 0.0, 0.6, 0.8))
+        full = deserialize_message(data, Odometry)
+        assert (full.header.frame_id, full.header.stamp) == (frame.decode(), Time(sec=7,
+                                                                                  nanosec=8))
+        assert messages.odometry_pose_from_cdr(data)[0] == frame.decode()
+        expected = frame.decode()
+        assert messages.xy_from_odometry(data, expected) == (
+            full.pose.pose.position.x, full.pose.pose.position.y) == (0.5, 2.5)
+
+
+def test_bytes_that_are_no_odometry_are_rejected_and_counted_not_raised():
+    good = serialize_message(messages.odometry_msg(1.0, 2.0, 0.0, 0.0, 'map', 'b', STAMP))
+    rng = np.random.default_rng(0)
+    bad = [b'', b'\x00', b'\x00\x01\x00\x00', good[:40], good[:-8], good[:-300],
+           good[:12] + b'\xff\xff\xff\x7f' + good[16:], b'\x7f\x7f\x00\x00' + good[4:],
+           bytes(rng.integers(0, 256, 500, dtype=np.uint8))]
+    for data in bad:
+        # Too short for the fast path (or not XCDR1/2) and not deserialisable either.
+        assert messages.odometry_pose_from_cdr(data) is None
+        assert reason(messages.xy_from_odometry, data, 'map') == 'malformed_message', data
+    guard = InputGuard(FakeLogger())
+    assert [guard.check('r1/odom', messages.xy_from_odometry, d, 'map') for d in bad] == [
+        None] * len(bad)
+    assert guard.rejected == {'r1/odom:malformed_message': len(bad)}
+    assert guard.check('r1/odom', messages.xy_from_odometry, good, 'map') == (1.0, 2.0)
+
+
 # -- arrays ----------------------------------------------------------------------------------
 
 def test_cost_matrix_round_trip_and_rejections():
@@ -119,9 +191,24 @@ def test_status_round_trip_and_rejections():
     assert msg.layout.dim[0].label == 'tasks'
     assert messages.status_from_msg(msg, 3).tolist() == [0, 1, 2]
     assert reason(messages.status_from_msg, msg, 4) == 'wrong_size'
-    msg.data = bytes([0, 3, 1])
+    msg.data = bytes([0, 3, 1])  # 3 = cancelled (the operator's tasks/cancel)
+    assert messages.status_from_msg(msg).tolist() == [0, 3, 1]
+    msg.data = bytes([0, 4, 1])
     assert reason(messages.status_from_msg, msg) == 'status_out_of_range'
 
+
+def test_operator_state_from_msg_accepts_the_task_servers_json_only():
+    state = OperatorState(2)
+    state.pins[1] = 2
+    state.forbidden.add((0, 1))
+    msg = String(data=state_message(state, ['r1', 'r2']))
+    parsed = messages.operator_state_from_msg(msg, 2)
+    assert (parsed.pins, parsed.forbidden) == ({1: 2}, {(0, 1)})
+    assert reason(messages.operator_state_from_msg, msg, 3) == 'wrong_agents'
+    assert reason(messages.operator_state_from_msg, String(data='{"agents": [')) == \
+        'malformed_state'
+    assert reason(messages.operator_state_from_msg, String(data='{"agents": ["a"]}')) == \
+        'malformed_state'
 
 def test_allocation_round_trip_and_rejections():
     msg = messages.allocation_msg([2, -1, 0])

@@ -9,7 +9,9 @@
     agents: [robot1, robot2]
     # regular decisions per second (inputs that change the reduced state also decide)
     decision_rate: 2.0
-    # 'learned' (policy_file or the shipped policy) or 'greedy' (read-only: set at startup)
+    # 'learned' (policy_file or the shipped policy; auction_ls where none covers the fleet shape),
+    # or a peer planner: greedy, hungarian, auction, auction_ls, optimal (read-only: set at
+    # startup)
     policy: learned
     # policy file (.npz); empty = the shipped policy for the agent and task count (read-only: set
     # at startup)
@@ -43,3 +45,25 @@
     livelock_steps: 20
     # per-topic limit (Hz) on every subscription; excess is rejected as flood
     max_input_rate: 2000.0
+    # the agents' speed (m/s): the route planners' step is speed / decision_rate
+    agent_speed: 1.48
+    # a task's completion radius (m), for the route planners (read-only: set at startup)
+    task_radius: 0.05
+    # the observer (Fig. 2) corrects every policy's costs by the speed factor of each agent and the
+    # progress factor of each region, learned from odometry (off: it still learns and predicts, the
+    # costs stay nominal)
+    model_correction: true
+    # the observer's gain K in (0, 1): old progress samples decay by 1 - K per sample (about 1 / K
+    # samples are remembered)
+    model_gain: 0.02
+    # a progress sample counts at most this factor (> 1) away from the model: bounds what one
+    # outlier (a stop, a pose jump) moves the estimate
+    model_clip: 3.0
+    # the observer's regions per side of the world (progress factor each) (read-only: set at
+    # startup)
+    model_grid: 4
+    # samples' worth of prior pulling each region's factor to 1 (read-only: set at startup)
+    model_region_prior: 2.0
+    # the task topics may disagree on the task count this long (s) before the planner re-subscribes
+    # them (also done when a publisher of them goes away)
+    resync_timeout: 3.0

@@ -7,14 +7,22 @@
 greedy) and picks who decides now: greedy while the live-lock watchdog is active, or when no
 policy covers the count. :func:`checked_allocation` asks that policy and never lets an invalid
 joint action through (:func:`check_allocation`): a policy's action that violates the masks is
-replaced by greedy's, and a bug in greedy itself raises. Pure: numpy only, no rclpy.
+replaced by greedy's, and a bug in greedy itself raises.
+
+The operator's pins (``operator/assign``) hold in every policy: :func:`pinned_view` hides the
+pinned agents and their tasks from the policy (the agents unavailable, the tasks taken), the
+policy decides the rest, and :func:`~mission_common.operator_state.pin_allocation` puts the
+pinned agents on their tasks. A pin is in force while its agent is available and its task is
+open and not forbidden to it; an agent that dropped out leaves its pinned task to the others
+until it is back. Pure: numpy only, no rclpy.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 
 import numpy as np
 
+from mission_common.operator_state import pin_allocation
 from mission_planner.policy_protocol import DecidedBy, DecisionTrace, NO_TRACE
 from mission_planner.snapshot import PolicyInputs
 
@@ -82,7 +90,7 @@ class PolicyTable:
         policy, label = self._by_count.get(n_tasks, (None, DecidedBy.GREEDY_NO_POLICY))
         if policy is None:
             return self.greedy, label
-        return policy, DecidedBy.LEARNED
+        return policy, label
 
 
 @dataclass(frozen=True)
@@ -92,25 +100,68 @@ class CheckedAllocation:
     :ivar trace: what the policy reported of its decision (:data:`NO_TRACE` when it was not
         asked: every task done).
     :ivar invalid: the policy's action violated the masks and greedy's replaced it.
+    :ivar pinned: ``(n,)`` the pins in force (-1 = not pinned), or None without any.
     """
 
     alloc: np.ndarray
     decided_by: DecidedBy
     trace: DecisionTrace = NO_TRACE
     invalid: bool = False
+    pinned: np.ndarray | None = None
 
 
-def checked_allocation(policy, label: DecidedBy, greedy, inputs: PolicyInputs
-                       ) -> CheckedAllocation:
+def pinned_view(inputs: PolicyInputs, pinned) -> tuple[PolicyInputs, np.ndarray | None]:
+    """Return the inputs the policy decides the unpinned rest from, and the pins in force.
+
+    :param pinned: ``(n,)`` each agent's pinned task (-1 = none), or None.
+    """
+    if pinned is None:
+        return inputs, None
+    done, ok, costs = inputs.done, inputs.available, inputs.costs
+    m = len(done)
+    active = np.array([j if 0 <= j < m and ok[i] and not done[j] and math.isfinite(costs[i, j])
+                       else -1 for i, j in enumerate(np.asarray(pinned).tolist())],
+                      dtype=np.int64)
+    agents = active >= 0
+    if not agents.any():
+        return inputs, None
+    tasks = active[agents]
+    view_done = done.copy()
+    view_done[tasks] = True
+    view_costs = costs.copy()
+    view_costs[:, tasks] = 0.0  # a taken task is a done one to the policy (cost 0)
+    alloc = np.where(agents | np.isin(inputs.alloc, tasks), -1, inputs.alloc)
+    return replace(inputs, alloc=alloc, costs=view_costs, done=view_done,
+                   available=ok & ~agents), active
+
+
+def checked_allocation(policy, label: DecidedBy, greedy, inputs: PolicyInputs,
+                       pinned=None) -> CheckedAllocation:
     """Ask ``policy`` (reported as ``label``) for the next allocation; never an invalid one.
 
     Every task done: nobody is allocated (:attr:`DecidedBy.COMPLETE`). A state the learned
     policy never visited is reported as :attr:`DecidedBy.GREEDY_UNVISITED` (the policy fell
     back to greedy itself), an action violating the masks as :attr:`DecidedBy.GREEDY_INVALID`.
+    With ``pinned`` (``(n,)``, -1 = none) the pins in force hold (module docstring); when they
+    leave the policy nothing to decide, :attr:`DecidedBy.PINNED` decided.
     """
     n = len(inputs.alloc)
     if all(inputs.done.tolist()):
         return CheckedAllocation(np.full(n, -1, dtype=np.int64), DecidedBy.COMPLETE)
+    view, active = pinned_view(inputs, pinned)
+    if active is None:
+        return _checked(policy, label, greedy, inputs)
+    if all(view.done.tolist()) or not view.available.any():
+        decided = CheckedAllocation(np.full(n, -1, dtype=np.int64), DecidedBy.PINNED)
+    else:
+        decided = _checked(policy, label, greedy, view)
+    new = pin_allocation(decided.alloc, active)
+    check_allocation(new, n, inputs.costs, inputs.done, inputs.available)
+    return replace(decided, alloc=new, pinned=active)
+
+
+def _checked(policy, label, greedy, inputs: PolicyInputs) -> CheckedAllocation:
+    n = len(inputs.alloc)
     new = np.asarray(inputs.ask(policy), dtype=np.int64)
     trace = policy.last
     if trace.fallback:

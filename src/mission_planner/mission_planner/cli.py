@@ -9,6 +9,10 @@ Examples::
     mission-planner evaluate --policy order_2x3.npz --episodes 1000 --seed 0
     mission-planner table3 --episodes 1000 --seed 0 --json out/table3.json --plots out/plots
     mission-planner ship --out src/mission_planner/mission_planner/policies
+    mission-planner scale --agents 2,5,8 --tasks 4,16 --episodes 200 --seed 7 --plots out
+    mission-planner op cancel 3                  # an operator command to the running mission
+    mission-planner scale --agents 2,3,5,8,10 --tasks 2,4,8,16,30 --episodes 500 --seed 1 \
+        --json out/scale.json --plots out/plots
 """
 
 import argparse
@@ -235,11 +239,97 @@ def cmd_ship(args) -> int:
     return 0
 
 
+def cmd_scale(args) -> int:
+    # Deferred: the peers and the benchmark (scipy, matplotlib) load only for this command.
+    from mission_planner.peers import FAST_PEER_NAMES
+    from mission_planner.scale import run_grid, ScaleConfig
+    from mission_planner.scale_report import detail_table, plot_heatmap, summary_table
+
+    policies = tuple(args.policies or FAST_PEER_NAMES)
+    unknown = sorted(set(policies) - set(FAST_PEER_NAMES))
+    if unknown:
+        print(f'error: unknown policies {unknown}: expected some of '
+              f'{" ".join(FAST_PEER_NAMES)}', file=sys.stderr)
+        return 2
+    config = ScaleConfig(agents=args.agents, tasks=args.tasks, episodes=args.episodes,
+                         seed=args.seed, policies=policies,
+                         optimal=args.optimal_episodes > 0,
+                         optimal_episodes=args.optimal_episodes, max_steps=args.max_steps)
+    with tqdm(total=len(config.units()), desc='scale', unit='run', disable=args.quiet,
+              leave=False) as bar:
+        def advance(label):
+            bar.set_postfix_str(label)
+            bar.update()
+
+        report = run_grid(config, jobs=args.jobs, progress=advance)
+    print(f'{args.episodes} paired episodes per cell, seed {args.seed}, step cap '
+          f'{args.max_steps}; optimal on {args.optimal_episodes} episodes where m > 8')
+    print(summary_table(report))
+    print()
+    print(detail_table(report))
+    print(f"\nscale wall time {report['wall_seconds']:.1f} s ({args.jobs} processes), "
+          f"{report['cpu_seconds']:.1f} CPU seconds in the runs")
+    if args.json:
+        _write_json(args.json, report)
+    if args.plots:
+        print(f"heatmap: {plot_heatmap(report, Path(args.plots) / 'scale_heatmap.png')}")
+    return 0
+
+
+def cmd_mismatch(args) -> int:
+    # Deferred: the peers (scipy) load only for this command.
+    from mission_planner.mismatch import MismatchSpec, parse_zones, run_paired, summary
+    from mission_planner.peers import make_peer, PEER_NAMES
+
+    try:
+        speeds = tuple(float(v) for v in args.speeds.split(',') if v.strip())
+        spec = MismatchSpec(speeds, parse_zones(args.zones))
+    except ValueError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    if args.policy in PEER_NAMES:
+        def factory():
+            return make_peer(args.policy)
+    else:
+        path = args.policy or shipped_policy_path(args.agents, args.tasks, DEFAULT_ENCODING)
+        policy = load_policy(path)
+
+        def factory():
+            return policy
+    runs = run_paired(factory, args.agents, args.tasks, args.episodes, args.seed, spec,
+                      max_steps=args.max_steps, name=args.policy or 'learned')
+    row = summary(runs)
+    print(f'{args.episodes} paired episodes, seed {args.seed}, {args.agents}x{args.tasks}, '
+          f'policy {args.policy or "shipped learned"}, true speeds {speeds}, '
+          f'{len(spec.zones)} detour zones')
+    print(f"correction off {row['off']:.3f} steps, on {row['on']:.3f} steps, on - off "
+          f"{row['diff']:+.3f} +- {row['ci95']:.3f} (95%), {row['gain_pct']:+.1f}% fewer steps; "
+          f"live-locks off {row['livelocks_off']}, on {row['livelocks_on']}")
+    factors = np.nanmean(runs['speed_factor'], axis=0)
+    print('estimated speed factors (episode end, mean): ' +
+          ' '.join(f'{f:.3f}' for f in factors))
+    if args.json:
+        _write_json(args.json, {'summary': row, 'speed_factor': factors.tolist()})
+    return 0
+
+
+def _int_list(text):
+    try:
+        values = tuple(int(v) for v in text.split(',') if v.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected comma separated integers, got {text!r}') \
+            from None
+    if not values or min(values) < 1:
+        raise argparse.ArgumentTypeError(f'expected positive integers, got {text!r}')
+    return values
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog='mission-planner',
         description='Q-learning mission planner (2-agent paper experiments): train, evaluate, '
-                    'reproduce Table III, rebuild the shipped policies.')
+                    'reproduce Table III, rebuild the shipped policies, benchmark the peer '
+                    'planners at scale.')
     sub = parser.add_subparsers(dest='command', required=True)
 
     p = sub.add_parser('train', help='train one policy and save it')
@@ -287,6 +377,42 @@ def build_parser() -> argparse.ArgumentParser:
                    help='training processes (results do not depend on it)')
     p.add_argument('--quiet', action='store_true')
     p.set_defaults(func=cmd_ship)
+
+    p = sub.add_parser('scale', help='every peer planner on a grid of fleet x task counts')
+    p.add_argument('--agents', type=_int_list, default=(2, 3, 5, 8, 10), help='e.g. 2,3,5,8,10')
+    p.add_argument('--tasks', type=_int_list, default=(2, 4, 8, 16, 30), help='e.g. 2,4,8,16,30')
+    p.add_argument('--episodes', type=int, default=500, help='paired episodes per cell')
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--policies', nargs='+', default=None,
+                   help='peers to run: greedy hungarian auction auction_ls (default: all)')
+    p.add_argument('--optimal-episodes', type=int, default=100,
+                   help='episodes of the exact optimum in cells with m > 8 (all episodes for '
+                        'm <= 8; 0: no optimum)')
+    p.add_argument('--max-steps', type=int, default=200, help='step cap (live-lock)')
+    p.add_argument('--json', default=None)
+    p.add_argument('--plots', default=None, help='directory for scale_heatmap.png')
+    p.add_argument('--jobs', type=int, default=DEFAULT_JOBS,
+                   help='processes (results do not depend on it)')
+    p.add_argument('--quiet', action='store_true', help='no progress bar')
+    p.set_defaults(func=cmd_scale)
+    p = sub.add_parser('mismatch', help='observer correction on vs off when the true speeds '
+                       'and paths differ from the model (paired)')
+    p.add_argument('--agents', type=int, default=2)
+    p.add_argument('--tasks', type=int, default=3)
+    p.add_argument('--speeds', default='1.5,0.5',
+                   help='true speed / modelled speed per agent, cycled over the fleet')
+    p.add_argument('--zones', default='',
+                   help="detour zones 'x0,y0,x1,y1,factor;...' in the unit square")
+    p.add_argument('--policy', default='',
+                   help='a peer name or a policy file (default: the shipped learned policy)')
+    p.add_argument('--episodes', type=int, default=500)
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--max-steps', type=int, default=200, help='step cap (live-lock)')
+    p.add_argument('--json', default=None)
+    p.set_defaults(func=cmd_mismatch)
+    sub.add_parser('op', help='send an operator command to the running task server '
+                              '(cancel, assign, release, forbid, allow, priority, state; '
+                              'mission-planner op --help; run by mission_planner.console)')
     return parser
 
 

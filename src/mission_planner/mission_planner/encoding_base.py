@@ -5,6 +5,10 @@
 
 import numpy as np
 
+#: Bits of a perm id in the packed ``code << ID_BITS | perm id`` entries of encoding tables.
+ID_BITS = 16
+ID_MASK = (1 << ID_BITS) - 1
+
 
 class Encoding:
     """Base class: a named map from ``(alloc, costs, done)`` to a state code.
@@ -49,6 +53,19 @@ class Encoding:
             bits |= (~done[:, j]).astype(np.int64) << j
         return bits
 
+    def encode_batch_ids(self, alloc, costs, done, finite=False):
+        """:meth:`encode_batch` with each ``perm`` as one integer: ``(codes, ids)`` (B,) int64.
+
+        The id is the mixed radix of ``perm`` over base ``m``, slot 0 most significant
+        (:func:`perm_ids`, inverse :func:`perms_of_ids`): the trainer relabels its actions
+        through one lookup per agent instead of a gather along the task axis. ``finite``
+        promises every cost is finite (no check needed).
+        """
+        codes, perm = self.encode_batch(alloc, costs, done)
+        if not self.canonical:      # the identity
+            return codes, np.full(len(codes), perm_ids(np.arange(self.n_tasks)))
+        return codes, perm_ids(perm)
+
     def encode(self, alloc, costs, done):
         """Encode one decision from plain lists: ``(code, perm)``.
 
@@ -57,7 +74,45 @@ class Encoding:
         """
         raise NotImplementedError
 
+    def decision_key(self, flat, done):
+        """Return a hashable key fixing :meth:`encode`'s ``(code, perm)`` cheaply, or None.
+
+        Live decisions cache their answer under it (:class:`~.policies.LearnedPolicy`).
+
+        :param flat: the ``n m`` finite costs, agent-major (a list of floats of the caller's
+            own: it may be extended).
+        :param done: ``(m,)`` bools.
+        """
+        return None
+
+    def encode_keyed(self, key, alloc, costs, done):
+        """Return :meth:`encode` of inputs whose :meth:`decision_key` is ``key``.
+
+        Encodings with decision keys may reuse the key's work.
+        """
+        return self.encode(alloc, costs, done)
+
     def __repr__(self):
         args = ', '.join(f'{k}={v!r}' for k, v in self.params().items())
         sep = ', ' if args else ''
         return f'{type(self).__name__}({self.n_agents}, {self.n_tasks}{sep}{args})'
+
+
+def perm_ids(perm) -> np.ndarray:
+    """``(B,)`` int64 ids of the ``(B, m)`` perms: mixed radix base ``m``, slot 0 first."""
+    perm = np.asarray(perm)
+    m = perm.shape[-1]
+    ids = np.zeros(perm.shape[:-1], dtype=np.int64)
+    for c in range(m):
+        ids *= m
+        ids += perm[..., c]
+    return ids
+
+
+def perms_of_ids(ids, m: int) -> np.ndarray:
+    """Return the ``(B, m)`` int64 perms of ``ids`` (inverse of :func:`perm_ids`)."""
+    ids = np.asarray(ids, dtype=np.int64)
+    perm = np.empty(ids.shape + (m,), dtype=np.int64)
+    for c in range(m - 1, -1, -1):
+        ids, perm[..., c] = np.divmod(ids, m)
+    return perm

@@ -4,13 +4,17 @@
 """The order encoding: the joint order of the open agent-task costs and threshold cuts."""
 
 import bisect
+import itertools
 import math
 
 import numpy as np
 
-from mission_planner.encoding_base import Encoding
+from mission_planner.encoding_base import Encoding, ID_BITS, ID_MASK, perm_ids, perms_of_ids
 from mission_planner.encoding_rank import RankEncoding
 from mission_planner.encoding_relative import RelativeEncoding
+
+#: Batch code tables by (agents, tasks, cuts, summary bin edges): built once per process.
+_TABLES = {}
 
 
 class OrderEncoding(Encoding):
@@ -39,6 +43,11 @@ class OrderEncoding(Encoding):
     DEFAULT_SUMMARY_THRESHOLDS = RankEncoding.DEFAULT_THRESHOLDS
     #: Sorted pair orders whose code and perm :meth:`encode` keeps (bounded memory).
     PATTERN_CACHE = 100_000
+    #: Largest lookup table (entries) of the batch encoder's table path.
+    TABLE_LIMIT = 1 << 20
+    #: Smallest batch that builds the table (it takes up to a second; smaller batches take
+    #: the direct path until it exists: the same codes).
+    TABLE_BATCH = 4096
 
     def __init__(self, n_agents, n_tasks, thresholds=DEFAULT_THRESHOLDS,
                  summary_above=DEFAULT_SUMMARY_ABOVE,
@@ -69,6 +78,21 @@ class OrderEncoding(Encoding):
         self._digit_base = tuple(1 + f // m * m for f in range(self.pairs))
         self._pair_range = range(self.pairs)
         self._patterns = {}
+        self._keyed = (self.summary is None or self.summary_above == m - 1
+                       and isinstance(self.summary, RankEncoding))
+        self._ranked = {}
+        self._key_patterns = {}
+        # The cut values decision_key sorts in, at indices pairs + k (the summary's after).
+        self._cut_values = list(self.thresholds) + (list(self.summary_thresholds)
+                                                    if self.summary is not None else [])
+        # The batch table path: the sorted order as a factorial number (with the done set)
+        # indexes a table of order codes and perm ids; with every task open, the order and
+        # the summary's near counts index its part of the table.
+        orders = math.factorial(self.pairs)
+        self._table_path = (orders << m <= self.TABLE_LIMIT and m ** m <= 1 << ID_BITS
+                            and (self.summary is None or self.summary_above == m - 1
+                                 and isinstance(self.summary, RankEncoding)
+                                 and orders * self.summary.near_codes <= 2 * self.TABLE_LIMIT))
 
     def params(self):
         return {'thresholds': list(self.thresholds), 'summary_above': self.summary_above,
@@ -76,6 +100,131 @@ class OrderEncoding(Encoding):
                 'summary': self.summary_kind}
 
     def encode_batch(self, alloc, costs, done):
+        costs = np.asarray(costs, dtype=float)
+        if self._use_table(len(costs)) and np.isfinite(costs.sum()):
+            codes, ids = self.encode_batch_ids(alloc, costs, done, finite=True)
+            return codes, perms_of_ids(ids, self.n_tasks)
+        return self._encode_batch_direct(alloc, costs, done)
+
+    def _use_table(self, batch):
+        """Take the table path once its table exists, or for a batch big enough to pay."""
+        return self._table_path and (batch >= self.TABLE_BATCH or self._table_key in _TABLES)
+
+    def encode_batch_ids(self, alloc, costs, done, finite=False):
+        costs = np.asarray(costs, dtype=float)
+        if not self._use_table(len(costs)):
+            return super().encode_batch_ids(alloc, costs, done)
+        done = np.asarray(done, dtype=bool)
+        b = len(costs)
+        flat = np.ascontiguousarray(costs.transpose(1, 2, 0)).reshape(self.pairs, b)
+        if not finite and not np.isfinite(flat.sum()):
+            # Forbidden (infinite) costs tie with the done pairs: orders not in the tables.
+            codes, perm = self._encode_batch_direct(alloc, costs, done)
+            return codes, perm_ids(perm)
+        done_t = np.ascontiguousarray(done.T)
+        key, open_pair = self._order_keys(flat, done_t)
+        cuts = np.zeros(b, dtype=np.int32)
+        for thr in self.thresholds:
+            near = flat <= thr
+            near &= open_pair
+            cuts *= np.int32(self.radix)
+            cuts += near.view(np.int8).sum(0, dtype=np.int8)
+        if self.summary is not None:
+            # Every task open: the summary's entry for the order and its near counts, and no
+            # cuts (the selects by arithmetic: np.where over integers is several times slower).
+            all_open = ~done_t.any(0)
+            if all_open.any():
+                summary = key >> np.int32(self.n_tasks)
+                summary *= np.int32(self.summary.near_codes)
+                summary += self.summary.open_near(flat.reshape(self.n_agents, -1, b))
+                summary += np.int32(self._summary_offset)
+                summary -= key
+                summary *= all_open
+                key += summary
+                cuts *= ~all_open
+        packed = self._table().take(key)
+        code = packed >> ID_BITS
+        code += cuts
+        return code, packed & ID_MASK
+
+    def _order_keys(self, flat, done_t):
+        """Table index of every env of a pair-major ``(pairs, B)`` batch; the open pairs.
+
+        Done pairs sort last in index order (as if infinite). The sorted order (ties by pair
+        index) is the factorial number ``sum_p p! s_p``, ``s_p`` the pairs before ``p`` among
+        ``0..p-1`` (one comparison per pair of pairs), above the done-task bits.
+        """
+        m = self.n_tasks
+        done_pair = np.concatenate([done_t] * self.n_agents)
+        open_pair = ~done_pair
+        key = np.zeros(flat.shape[1], dtype=np.int32)
+        for j in range(m):
+            key += done_t[j].view(np.int8) << np.int32(j)
+        for p in range(1, self.pairs):
+            before = flat[:p] <= flat[p]
+            before &= open_pair[:p]
+            before |= done_pair[p]
+            key += before.view(np.int8).sum(0, dtype=np.int8) * np.int32(
+                math.factorial(p) << m)
+        return key, open_pair
+
+    @property
+    def _summary_offset(self):
+        return math.factorial(self.pairs) << self.n_tasks
+
+    @property
+    def _table_key(self):
+        return (self.n_agents, self.n_tasks, self.thresholds,
+                None if self.summary is None else self.summary.thresholds)
+
+    def _table(self):
+        """Return the code table of this encoding (built on first use, shared by equal ones)."""
+        table = _TABLES.get(self._table_key)
+        if table is None:
+            table = _TABLES[self._table_key] = self._build_table()
+        return table
+
+    def _build_table(self):
+        """Build ``code << ID_BITS | perm id`` of every sorted order and done set.
+
+        Then (with the summary) of every order and near code with every task open; -1 where
+        no state has that key.
+
+        Order codes are stored times ``radix ** len(thresholds)``: the cuts are added.
+        """
+        n, m, pairs = self.n_agents, self.n_tasks, self.pairs
+        size = self._summary_offset
+        if self.summary is not None:
+            size += math.factorial(pairs) * self.summary.near_codes
+        table = np.full(size, -1, dtype=np.int64)
+        above = max(self.thresholds, default=0.0) + 1.0     # no cost within a cut
+        for bits in range(1 << m):
+            done = np.array([bits >> j & 1 for j in range(m)], dtype=bool)
+            open_pairs = [p for p in range(pairs) if not done[p % m]]
+            orders = list(itertools.permutations(range(len(open_pairs))))
+            orders = np.array(orders, dtype=float).reshape(len(orders), len(open_pairs))
+            for part in np.array_split(orders, -(-len(orders) // 4096)):
+                flat = np.zeros((pairs, len(part)))
+                flat[open_pairs] = above + part.T
+                done_b = np.broadcast_to(done, (len(part), m))
+                key, _ = self._order_keys(flat, np.ascontiguousarray(done_b.T))
+                if self.summary is not None and not done.any():
+                    # The summary's entries: positions of the pairs in this order.
+                    near = self.summary.near_codes
+                    pos = flat.T.reshape(-1, n, m)
+                    entries = self.summary.codes_of_orders(pos)
+                    entries += self.order_states << ID_BITS
+                    where = self._summary_offset + (key >> m)[:, None] * near + np.arange(near)
+                    table[where] = entries
+                    continue
+                code, perm = self._order_batch(None, flat.T.reshape(-1, n, m), done_b)
+                if (table[key] >= 0).any() or np.unique(key).size != key.size:
+                    raise AssertionError('order table keys collide')
+                table[key] = code << ID_BITS | perm_ids(perm)
+        return table
+
+    def _encode_batch_direct(self, alloc, costs, done):
+        """:meth:`encode_batch` without tables (big problems, the relative summary)."""
         if self.summary is None:
             return self._order_batch(alloc, costs, done)
         costs = np.asarray(costs, dtype=float)
@@ -100,6 +249,56 @@ class OrderEncoding(Encoding):
                 codes[which] = code + offset
                 perm[:, which] = slots.T
         return codes, perm.T
+
+    def decision_key(self, flat, done):
+        """Return the sorted open pairs with the cuts sorted in among them, as bytes.
+
+        That fixes the code and perm: the order, which pairs are open, and how many costs
+        are within each cut (a cut sorts after the costs equal to it). With every task open
+        and the rank summary, its bin edges instead of the cuts: with the order, they fix
+        each agent's count within them, so its ranks, nearest agents and bins. ``flat`` is
+        extended by the cut values (pass a list of your own).
+        """
+        if not self._keyed:
+            return None
+        done = tuple(done)
+        ranked = self._ranked.get(done)
+        if ranked is None:
+            ranked = self._ranked[done] = self._ranked_items(done)
+        flat += self._cut_values
+        return bytes(sorted(ranked, key=flat.__getitem__))
+
+    def _ranked_items(self, done):
+        """Return the indices :meth:`decision_key` sorts: open pairs, then cuts (``pairs + k``)."""
+        pairs, cuts = self.pairs, len(self.thresholds)
+        items = [f for f in self._pair_range if not done[f % self.n_tasks]]
+        if self.summary is not None and len(items) == pairs:
+            return items + [pairs + cuts + k for k in range(len(self.summary_thresholds))]
+        return items + [pairs + k for k in range(cuts)]
+
+    def encode_keyed(self, key, alloc, costs, done):
+        """Return :meth:`encode` of inputs whose :meth:`decision_key` is ``key`` (no sort)."""
+        if self.summary is not None and True not in done:
+            return self.encode(alloc, costs, done)
+        pairs = self.pairs
+        pattern = bytes(f for f in key if f < pairs)
+        known = self._key_patterns.get(pattern)
+        if known is None:
+            # The pair order with the done pairs last, in index order (as if infinite).
+            order = list(pattern) + [f for f in self._pair_range if done[f % self.n_tasks]]
+            known = self._order_pattern(order, done)
+            if len(self._key_patterns) < self.PATTERN_CACHE:
+                self._key_patterns[pattern] = known
+        code, perm = known
+        within, count = {}, 0          # per cut, the pairs sorted before it
+        for f in key:
+            if f < pairs:
+                count += 1
+            else:
+                within[f] = count
+        for k in range(len(self.thresholds)):
+            code = code * self.radix + within[pairs + k]
+        return code, perm
 
     def encode(self, alloc, costs, done):
         if self.summary is not None and done.count(False) > self.summary_above:

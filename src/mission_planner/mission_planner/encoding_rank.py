@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from mission_planner.encoding_base import Encoding
+from mission_planner.encoding_base import Encoding, ID_BITS, perm_ids
 
 
 class _TaskFeatureEncoding(Encoding):
@@ -90,6 +90,59 @@ class RankEncoding(_TaskFeatureEncoding):
 
     def params(self):
         return {'thresholds': list(self.thresholds)}
+
+    @property
+    def near_codes(self) -> int:
+        """Number of :meth:`open_near` codes."""
+        return (self.n_tasks + 1) ** (self.n_agents * len(self.thresholds))
+
+    def open_near(self, c) -> np.ndarray:
+        """Per env, how many of each agent's costs are within each bin edge (mixed radix).
+
+        :param c: pair-major ``(n, m, B)`` costs of envs whose every task is open.
+        """
+        code = np.zeros(c.shape[-1], dtype=np.int32)
+        for i in range(self.n_agents):
+            for t in self.thresholds:
+                code *= np.int32(self.n_tasks + 1)
+                code += (c[i] <= t).view(np.int8).sum(0, dtype=np.int8)
+        return code
+
+    def codes_of_orders(self, pos) -> np.ndarray:
+        """Codes of every-task-open states from the joint cost order and the near counts.
+
+        With every task open a state is fixed by the order of all agent-task costs (ties by
+        pair index: each agent's task ranks, and which agent is nearer to each task) and by
+        :meth:`open_near` (the bins): what :meth:`encode_batch` computes from the costs.
+
+        :param pos: ``(K, n, m)`` position of every pair in K joint cost orders.
+        :returns: ``(K, near_codes)`` int64 ``code << ID_BITS | perm id`` per order and near
+            code.
+        """
+        n, m, nb, pa = self.n_agents, self.n_tasks, self.n_bins, self.per_agent
+        pos = np.asarray(pos)
+        rank = np.argsort(np.argsort(pos, axis=-1, kind='stable'), axis=-1)   # (K, n, m)
+        nearest = pos.argmin(1)                                                # (K, m)
+        near = np.arange(self.near_codes)
+        counts = []                           # (N,) per (agent, edge), agent 0 first
+        for _ in range(n * len(self.thresholds)):
+            near, count = np.divmod(near, m + 1)
+            counts.append(count)
+        counts = counts[::-1]
+        digits = (1 + nearest * self._top)[:, None, :]                         # (K, 1, m)
+        per_agent = 0
+        for i in range(n):
+            per = rank[:, None, i, :] * nb
+            for k in range(len(self.thresholds)):
+                per = per + (rank[:, None, i, :] >= counts[i * len(self.thresholds) + k]
+                             [None, :, None])
+            per_agent = per_agent * pa + per
+        digits = digits + per_agent                                             # (K, N, m)
+        perm = np.argsort(digits, axis=-1, kind='stable')
+        code = np.zeros(digits.shape[:2], dtype=np.int64)
+        for c in range(m):
+            code = code * self.radix + np.take_along_axis(digits, perm[..., c:c + 1], -1)[..., 0]
+        return code << ID_BITS | perm_ids(perm)
 
     def encode(self, alloc, costs, done):
         if len(costs) == 2 and len(self.thresholds) == 1 and True not in done:

@@ -88,27 +88,30 @@ def run_sequential(policy, n_agents, n_tasks, episodes, seed=0, *, speed=PAPER_S
     return PolicyResult(name or policy.name, steps, livelock, fallbacks, int(steps.sum()))
 
 
-def run_batch(policy, n_agents, n_tasks, episodes, seed=0, *, speed=PAPER_SPEED,
-              max_steps=DEFAULT_MAX_STEPS, name=None) -> PolicyResult:
-    """All episodes at once through ``policy.decide_batch`` (a :class:`BatchPolicy`).
+def run_paired_batch(decide, n_agents, n_tasks, episodes, seed=0, *, speed=PAPER_SPEED,
+                     max_steps=DEFAULT_MAX_STEPS):
+    """Run every episode of ``seed`` at once, deciding with ``decide``; return ``(steps, active)``.
 
-    Identical to :func:`run_sequential`: the missions are drawn the same way, each episode's
-    headings are drawn up front from its own stream (the same numbers ``wander`` would draw
-    step by step), and the dynamics are :func:`decision_step`.
+    ``decide(idx, alloc, costs, done, xy, task_xy, dwell)`` gets the still-running episodes
+    ``idx`` and their state (``(B, ...)`` arrays, ``xy`` / ``task_xy`` / ``dwell`` indexed by
+    episode, the others by row) and returns their ``(B, n)`` joint actions. The missions are
+    drawn as :func:`run_sequential` draws them, each episode's headings up front from its own
+    stream (the numbers ``wander`` would draw step by step), and the dynamics are
+    :func:`decision_step`: every caller decides on the same paired episodes.
+    ``active`` marks the episodes still running at ``max_steps`` (live-locks).
     """
     n, m = n_agents, n_tasks
     missions = [episode_mission(seed, e, n, m, speed) for e in range(episodes)]
-    xy = np.stack([mis.agent_xy() for mis in missions])
+    xy = np.stack([mis.agent_xy() for mis in missions]).reshape(episodes, n, 2)
     tasks = missions[0].task_arrays()
     task_xy = np.stack([mis.task_arrays().xy for mis in missions]).reshape(episodes, m, 2)
     headings = np.stack([wander_rng(seed, e).uniform(0.0, 2.0 * np.pi, size=(max_steps, n))
-                         for e in range(episodes)])
+                         for e in range(episodes)]).reshape(episodes, max_steps, n)
     done = np.zeros((episodes, m), dtype=bool)
     dwell = np.zeros((episodes, m))
     alloc = np.full((episodes, n), -1, dtype=np.int64)
     t = np.zeros(episodes)
     steps = np.zeros(episodes, dtype=np.int64)
-    fallbacks = 0
     active = ~done.all(-1)
     for k in range(max_steps):
         idx = np.flatnonzero(active)
@@ -116,13 +119,31 @@ def run_batch(policy, n_agents, n_tasks, episodes, seed=0, *, speed=PAPER_SPEED,
             break
         costs = cost_matrix(xy[idx], tasks, done[idx], t=t[idx], dwell_done=dwell[idx],
                             task_xy=task_xy[idx])
-        action, fell_back = policy.decide_batch(alloc[idx], costs, done[idx])
-        fallbacks += int(np.sum(fell_back))
+        action = decide(idx, alloc[idx], costs, done[idx], xy, task_xy, dwell)
         out = decision_step(xy[idx], task_xy[idx], tasks, done[idx], dwell[idx], t[idx],
                             action, speed, 1.0, 1.0, None, heading=headings[idx, k])
         xy[idx], done[idx], dwell[idx], alloc[idx], t[idx], _ = out
         steps[idx] += 1
         active = ~done.all(-1)
+    return steps, active
+
+
+def run_batch(policy, n_agents, n_tasks, episodes, seed=0, *, speed=PAPER_SPEED,
+              max_steps=DEFAULT_MAX_STEPS, name=None) -> PolicyResult:
+    """All episodes at once through ``policy.decide_batch`` (a :class:`BatchPolicy`).
+
+    Identical to :func:`run_sequential` (see :func:`run_paired_batch`).
+    """
+    fallbacks = 0
+
+    def decide(idx, alloc, costs, done, xy, task_xy, dwell):
+        nonlocal fallbacks
+        action, fell_back = policy.decide_batch(alloc, costs, done)
+        fallbacks += int(np.sum(fell_back))
+        return action
+
+    steps, active = run_paired_batch(decide, n_agents, n_tasks, episodes, seed, speed=speed,
+                                     max_steps=max_steps)
     return PolicyResult(name or policy.name, steps, active, fallbacks, int(steps.sum()))
 
 

@@ -5,12 +5,29 @@
 
 An agent whose odometry is older than the planner's ``odom_timeout`` is unavailable: its
 allocation is masked to -1 and its task goes back to the others, until its odometry resumes.
-Pure: numpy only, no rclpy.
+:meth:`FleetOdometry.changes` says who dropped out or (re)joined since it was last asked, for
+the node's log. Pure: numpy only, no rclpy.
 """
 
+from dataclasses import dataclass
 import math
 
 import numpy as np
+
+
+@dataclass(frozen=True)
+class AvailabilityChange:
+    """Agent ``agent`` (row index) became available or unavailable.
+
+    :ivar available: it is available now (its pose is fresh).
+    :ivar first: its first pose ever (a join, not a rejoin).
+    :ivar silent_s: unavailable: how old its last pose is; rejoined: how long it was silent.
+    """
+
+    agent: int
+    available: bool
+    first: bool
+    silent_s: float
 
 
 class FleetOdometry:
@@ -28,6 +45,8 @@ class FleetOdometry:
         # The times again as plain floats: availability is asked on every odometry message,
         # and a few agents are compared faster without numpy.
         self._times = [-math.inf] * n_agents
+        self._reported = bytes(n_agents)  # the availability :meth:`changes` last reported
+        self._silent_from = [-math.inf] * n_agents  # last pose before a drop-out
 
     def update(self, i: int, xy, now: float) -> bool:
         """Agent ``i`` is at ``xy`` (validated) at time ``now``; return whether it is its first."""
@@ -50,6 +69,26 @@ class FleetOdometry:
         if isinstance(timeout, (int, float)):
             return bytes([now - t <= timeout for t in self._times])
         return bytes([now - t <= limit for t, limit in zip(self._times, timeout)])
+
+    def changes(self, now: float, timeout) -> list[AvailabilityChange]:
+        """Return the agents whose availability changed since the last call (row order)."""
+        key = self.available_key(now, timeout)
+        if key == self._reported:
+            return []
+        out = []
+        for i, (ok, was) in enumerate(zip(key, self._reported)):
+            if ok == was:
+                continue
+            t = self._times[i]
+            if not ok:
+                self._silent_from[i] = t
+                out.append(AvailabilityChange(i, False, False, now - t))
+            else:
+                first = self._silent_from[i] == -math.inf
+                out.append(AvailabilityChange(i, True, first,
+                                              0.0 if first else t - self._silent_from[i]))
+        self._reported = key
+        return out
 
     def distance(self, i: int, xy) -> float:
         """Distance from agent ``i`` to the point ``xy`` (nan until the agent is seen)."""

@@ -16,17 +16,25 @@ itself a short orchestrator over named parts, each in its own pure module with t
   :func:`~mission_planner.allocation.checked_allocation`: who decides and the decision itself,
   never an invalid joint action (greedy fallbacks);
 - :class:`~mission_planner.goal_tracker.GoalTracker`: which agents need a ``goal_pose`` (again);
-- :class:`~mission_planner.watchdog.LivelockWatchdog`: greedy while there is no task progress.
+- :class:`~mission_planner.watchdog.LivelockWatchdog`: greedy while there is no task progress;
+- :class:`~mission_planner.model_correction.ModelCorrection`: the observer of Fig. 2, fed by the
+  odometry of agents driving to a goal; with ``model_correction`` every policy decides from its
+  corrected costs, and it predicts the mission's completion;
+- the operator's standing commands (:meth:`PlannerCore.set_operator`, mirrored from
+  ``operator/state``): forbids applied to the live costs, pins held in every policy
+  (:func:`~mission_planner.allocation.pinned_view`); cancelled tasks are finished.
 
 The core keeps the counters and the record of every decision. Time is passed in explicitly
 (seconds, any monotonic clock), so every behaviour is testable without ROS.
 """
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 import math
 
 import numpy as np
 
+from mission_common.operator_state import OperatorState
+from mission_common.progress import CANCELLED
 from mission_planner.allocation import (
     AllocationError,
     check_allocation,
@@ -36,9 +44,17 @@ from mission_planner.allocation import (
 from mission_planner.decision_trigger import DecisionTrigger, EVENT_MODES
 from mission_planner.fleet_odometry import FleetOdometry
 from mission_planner.goal_tracker import GoalTracker
+from mission_planner.model_correction import ModelCorrection
+from mission_planner.planner_settings import CoreSettings, Decision
 from mission_planner.policies import GreedyPolicy
 from mission_planner.policy_protocol import DecidedBy
-from mission_planner.snapshot import live_costs, policy_inputs, PolicyInputs, SnapshotAssembler
+from mission_planner.snapshot import (
+    decision_scene,
+    live_costs,
+    policy_inputs,
+    PolicyInputs,
+    SnapshotAssembler,
+)
 from mission_planner.watchdog import LivelockWatchdog
 
 __all__ = ('AllocationError', 'check_allocation', 'CoreSettings', 'Decision', 'EVENT_MODES',
@@ -47,67 +63,6 @@ __all__ = ('AllocationError', 'check_allocation', 'CoreSettings', 'Decision', 'E
 _COUNTERS = ('decisions', 'timer_decisions', 'event_decisions', 'allocation_changes',
              'greedy_fallbacks', 'invalid_actions', 'watchdog_activations', 'goals_sent',
              'goals_resent', 'mission_steps')
-
-
-@dataclass(frozen=True)
-class CoreSettings:
-    """The tunables of the planner core (a subset of the node's parameters).
-
-    :ivar world_size: costs are divided by it before the policy sees them (unit-square units).
-    :ivar odom_timeout: an agent whose last pose is older (s) is unavailable: one value, or one
-        per agent (an agent localised by AMCL has a timeout of its own).
-    :ivar goal_retry_s: a goal is sent again when its agent made no progress toward it for this
-        long (s).
-    :ivar livelock_steps: regular decisions without task progress before the watchdog switches
-        to greedy (0 = no watchdog).
-    :ivar progress_eps: a distance must shrink by more than this (m) to count as progress.
-    :ivar arrive_tol: an agent this close (m) to its goal is there: no progress expected.
-    :ivar hold_s: with ``events='all'``, no non-urgent event decision this long (s) after an
-        allocation change (0 = no hold).
-    :ivar events: which input changes decide at once: ``urgent``, ``all`` or ``none``.
-    """
-
-    world_size: float = 4.0
-    odom_timeout: float | tuple[float, ...] = 1.0
-    goal_retry_s: float = 1.0
-    livelock_steps: int = 20
-    progress_eps: float = 0.01
-    arrive_tol: float = 0.05
-    hold_s: float = 0.0
-    events: str = 'urgent'
-
-    def __post_init__(self):
-        if self.events not in EVENT_MODES:
-            raise ValueError(f'events must be one of {", ".join(EVENT_MODES)}, got '
-                             f'{self.events!r}')
-
-
-@dataclass(frozen=True)
-class Decision:
-    """One decision of the planner.
-
-    :ivar alloc: ``(n,)`` the allocation to publish (-1 none).
-    :ivar previous: ``(n,)`` the allocation published before.
-    :ivar goals: agents whose allocation changed to a task: they need a ``goal_pose`` now.
-    :ivar decided_by: who decided (``learned``, ``greedy:watchdog``, ...).
-    :ivar state_index: the learned policy's state code (-1 when it did not decide).
-    :ivar value: V(s) = max Q of that state (nan when not known).
-    :ivar trigger: ``timer`` (regular decision) or what changed the reduced state.
-    :ivar time: when it was decided.
-    """
-
-    alloc: np.ndarray
-    previous: np.ndarray
-    goals: tuple
-    decided_by: DecidedBy
-    state_index: int
-    value: float
-    trigger: str
-    time: float
-
-    @property
-    def changed(self) -> bool:
-        return bool((self.alloc != self.previous).any())
 
 
 class PlannerCore:
@@ -131,6 +86,9 @@ class PlannerCore:
         self._trigger = DecisionTrigger()
         self._goals = GoalTracker(n)
         self._watchdog = LivelockWatchdog(n)
+        self.model = ModelCorrection(n, settings.world_size, settings.speed, settings.observer)
+        #: The operator's pins, forbids and priorities (``operator/state``).
+        self.operator = OperatorState(n)
         self.alloc = np.full(n, -1, dtype=np.int64)
         self.last = None
         self.counters = dict.fromkeys(_COUNTERS, 0)
@@ -145,6 +103,7 @@ class PlannerCore:
 
     def update_settings(self, **changes) -> None:
         self.settings = replace(self.settings, **changes)
+        self.model.configure(self.settings.speed, self.settings.observer)
 
     def has_policy_for(self, n_tasks: int) -> bool:
         """Whether :meth:`set_policy` was called for ``n_tasks`` (resolved, maybe to greedy)."""
@@ -176,11 +135,17 @@ class PlannerCore:
         """Task status ``(m,)`` (0 open, 1 in progress, 2 done)."""
         self._resized(self._tasks.add_status(status))
 
+    def set_operator(self, state: OperatorState) -> None:
+        """Adopt the operator's state (validated); the next input decides with it."""
+        self.operator = state
+        self._trigger.forget()
+
     def set_odom(self, i: int, xy, now: float) -> None:
         """Agent ``i`` is at ``xy`` (validated) at time ``now``."""
         if self._odometry.update(i, xy, now):
             # Only a first position is adopted: costs stored later have the agent's position.
             self._tasks.adopt_first_position(i, xy)
+        self.model.observe(i, now, xy, self.goal_xy(i), self.settings.arrive_tol)
 
     def _resized(self, changed: bool) -> None:
         if not changed:
@@ -234,6 +199,36 @@ class PlannerCore:
         """``(n,)`` bool: agents whose odometry is at most ``odom_timeout`` old."""
         return self._odometry.available(now, self.settings.odom_timeout)
 
+    def availability_news(self, now: float) -> list[tuple[bool, str]]:
+        """Agents that dropped out or (re)joined since the last call, as log lines.
+
+        ``(dropped, line)`` per agent: a drop-out is a warning, a (re)join information.
+        """
+        timeouts = self.settings.odom_timeout
+        news = []
+        for change in self._odometry.changes(now, timeouts):
+            name = self.agent_names[change.agent]
+            if change.first:
+                news.append((False, f'{name} available: first pose received'))
+            elif change.available:
+                news.append((False, f'{name} rejoined: its pose resumed after '
+                                    f'{change.silent_s:.1f} s'))
+            else:
+                timeout = (timeouts if isinstance(timeouts, (int, float))
+                           else timeouts[change.agent])
+                news.append((True, f'{name} dropped out: no pose for {change.silent_s:.2f} s '
+                                   f'(timeout {timeout:g} s); masked out, its task goes back to '
+                                   'the others'))
+        return news
+
+    def task_topic_counts(self) -> tuple:
+        """Return the task count of the latest tasks/poses, costs and status (None: none yet)."""
+        return self._tasks.latest_counts()
+
+    def resync_tasks(self) -> None:
+        """Forget what the task topics delivered (re-sync); the snapshot stays until replaced."""
+        self._tasks.forget_messages()
+
     def live_costs(self, scale: float = 1.0) -> np.ndarray:
         """Return the snapshot's costs advanced by the odometry since they arrived.
 
@@ -247,9 +242,17 @@ class PlannerCore:
 
     # -- decisions -------------------------------------------------------------------------
 
-    def _inputs(self, now: float) -> PolicyInputs:
-        return policy_inputs(self.snapshot, self.alloc, self.odom_xy, self.available(now),
-                             self.settings.world_size)
+    def _inputs(self, now: float, policy=None) -> PolicyInputs:
+        snap, s, op = self.snapshot, self.settings, self.operator
+        scene = None
+        if getattr(policy, 'uses_scene', False):
+            scene = decision_scene(snap, self.odom_xy, s.step, s.task_radius)
+        priority = op.priority(np.ones(snap.n_tasks)) if op.priorities else None
+        inputs = policy_inputs(snap, self.alloc, self.odom_xy, self.available(now), s.world_size,
+                               forbidden=op.forbidden, priority=priority, scene=scene)
+        if s.model_correction:
+            inputs = self.model.correct(inputs, self.odom_xy, snap.xy)
+        return inputs
 
     def poll(self, now: float, trigger: str = 'input'):
         """Decide now if the reduced state changed since the last decision, else None."""
@@ -264,7 +267,7 @@ class PlannerCore:
         if not self._trigger.may_decide(now, urgent, events=s.events, hold_s=s.hold_s):
             return None
         policy, label = self._policies.select(self.n_tasks, self.watchdog_active)
-        inputs = self._inputs(now)
+        inputs = self._inputs(now, policy)
         if not urgent and not self._trigger.state_changed(policy, inputs):
             return None
         return self._decide(now, trigger, policy, label, inputs)
@@ -276,19 +279,23 @@ class PlannerCore:
         if trigger == 'timer':
             self._watch(now)
         policy, label = self._policies.select(self.n_tasks, self.watchdog_active)
-        return self._decide(now, trigger, policy, label, self._inputs(now))
+        return self._decide(now, trigger, policy, label, self._inputs(now, policy))
 
     def _decide(self, now, trigger, policy, label, inputs: PolicyInputs) -> Decision:
-        checked = checked_allocation(policy, label, self.greedy, inputs)
+        pins = self.operator.pinned(self.n_tasks) if self.operator.pins else None
+        checked = checked_allocation(policy, label, self.greedy, inputs, pins)
         new, previous = checked.alloc, self.alloc
         goals = self._goals.assign(new, previous, self.agent_task_distance, now)
+        for i in goals:
+            self.model.reset(i)
         self.alloc = new
         changed = new.tolist() != previous.tolist()
         self._count(now, trigger, checked, len(goals), changed)
         self._trigger.decided(now, policy, replace(inputs, alloc=new), changed)
         trace = checked.trace
         self.last = Decision(new, previous, goals, checked.decided_by, int(trace.state_index),
-                             float(trace.value), trigger, now)
+                             float(trace.value), trigger, now, trace, checked.pinned, inputs,
+                             policy)
         return self.last
 
     def _count(self, now, trigger, checked, n_goals: int, changed: bool) -> None:
@@ -344,6 +351,15 @@ class PlannerCore:
 
     # -- reporting -------------------------------------------------------------------------
 
+    def forecast(self, now: float):
+        """Return the observer's :class:`~mission_planner.model_correction.Forecast` (or None)."""
+        snap = self.snapshot
+        if snap is None:
+            return None
+        allowed = np.isfinite(self._inputs(now).costs)
+        return self.model.forecast(self.odom_xy, snap.xy, self.alloc, snap.done,
+                                   self.available(now), allowed)
+
     def stats(self, now: float) -> dict:
         """Plain values for ``/diagnostics`` and the mission summary."""
         available = self.available(now)
@@ -352,6 +368,9 @@ class PlannerCore:
         out.update({
             'tasks': -1 if self.n_tasks is None else self.n_tasks,
             'tasks_done': 0 if self.snapshot is None else int(self.snapshot.done.sum()),
+            'tasks_cancelled': 0 if self.snapshot is None else int(
+                (self.snapshot.status == CANCELLED).sum()),
+            'pins': ' '.join(f'{i}:{j}' for i, j in sorted(self.operator.pins.items())),
             'allocation': ' '.join(str(int(a)) for a in self.alloc),
             'decided_by': '' if last is None else str(last.decided_by),
             'state_index': -1 if last is None else last.state_index,
@@ -362,5 +381,12 @@ class PlannerCore:
             'available': ' '.join(a for a, ok in zip(self.agent_names, available) if ok),
             'unavailable': ' '.join(a for a, ok in zip(self.agent_names, available) if not ok),
             'odom_received': int(self.odom_count.sum()),
+            'model_correction': self.settings.model_correction,
         })
+        out.update(self.model.stats(self.agent_names))
+        forecast = self.forecast(now)
+        if forecast is not None:
+            since = now - (now if self.first_decision_at is None else self.first_decision_at)
+            out['predicted_remaining_s'] = f'{forecast.remaining:.2f}'
+            out['predicted_completion_s'] = f'{since + forecast.remaining:.2f}'
         return out

@@ -24,11 +24,21 @@ the agent's odometry shows no progress toward it for ``goal_retry_s``.
 Topics: see docs/design.md; ``--help`` lists them.
 
 Reliability: an agent whose odometry is older than ``odom_timeout`` is unavailable (masked to
--1, its task goes back to the others) and rejoins when odometry resumes; a restarted planner
-recovers tasks, costs and status from the latched topics; the live-lock watchdog switches to
-greedy after ``livelock_steps`` decisions without task progress, until progress resumes. A task
-count no policy covers, or a policy file that is missing, corrupt or mismatched, stops the
-planner with one line naming the file and problem (exit code 2), unless ``fallback:=greedy``.
+-1, its task goes back to the others; a WARN line) and rejoins when odometry resumes (an INFO
+line); a restarted planner recovers tasks, costs and status from the latched topics; the
+live-lock watchdog switches to greedy after ``livelock_steps`` decisions without task progress,
+until progress resumes. Once a second the planner checks the graph
+(:mod:`mission_planner.topic_watch`): another publisher on ``allocations`` is an ERROR in
+``/diagnostics`` and a log line naming its node; the task topics are re-subscribed (their
+latched samples delivered again by the publishers that remain) when a publisher of them goes
+away or they disagree on the task count for longer than ``resync_timeout``. A task
+count no learned policy covers is decided by the ``auction_ls`` peer (greedy with
+``fallback:=greedy``); a policy file that is missing, corrupt or mismatched stops the planner
+with one line naming the file and problem (exit code 2), unless ``fallback:=greedy``.
+
+The operator (``operator/state``, latched JSON from the task server) is honoured in every
+policy: pins held, forbidden pairs never allocated, cancelled tasks finished. Every decision
+publishes ``mission/explanation`` (latched JSON, :mod:`mission_planner.explanation`).
 """
 
 from collections import deque
@@ -39,6 +49,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.task import Future
+from std_msgs.msg import String
 
 from mission_common import messages
 from mission_common.input_guard import diagnostic_array, diagnostic_status, InputGuard, RateLimiter
@@ -61,25 +72,29 @@ from mission_common.topics import (
     ALLOCATIONS,
     AMCL_POSE,
     DIAGNOSTICS,
+    EXPLANATION,
     GOAL_POSE,
     MARKERS,
     ODOM,
+    OPERATOR_STATE,
     TASK_COSTS,
     TASK_POSES,
     TASK_STATUS,
 )
+from mission_planner.explanation import explanation_json
 from mission_planner.markers import mission_markers
 from mission_planner.planner_core import check_allocation, PlannerCore
+from mission_planner.planner_graph import GraphChecks
 from mission_planner.planner_params import PlannerParams
 from mission_planner.policy_file import PolicyFileError
 from mission_planner.policy_protocol import DecidedBy
 from mission_planner.policy_resolution import load_policy_file, resolve_policy
 
-PUBLISHES = (ALLOCATIONS, GOAL_POSE, MARKERS, DIAGNOSTICS)
-SUBSCRIBES = (TASK_POSES, TASK_COSTS, TASK_STATUS, ODOM, AMCL_POSE)
+PUBLISHES = (ALLOCATIONS, GOAL_POSE, EXPLANATION, MARKERS, DIAGNOSTICS)
+SUBSCRIBES = (TASK_POSES, TASK_COSTS, TASK_STATUS, OPERATOR_STATE, ODOM, AMCL_POSE)
 SUMMARY = """
-Planner: allocates tasks to agents with the learned policy (or greedy) from the
-task server's latched topics and the agents' odometry."""
+Planner: allocates tasks to agents with the learned policy (or a peer planner) from
+the task server's latched topics, the operator's state and the agents' odometry."""
 EXECUTOR_OPTION = (f'--executor {{{",".join(EXECUTORS)}}}',
                    'rclpy executor (default events: lowest latency)')
 
@@ -126,20 +141,24 @@ class Planner(Node):
                 self.get_logger().warning(f'{exc}; deciding greedy (fallback:=greedy)')
         self.core = PlannerCore(self._names, cfg.core_settings())
 
-        # goal_pose is per agent: one publisher each, in agent order.
+        # The task topics' subscriptions, and the graph checks (allocations' own publisher).
+        self._graph = GraphChecks(self, self.core, (self._on_poses, self._on_costs,
+                                                    self._on_status), cfg.resync_timeout,
+                                  clock=lambda: self._now(),
+                                  on_others_gone=self._republish_allocation)
         self._pubs = {topic: self.create_publisher(topic.msg_type, topic.name, topic.qos)
-                      for topic in PUBLISHES if not topic.per_agent}
+                      for topic in PUBLISHES if not topic.per_agent and topic is not ALLOCATIONS}
+        self._pubs[ALLOCATIONS] = self._graph.create_allocations_publisher()
+        # goal_pose is per agent: one publisher each, in agent order.
         self._pub_goal = [self.create_publisher(GOAL_POSE.msg_type, GOAL_POSE.of(a),
                                                 GOAL_POSE.qos) for a in cfg.agents]
         self._sources = pose_sources(cfg.pose_sources, len(cfg.agents))
         self._odom_topics = subscribe_poses(self, cfg.agents, self._sources, self._on_odom)
-        self._task_subs = [
-            self.create_subscription(topic.msg_type, topic.name, callback, topic.qos)
-            for topic, callback in ((TASK_POSES, self._on_poses), (TASK_COSTS, self._on_costs),
-                                    (TASK_STATUS, self._on_status))]
+        self._sub_operator = self.create_subscription(
+            OPERATOR_STATE.msg_type, OPERATOR_STATE.name, self._on_operator, OPERATOR_STATE.qos)
         self._decision_timer = self.create_timer(1.0 / cfg.decision_rate, self._on_tick)
         guard_updates(self, PlannerParams, self._on_config)
-        what = ('greedy' if cfg.policy == 'greedy' else
+        what = (cfg.policy if cfg.policy != 'learned' else
                 f'policy file {cfg.policy_file}' if self._explicit is not None else
                 f'shipped {cfg.encoding} policies' if not cfg.policy_file else 'greedy')
         self.get_logger().info(
@@ -189,10 +208,10 @@ class Planner(Node):
             if found.loaded:
                 log.info(f'{m} tasks: {found.loaded}')
         elif cfg.fallback == 'greedy':
-            log.warning(f'{found.problem}: deciding greedy (fallback:=greedy)')
+            log.warning(f'{m} tasks decided greedy (fallback:=greedy): {found.problem}')
         else:
             # Mid-mission (a task was added): stopping would strand the robots.
-            log.error(f'{found.problem}: deciding greedy until the count is covered')
+            log.error(f'{m} tasks decided greedy until the count is covered: {found.problem}')
         self.core.set_policy(m, found.policy, found.decided_by)
         return True
 
@@ -226,11 +245,23 @@ class Planner(Node):
         # its previous goal, or holds, for the moment until its goal_pose arrives.
         for i in decision.goals:
             self._send_goal(i)
+        self._pubs[EXPLANATION].publish(String(data=explanation_json(self._names, decision)))
         if decision.changed:
             text = ', '.join(f'{a} -> {"none" if j < 0 else f"task {j}"}'
                              for a, j in zip(self._names, decision.alloc.tolist()))
             self.get_logger().info(f'allocation {text} ({decision.decided_by}, '
                                    f'{decision.trigger})')
+
+    def _republish_allocation(self) -> None:
+        # Another publisher's message was the last one everybody got: say ours again, with the
+        # goals (a robot may have been sent elsewhere meanwhile).
+        if self.core.counters['decisions'] == 0:
+            return
+        self._pubs[ALLOCATIONS].publish(messages.allocation_msg(self.core.alloc))
+        for i, j in enumerate(self.core.alloc.tolist()):
+            if j >= 0:
+                self._send_goal(i)
+        self.get_logger().info('allocation re-published: the other publishers are gone')
 
     def _send_goal(self, i: int) -> None:
         xy = self.core.goal_xy(i)
@@ -242,8 +273,10 @@ class Planner(Node):
     def _poll(self, trigger: str) -> None:
         if not self._policy_ready():
             return
-        decision = self.core.poll(self._now(), trigger)
+        now = self._now()
+        decision = self.core.poll(now, trigger)
         if decision is not None:
+            self._report_availability(now)  # an urgent decision: maybe someone dropped out
             self._apply(decision, event=True)
             if self.core.counters['decisions'] == 1:
                 # The regular decisions follow the first one a period apart (the simulator's
@@ -256,6 +289,7 @@ class Planner(Node):
 
     def _on_tick(self):
         now = self._now()
+        self._report_availability(now)
         if self._policy_ready():
             was_active = self.core.watchdog_active
             decision = self.core.decide(now, 'timer')
@@ -272,6 +306,15 @@ class Planner(Node):
                 self._send_goal(i)
             self._publish_markers(now)
         self._publish_diagnostics(now)
+
+    def _report_availability(self, now: float) -> None:
+        log = self.get_logger()
+        for dropped, line in self.core.availability_news(now):
+            # Two calls: rclpy's logger refuses two severities from one call site.
+            if dropped:
+                log.warning(line)
+            else:
+                log.info(line)
 
     # -- subscriptions ---------------------------------------------------------------------
 
@@ -306,6 +349,13 @@ class Planner(Node):
             self.core.set_costs(costs)
             self._poll(TASK_COSTS.name)
 
+    def _on_operator(self, msg):
+        state = self._admit(OPERATOR_STATE.name, messages.operator_state_from_msg, msg,
+                            n_agents=len(self._names))
+        if state is not None:
+            self.core.set_operator(state)
+            self._poll(OPERATOR_STATE.name)
+
     def _on_status(self, msg):
         status = self._admit(TASK_STATUS.name, messages.status_from_msg, msg)
         if status is not None:
@@ -320,11 +370,14 @@ class Planner(Node):
         self.core.update_settings(odom_timeout=settings.odom_timeout,
                                   goal_retry_s=settings.goal_retry_s,
                                   livelock_steps=settings.livelock_steps, hold_s=settings.hold_s,
-                                  events=settings.events)
+                                  events=settings.events, step=settings.step,
+                                  model_correction=settings.model_correction,
+                                  speed=settings.speed, observer=settings.observer)
         if cfg.decision_rate != old.decision_rate:
             self._start_timer()
         if cfg.max_input_rate != old.max_input_rate:
             self._limiter = RateLimiter(cfg.max_input_rate, cfg.max_input_rate)
+        self._graph.sync.timeout = cfg.resync_timeout
 
     # -- outputs ---------------------------------------------------------------------------
 
@@ -360,6 +413,7 @@ class Planner(Node):
             if stats['unavailable']:
                 level = DiagnosticStatus.WARN
                 notes.append(f'unavailable: {stats["unavailable"]}')
+        level = self._graph.annotate(level, notes, values)
         status = diagnostic_status(f'{self.get_name()}: allocation',
                                    self.get_fully_qualified_name(), values, level=level,
                                    message='; '.join(notes))

@@ -4,6 +4,7 @@
 """The planner node's parameters: one frozen dataclass, the only place their defaults live."""
 
 from dataclasses import dataclass
+import math
 
 from mission_common.node_params import (
     check_agent_names,
@@ -18,8 +19,11 @@ from mission_common.pose_sources import (
     pose_timeouts,
 )
 from mission_planner.encoding import make_encoding
+from mission_planner.observer import ObserverParams
+from mission_planner.peers import PEER_NAMES
 from mission_planner.planner_core import CoreSettings, EVENT_MODES
 from mission_planner.policy_file import DEFAULT_ENCODING
+from mission_planner.policy_resolution import POLICY_CHOICES
 
 
 @dataclass(frozen=True)
@@ -31,8 +35,9 @@ class PlannerParams:
         read_only=True)
     decision_rate: float = param(
         2.0, 'regular decisions per second (inputs that change the reduced state also decide)')
-    policy: str = param('learned', "'learned' (policy_file or the shipped policy) or 'greedy'",
-                        read_only=True)
+    policy: str = param(
+        'learned', "'learned' (policy_file or the shipped policy; auction_ls where none covers "
+        "the fleet shape), or a peer planner: " + ', '.join(PEER_NAMES), read_only=True)
     policy_file: str = param(
         '', 'policy file (.npz); empty = the shipped policy for the agent and task count',
         read_only=True)
@@ -60,14 +65,36 @@ class PlannerParams:
         20, 'decisions without task progress before greedy takes over (0 = no watchdog)')
     max_input_rate: float = param(
         2000.0, 'per-topic limit (Hz) on every subscription; excess is rejected as flood')
+    agent_speed: float = param(
+        1.48, "the agents' speed (m/s): the route planners' step is speed / decision_rate")
+    task_radius: float = param(
+        0.05, "a task's completion radius (m), for the route planners", read_only=True)
+    model_correction: bool = param(
+        True, "the observer (Fig. 2) corrects every policy's costs by the speed factor of each "
+        'agent and the progress factor of each region, learned from odometry (off: it still '
+        'learns and predicts, the costs stay nominal)')
+    model_gain: float = param(
+        0.02, "the observer's gain K in (0, 1): old progress samples decay by 1 - K per sample "
+        '(about 1 / K samples are remembered)')
+    model_clip: float = param(
+        3.0, 'a progress sample counts at most this factor (> 1) away from the model: bounds '
+        'what one outlier (a stop, a pose jump) moves the estimate')
+    model_grid: int = param(
+        4, "the observer's regions per side of the world (progress factor each)", read_only=True)
+    model_region_prior: float = param(
+        2.0, "samples' worth of prior pulling each region's factor to 1", read_only=True)
+    resync_timeout: float = param(
+        3.0, 'the task topics may disagree on the task count this long (s) before the planner '
+        're-subscribes them (also done when a publisher of them goes away)')
 
     def validate(self) -> None:
         check_agent_names(self.agents)
         for name in ('decision_rate', 'world_size', 'goal_retry_s', 'odom_timeout',
-                     'max_input_rate'):
+                     'max_input_rate', 'resync_timeout', 'agent_speed'):
             require_positive(name, getattr(self, name))
-        if self.policy not in ('learned', 'greedy'):
-            raise ValueError(f"policy must be 'learned' or 'greedy', got {self.policy!r}")
+        if self.policy not in POLICY_CHOICES:
+            raise ValueError(f'policy must be one of {", ".join(POLICY_CHOICES)}, got '
+                             f'{self.policy!r}')
         if self.fallback not in ('none', 'greedy'):
             raise ValueError(f"fallback must be 'none' or 'greedy', got {self.fallback!r}")
         make_encoding(self.encoding, 1, 1)  # ValueError naming the known encodings
@@ -79,11 +106,26 @@ class PlannerParams:
         if self.livelock_steps < 0:
             raise ValueError(f'livelock_steps must be >= 0, got {self.livelock_steps}')
         require_non_negative('amcl_pose_timeout', self.amcl_pose_timeout)
+        require_non_negative('task_radius', self.task_radius)
         pose_sources(self.pose_sources, len(self.agents))
+        if not 0.0 < self.model_gain < 1.0:
+            raise ValueError(f'model_gain must be in (0, 1), got {self.model_gain}')
+        if not 1.0 < self.model_clip < math.inf:
+            raise ValueError(f'model_clip must be > 1 and finite, got {self.model_clip}')
+        if self.model_grid < 1:
+            raise ValueError(f'model_grid must be >= 1, got {self.model_grid}')
+        require_positive('model_region_prior', self.model_region_prior)
+
+    def observer_params(self) -> ObserverParams:
+        return ObserverParams(gain=self.model_gain, region_prior=self.model_region_prior,
+                              clip=math.log(self.model_clip), grid=self.model_grid)
 
     def core_settings(self) -> CoreSettings:
         timeouts = pose_timeouts(pose_sources(self.pose_sources, len(self.agents)),
                                  self.odom_timeout, self.amcl_pose_timeout)
         return CoreSettings(world_size=self.world_size, odom_timeout=tuple(timeouts.tolist()),
                             goal_retry_s=self.goal_retry_s, livelock_steps=self.livelock_steps,
-                            hold_s=1.0 / self.decision_rate, events=self.event_decisions)
+                            hold_s=1.0 / self.decision_rate, events=self.event_decisions,
+                            step=self.agent_speed / self.decision_rate,
+                            task_radius=self.task_radius, model_correction=self.model_correction,
+                            speed=self.agent_speed, observer=self.observer_params())

@@ -67,10 +67,12 @@ def greedy_allocation_batch(costs, done) -> np.ndarray:
     return alloc
 
 
-class GreedyPolicy:
-    """The paper's hand-coded baseline."""
+class CostFunctionPolicy:
+    """A policy that is a function of the live costs alone (no states, no memory).
 
-    name = 'greedy'
+    Subclasses set ``name`` and ``allocate(costs, done, available) -> (n,) allocation``.
+    """
+
     encoding = 'none'
     enc = None
 
@@ -81,7 +83,14 @@ class GreedyPolicy:
 
     def decide(self, alloc, costs, done, available=None) -> np.ndarray:
         self.decisions += 1
-        return greedy_allocation(costs, done, available)
+        return self.allocate(costs, done, available)
+
+
+class GreedyPolicy(CostFunctionPolicy):
+    """The paper's hand-coded baseline."""
+
+    name = 'greedy'
+    allocate = staticmethod(greedy_allocation)
 
     def decide_batch(self, alloc, costs, done):
         """``(B, n)`` allocations and ``(B,)`` fallback flags (all False) for a batch."""
@@ -138,6 +147,11 @@ class LearnedPolicy:
         self._best = [allocs[a] for a in self.best_action.tolist()]
         self._value = self.values.tolist()
         self._answers = {}
+        self._answers_get = self._answers.get
+        self._decision_key = encoding.decision_key
+        # Whether the encoding has decision keys (probed on an all-done input).
+        self._keyed = encoding.decision_key([0.0] * (self.n_agents * self.n_tasks),
+                                            [True] * self.n_tasks) is not None
         # Frozen traces take a while to build: one per visited state, made on first use.
         self._traces = [None] * self.keys.size
         self._uses_alloc = encoding.name == 'paper'
@@ -151,42 +165,63 @@ class LearnedPolicy:
 
     def decide(self, alloc, costs, done, available=None) -> np.ndarray:
         """Next allocation ``(n,)`` int64 (-1 none); sets :attr:`last`."""
-        try:
-            costs_l, done_l = costs.tolist(), done.tolist()
-        except AttributeError:          # plain sequences instead of arrays
-            costs_l, done_l = [list(r) for r in costs], [bool(d) for d in done]
-        alloc_l = (alloc.tolist() if isinstance(alloc, np.ndarray) else list(alloc)) \
-            if self._uses_alloc else None
-        code, perm = self.enc.encode(alloc_l, costs_l, done_l)
+        # The usual case (every agent available, no forbidden pair) decided before for an
+        # equivalent input is one lookup: under the encoding's decision key (it fixes the
+        # state and relabelling, and is cheaper than the code) or else under both.
         self.decisions += 1
-        if available is None or all(available):
-            for r in costs_l:
-                if _INF in r:
-                    break
-            else:
-                # The usual case, decided before for this (state, relabelling): one lookup.
-                known = self._answers.get((code, perm))
+        usual = available is None or all(available)
+        key = None
+        if self._keyed:
+            try:
+                flat, done_l = costs.ravel().tolist(), done.tolist()
+            except AttributeError:          # plain sequences instead of arrays
+                flat, done_l = [float(c) for r in costs for c in r], [bool(d) for d in done]
+            usual = usual and _INF not in flat
+            if usual:
+                key = self._decision_key(flat, done_l)
+                known = self._answers_get(key)
                 if known is not None:
                     self.last = known[1]
                     return known[0].copy()
+            m = self.n_tasks
+            costs_l = [flat[i * m:(i + 1) * m] for i in range(self.n_agents)]
+        else:
+            try:
+                costs_l, done_l = costs.tolist(), done.tolist()
+            except AttributeError:
+                costs_l, done_l = [list(r) for r in costs], [bool(d) for d in done]
+            if usual:
+                for r in costs_l:
+                    if _INF in r:
+                        usual = False
+                        break
+        alloc_l = (alloc.tolist() if isinstance(alloc, np.ndarray) else list(alloc)) \
+            if self._uses_alloc else None
+        if key is None:
+            code, perm = self.enc.encode(alloc_l, costs_l, done_l)
+        else:
+            code, perm = self.enc.encode_keyed(key, alloc_l, costs_l, done_l)
+        if usual and key is None:
+            key = (code, perm)
+            known = self._answers_get(key)
+            if known is not None:
+                self.last = known[1]
+                return known[0].copy()
         row = self._row.get(code)
         if row is None:
             self.fallbacks += 1
             self.last = DecisionTrace(code, math.nan, True)
             return greedy_allocation(costs, done, available)
-        if available is not None and not all(available):
+        if not usual:
             return self._decide_masked(code, row, perm, costs, done, available)
-        for r in costs_l:
-            if _INF in r:
-                return self._decide_masked(code, row, perm, costs, done, available)
         trace = self._traces[row]
         if trace is None:
             trace = self._traces[row] = DecisionTrace(code, self._value[row], False)
         self.last = trace
-        # The answer only depends on (state, relabelling): cached arrays, returned as copies.
+        # The answer only depends on the key: cached arrays, returned as copies.
         out = np.array([perm[j] if j >= 0 else -1 for j in self._best[row]], dtype=np.int64)
         if len(self._answers) < 100_000:
-            self._answers[(code, perm)] = (out, trace)
+            self._answers[key] = (out, trace)
         return out.copy()
 
     def decide_batch(self, alloc, costs, done):

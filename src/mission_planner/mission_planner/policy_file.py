@@ -47,6 +47,9 @@ SHIPPED_ENCODINGS = ('paper', 'order')
 DEFAULT_ENCODING = 'order'
 SHIPPED_DIR = Path(__file__).resolve().parent / 'policies'
 _ARRAYS = ('keys', 'q', 'best_action', 'value', 'open_bits')
+#: How a zip archive (an .npz) and a single .npy array begin.
+_ZIP_MAGIC = b'PK'
+_NPY_MAGIC = b'\x93NUMPY'
 
 
 class PolicyFileError(ValueError):
@@ -107,9 +110,41 @@ def save_policy(path, policy: LearnedPolicy, training: dict | None = None) -> Pa
     return path
 
 
+def _array(path: Path, npz, name: str) -> np.ndarray:
+    """Return array ``name`` of ``npz``; an array of Python objects is refused in one line."""
+    try:
+        return npz[name]
+    except ValueError as exc:
+        if 'pickle' not in str(exc):  # numpy's words for an object array
+            raise
+        raise PolicyFileError(path, f'not a policy file: {name!r} holds Python objects '
+                                    '(pickled data), which are never loaded') from None
+
+
 def read_meta(path) -> dict:
     """Read the metadata of a policy file (validated like :func:`load_policy`)."""
     return _read(Path(path))[0]
+
+
+def _check_archive(path: Path) -> None:
+    """Refuse a file that is no ``.npz`` (zip) archive, in words of its own.
+
+    ``np.load`` would take it for a pickle and answer with advice to allow pickles, which a
+    policy file never needs (and a planner must never follow).
+    """
+    try:
+        with open(path, 'rb') as f:
+            head = f.read(6)
+    except OSError as exc:
+        raise PolicyFileError(path, f'cannot be read ({exc.strerror})') from exc
+    if not head:
+        raise PolicyFileError(path, 'not a policy file: the file is empty')
+    if head.startswith(_NPY_MAGIC):
+        raise PolicyFileError(path, 'not a policy file: a single .npy array, not an .npz '
+                                    'archive')
+    if not head.startswith(_ZIP_MAGIC):
+        raise PolicyFileError(path, 'not a policy file: not an .npz archive (a policy file '
+                                    'is written by mission-planner train)')
 
 
 def _read(path: Path):
@@ -117,13 +152,14 @@ def _read(path: Path):
         raise PolicyFileError(path, 'no such policy file')
     if not path.is_file():
         raise PolicyFileError(path, 'not a regular file')
+    _check_archive(path)
     try:
         with np.load(path, allow_pickle=False) as npz:
             names = set(npz.files)
             missing = [n for n in ('meta',) + _ARRAYS if n not in names]
             if missing:
                 raise PolicyFileError(path, f'not a policy file: missing {", ".join(missing)}')
-            raw = {n: npz[n] for n in ('meta',) + _ARRAYS}
+            raw = {n: _array(path, npz, n) for n in ('meta',) + _ARRAYS}
     except PolicyFileError:
         raise
     except (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError, KeyError) as exc:

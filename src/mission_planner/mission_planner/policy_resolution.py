@@ -3,17 +3,22 @@
 
 """Which policy decides a fleet of ``n`` agents and ``m`` tasks, and why.
 
-The planner resolves a policy once per task count it meets: ``policy:=greedy`` is greedy; a
+The planner resolves a policy once per task count it meets: ``policy:=greedy`` is greedy,
+``policy:=<peer>`` (any of :data:`~mission_planner.peers.PEER_NAMES`) that peer planner; a
 ``policy_file`` (loaded at startup) decides the count it was trained for; otherwise the shipped
-policy of the ``encoding`` for ``n x m`` is loaded. When none of these applies the count is
-decided greedy, and the problem is reported in one line naming the file. It is fatal (the
-planner stops, exit code 2) only before the mission started and without ``fallback:=greedy``;
+policy of the ``encoding`` for ``n x m`` is loaded. When no shipped policy covers ``n x m`` the
+auction with local search decides (``auction_ls``, the best peer that fits a live decision:
+docs/scale.md), reported as :attr:`~.DecidedBy.AUCTION_LS_NO_POLICY`; ``fallback:=greedy``
+keeps the old meaning, greedy. A policy file (or a shipped one) that cannot be used is a
+problem reported in one line naming the file, and greedy decides. It is fatal (the planner
+stops, exit code 2) only before the mission started and without ``fallback:=greedy``;
 mid-mission (a task was added) stopping would strand the robots. Pure: no rclpy.
 """
 
 from dataclasses import dataclass
 from pathlib import Path
 
+from mission_planner.peers import make_peer, PEER_NAMES
 from mission_planner.policy_file import (
     DEFAULT_ENCODING,
     load_policy,
@@ -21,6 +26,11 @@ from mission_planner.policy_file import (
     shipped_policy_path,
 )
 from mission_planner.policy_protocol import DecidedBy
+
+#: What the ``policy`` parameter accepts.
+POLICY_CHOICES = ('learned', *PEER_NAMES)
+#: The peer that decides a fleet shape no learned policy covers.
+NO_POLICY_PEER = 'auction_ls'
 
 #: Task counts :func:`shipped_counts` looks for.
 _SHIPPED_TASK_COUNTS = range(1, 10)
@@ -76,6 +86,12 @@ def resolve_policy(n_agents: int, n_tasks: int, *, policy: str = 'learned',
     """
     if policy == 'greedy':
         return PolicyResolution(None, DecidedBy.GREEDY, 'greedy')
+    if policy != 'learned':
+        if policy not in PEER_NAMES:
+            raise ValueError(f'policy must be one of {", ".join(POLICY_CHOICES)}, got '
+                             f'{policy!r}')
+        return PolicyResolution(make_peer(policy), DecidedBy(policy), policy,
+                                loaded=f'peer planner {policy}')
     n, m = n_agents, n_tasks
     if explicit is not None:
         if explicit.n_tasks == m:
@@ -88,9 +104,16 @@ def resolve_policy(n_agents: int, n_tasks: int, *, policy: str = 'learned',
     else:
         path = shipped_policy_path(n, m, encoding)
         if path is None:
-            problem = (f'no policy covers {n} agents x {m} tasks (shipped {encoding} '
-                       f'policies for {n} agents: {shipped_counts(n, encoding)} '
-                       'tasks); set policy_file, or fallback:=greedy')
+            counts = shipped_counts(n, encoding)
+            offered = (f'no {encoding} policy is shipped for {n} agents' if counts == 'none'
+                       else f'shipped {encoding} policies for {n} agents: {counts} tasks')
+            uncovered = f'no policy covers {n} agents x {m} tasks ({offered})'
+            if fallback != 'greedy':
+                return PolicyResolution(
+                    make_peer(NO_POLICY_PEER), DecidedBy.AUCTION_LS_NO_POLICY,
+                    f'{NO_POLICY_PEER} ({uncovered}; set policy_file to use a learned policy)',
+                    loaded=f'peer planner {NO_POLICY_PEER}: {uncovered}')
+            problem = f'{uncovered}; set policy_file to use a learned policy'
         else:
             try:
                 shipped = load_policy(path, expect_agents=n, expect_tasks=m,

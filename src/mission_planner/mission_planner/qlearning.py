@@ -29,7 +29,9 @@ import time
 import numpy as np
 
 from mission_planner.encoding import ActionSpace, make_encoding
+from mission_planner.encoding_base import perms_of_ids
 from mission_planner.policies import LearnedPolicy
+from mission_planner.qlearning_batch import NStepRing, relabel_table, UpdateMerger, zero_where
 from mission_planner.qtable import QTable
 from mission_planner.simulator import BatchSim, PAPER_SPEED
 
@@ -120,7 +122,9 @@ def step_reward(cfg: QLearningConfig, terminal, dual, completed):
     ``reward_goal`` on the step that finishes the mission, else ``reward_step``; plus
     ``reward_dual`` per dual allocation and ``reward_subtask`` per task completed.
     """
-    base = np.where(terminal, cfg.reward_goal, cfg.reward_step)
+    # A lookup: np.where over a big batch is several times slower.
+    base = np.array([cfg.reward_step, cfg.reward_goal]).take(
+        np.asarray(terminal, dtype=bool).astype(np.intp))
     return base + cfg.reward_dual * np.asarray(dual) + cfg.reward_subtask * np.asarray(completed)
 
 
@@ -206,76 +210,6 @@ def cohort_curve(start_t, steps, horizon, bins):
     return 0.5 * (edges[:-1] + edges[1:])[filled], total[filled] / count[filled]
 
 
-class NStepRing:
-    """Per-env ring of the last ``n`` (state, action) with their discounted reward sums.
-
-    Every env pushes once per batch, so all entries of one slot were written in the same batch
-    and share one age: the age is kept per slot, the discounts ``gamma^k`` come from a table
-    and an entry no longer valid (its episode ended) keeps stale values until its slot is
-    written again.
-    """
-
-    def __init__(self, n, num_envs, gamma):
-        self.n, self.gamma = n, gamma
-        self.rows = np.zeros((n, num_envs), dtype=np.int64)
-        self.act = np.zeros((n, num_envs), dtype=np.int64)
-        self.ret = np.zeros((n, num_envs))
-        self.valid = np.zeros((n, num_envs), dtype=bool)
-        self.age = [0] * n
-        # The discounts as numpy computes gamma ** age over an int64 array (same bits).
-        self.discount = (gamma ** np.arange(n + 1, dtype=np.int64)).tolist()
-        self.slot = 0
-
-    def push(self, rows, action, reward, terminal, ended, next_v, batch):
-        """Add this step; return ``(rows, actions, targets)`` of the entries now due.
-
-        An entry is due when it holds n rewards or its episode just ended (terminal: no
-        bootstrap; cut by the step cap: bootstrap). Entries come out slot by slot, envs in
-        order within a slot.
-        """
-        n, k, age, discount = self.n, self.slot, self.age, self.discount
-        for s in range(n):
-            # Older entries gain this reward at their discount (slot k is about to be reused:
-            # its entries were all due last batch).
-            if s != k and age[s]:
-                self.ret[s] += discount[age[s]] * reward
-                age[s] += 1
-        self.rows[k], self.act[k], self.ret[k], age[k] = rows, action, reward, 1
-        self.valid[k] = True
-        self.slot = (k + 1) % n
-        boot = np.where(terminal, 0.0, next_v)
-        out_rows, out_act, out_target = [], [], []
-        for s in range(n):
-            if not age[s]:
-                continue
-            due = self.valid[s] if age[s] >= n else self.valid[s] & ended
-            idx = np.flatnonzero(due[:batch])
-            out_rows.append(self.rows[s, idx])
-            out_act.append(self.act[s, idx])
-            out_target.append(self.ret[s, idx] + discount[age[s]] * boot[idx])
-            self.valid[s, idx] = False
-        # Entries of an ended episode never carry over into the next one.
-        self.valid[:, ended] = False
-        return np.concatenate(out_rows), np.concatenate(out_act), np.concatenate(out_target)
-
-
-def _merge_updates(key, target, key_space):
-    """Return the unique keys (sorted), their counts and mean targets (sums in input order).
-
-    A dense ``bincount`` over the key space when it is small against the batch (no sort),
-    else ``np.unique``; both sum each key's targets in input order, so the means are the same.
-    """
-    if key_space <= 32 * max(key.size, 1):
-        counts = np.bincount(key, minlength=key_space)
-        uniq = np.flatnonzero(counts)
-        cnt = counts[uniq]
-        total = np.bincount(key, weights=target, minlength=key_space)[uniq]
-    else:
-        uniq, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
-        total = np.bincount(inv, weights=target)
-    return uniq, cnt, total / cnt
-
-
 def train(cfg: QLearningConfig, progress=None) -> TrainResult:
     """Batched Q-learning; ``progress(steps_done)`` is called after every batch (tqdm hook)."""
     rng = np.random.default_rng(cfg.seed)
@@ -286,17 +220,22 @@ def train(cfg: QLearningConfig, progress=None) -> TrainResult:
     table = QTable(space.size, cfg.q_init, enc.n_states if enc.dense else None, penalty)
     num_envs = min(cfg.num_envs, cfg.total_steps)
     sim = BatchSim(cfg.n_agents, cfg.n_tasks, num_envs, rng, speed=cfg.speed)
-    env_idx = np.arange(num_envs)
+    env_t = np.arange(num_envs, dtype=float)     # each env's offset in env steps (epsilon)
     n_act = space.size
     flat_choices = choices.ravel()
+    # Agent i's real task per (perm id, action): the identity for a non-canonical encoding.
+    relabel = (space.table.T.copy() if not enc.canonical
+               else relabel_table(space) if space.m ** space.m * n_act <= 1 << 22 else None)
+    finite = sim.finite_costs
 
     def observe(which=None):
-        """Rows and canonical perms of all envs (or of the envs ``which``), open bits."""
+        """Rows and perm ids of all envs (or of the envs ``which``), open bits."""
         if which is None:
-            codes, perm = enc.encode_batch(sim.alloc, sim.costs(), sim.done)
+            codes, perm = enc.encode_batch_ids(sim.alloc, sim.costs(), sim.done, finite)
             open_bits = enc.open_bits_batch(sim.done)
         else:
-            codes, perm = enc.encode_batch(sim.alloc[which], sim.costs(which), sim.done[which])
+            codes, perm = enc.encode_batch_ids(sim.alloc[which], sim.costs(which),
+                                               sim.done[which], finite)
             open_bits = enc.open_bits_batch(sim.done[which])
         return table.rows(codes, open_bits), perm, open_bits
 
@@ -310,20 +249,30 @@ def train(cfg: QLearningConfig, progress=None) -> TrainResult:
     greedy = table.best[rows]
     n_step = cfg.n_step
     ring = NStepRing(n_step, num_envs, cfg.gamma) if n_step > 1 else None
+    merger = UpdateMerger()
     t = 0
     start = time.perf_counter()
     for it in range(iterations):
         batch = min(num_envs, cfg.total_steps - t)
-        explore = rng.random(num_envs) < epsilon_at(cfg, t + 1 + env_idx)
-        pick = (rng.random(num_envs) * n_choices[open_bits]).astype(np.int64)
-        action = np.where(explore, flat_choices[open_bits * n_act + pick], greedy)
-        alloc = space.table[action]
-        if enc.canonical:
-            real = np.where(alloc >= 0, np.take_along_axis(perm, np.clip(alloc, 0, None), 1),
-                            -1)
+        explore = rng.random(num_envs) < epsilon_at(cfg, env_t + (t + 1))
+        pick = (rng.random(num_envs) * n_choices.take(open_bits)).astype(np.int64)
+        pick += open_bits * n_act
+        # The exploring envs' pick, else the greedy action (a select by arithmetic).
+        action = flat_choices.take(pick)
+        action -= greedy
+        action *= explore
+        action += greedy
+        if relabel is None:
+            alloc = space.table[action]
+            real = np.where(alloc >= 0, np.take_along_axis(
+                perms_of_ids(perm, cfg.n_tasks), np.clip(alloc, 0, None), 1), -1).T
         else:
-            real = alloc        # perm is the identity
-        res = sim.step(real)
+            # The real allocation, agent-major: one lookup per agent by (perm id, action).
+            real = np.empty((cfg.n_agents, num_envs), dtype=np.int64)
+            by_perm = perm * n_act + action if enc.canonical else action
+            for i in range(cfg.n_agents):
+                relabel[i].take(by_perm, out=real[i])
+        res = sim.step(real.T)
         reward = step_reward(cfg, res.terminal, res.dual, res.completed)
         ended = res.terminal | (sim.steps >= cfg.max_episode_steps)
         any_ended = ended.any()
@@ -346,25 +295,29 @@ def train(cfg: QLearningConfig, progress=None) -> TrainResult:
         if any_ended and cut.size:
             next_v[cut] = cut_v
         if n_step == 1:
-            upd_rows, upd_act = rows[:batch], action[:batch]
-            upd_target = (reward + cfg.gamma * np.where(res.terminal, 0.0, next_v))[:batch]
+            upd_key = (rows * n_act + action)[:batch]
+            upd_target = (reward + cfg.gamma * zero_where(res.terminal, next_v))[:batch]
         else:
-            upd_rows, upd_act, upd_target = ring.push(rows, action, reward, res.terminal,
-                                                      ended, next_v, batch)
+            upd_key, _, upd_target = ring.push(rows * n_act + action, None, reward,
+                                               res.terminal, ended, next_v, batch)
         # Duplicate (s, a): mean target applied as cnt updates (order-independent).
-        uniq, cnt, mean_target = _merge_updates(upd_rows * n_act + upd_act, upd_target,
-                                                table.size * n_act)
+        uniq, cnt, mean_target = merger.merge(upd_key, upd_target, table.size * n_act)
         q_flat, n_flat = table.q.reshape(-1), table.n.reshape(-1)
         old = q_flat[uniq]
+        # (1 - alpha)^cnt. Per visit: pow (slow) only where cnt > 1 (x^1 is x, and numpy's
+        # pow of two arrays gives a value the same bits wherever it sits: tested); a scalar
+        # base takes another pow loop (other bits), so the global schedule's stays as it was.
         if visits_schedule:
-            alpha = cfg.alpha_d / (cfg.alpha_d + n_flat[uniq])
+            decay = 1.0 - cfg.alpha_d / (cfg.alpha_d + n_flat[uniq])
+            multi = np.flatnonzero(cnt > 1)
+            decay[multi] = decay[multi] ** cnt[multi]
         else:
-            alpha = cfg.alpha_d / (cfg.alpha_d + t + 1)
-        new = old + (1.0 - (1.0 - alpha) ** cnt) * (mean_target - old)
+            decay = (1.0 - cfg.alpha_d / (cfg.alpha_d + t + 1)) ** cnt
+        new = old + (1.0 - decay) * (mean_target - old)
         q_flat[uniq] = new
         n_flat[uniq] += cnt.astype(np.int32)
         changed = uniq // n_act
-        table.refresh(changed[np.flatnonzero(np.diff(changed, prepend=-1))])
+        table.refresh(changed.take(merger.unique(changed, table.size)[0]))
         bellman[it] = np.abs(new - old).max() if new.size else 0.0
         t += batch
         bellman_t[it] = t

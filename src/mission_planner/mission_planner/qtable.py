@@ -11,8 +11,9 @@ class QTable:
 
     Dense encodings index rows directly by state code (``n_states`` rows up front); sparse ones
     give rows in order of first visit, growing by doubling, and find them through an
-    open-addressing hash table (multiplicative hash, linear probing, at most half full): one
-    gather and one comparison per lookup where ``searchsorted`` took a dozen dependent ones.
+    open-addressing hash table (multiplicative hash, linear probing, at most 1/8 full, so
+    nearly every code is at its home slot): one gather and one comparison per lookup where
+    ``searchsorted`` took a dozen dependent ones.
 
     With ``penalty`` (``(2^m, A)`` 0 / -inf per open-task bitmask, see
     :meth:`~.action_space.ActionSpace.rule_tables`) the table also keeps, per row, the allowed
@@ -38,9 +39,10 @@ class QTable:
         self._open = np.zeros(cap, dtype=np.int64)
         self._seen = np.zeros(cap, dtype=bool)
         self._keys = np.arange(cap, dtype=np.int64) if self.dense else np.zeros(cap, np.int64)
-        self._hash_keys = np.full(0 if self.dense else 2 * cap, -1, dtype=np.int64)
+        self._hash_keys = np.full(0 if self.dense else 8 * cap, -1, dtype=np.int64)
         self._hash_rows = np.zeros(self._hash_keys.size, dtype=np.int64)
         self.size = cap if self.dense else 0
+        self._scratch = self._scratch_pen = np.empty((0, n_actions))
 
     def _grow(self, need):
         cap = self.q.shape[0]
@@ -57,9 +59,7 @@ class QTable:
     def rows(self, codes, open_bits) -> np.ndarray:
         """Rows of ``codes`` (>= 0), inserting unseen states with their ``open_bits``."""
         codes = np.asarray(codes, dtype=np.int64)
-        if self.dense:
-            rows = codes
-        else:
+        if not self.dense:
             rows = self._find(codes)
             missing = rows < 0
             if missing.any():
@@ -69,13 +69,21 @@ class QTable:
                 new_rows = np.arange(start, start + new.size, dtype=np.int64)
                 self._keys[new_rows] = new
                 self.size += new.size
-                if 2 * self.size > self._hash_keys.size:
-                    self._hash_keys = np.full(4 * self._hash_keys.size, -1, dtype=np.int64)
-                    self._hash_rows = np.zeros(self._hash_keys.size, dtype=np.int64)
+                if 8 * self.size > self._hash_keys.size:
+                    size = 4 * self._hash_keys.size
+                    while 8 * self.size > size:
+                        size *= 4
+                    self._hash_keys = np.full(size, -1, dtype=np.int64)
+                    self._hash_rows = np.zeros(size, dtype=np.int64)
                     self._insert(self._keys[:self.size], np.arange(self.size, dtype=np.int64))
                 else:
                     self._insert(new, new_rows)
                 rows[missing] = self._find(codes[missing])
+                # A sparse row is fresh exactly when it was just inserted.
+                self._open[rows[missing]] = np.asarray(open_bits, dtype=np.int64)[missing]
+                self.refresh(new_rows)
+            return rows
+        rows = codes
         fresh = ~self._seen[rows]
         if fresh.any():
             new_rows = rows[fresh]
@@ -85,16 +93,22 @@ class QTable:
         return rows
 
     def _slots(self, codes):
-        """Home slot of every code: the top bits of a 64-bit multiplicative hash."""
+        """Home slot of every code: the top bits of a 64-bit multiplicative hash.
+
+        In int64 (the product wraps like uint64's; the arithmetic shift's sign bits are
+        masked off): no conversions.
+        """
         bits = self._hash_keys.size.bit_length() - 1
-        mixed = codes.astype(np.uint64) * np.uint64(0x9E3779B97F4A7C15)
-        return (mixed >> np.uint64(64 - bits)).astype(np.intp)
+        mixed = codes * np.int64(-0x61C8864680B583EB)        # 0x9E3779B97F4A7C15
+        mixed >>= np.int64(64 - bits)
+        mixed &= np.int64(self._hash_keys.size - 1)
+        return mixed
 
     def _find(self, codes) -> np.ndarray:
         """Rows of ``codes``, -1 for codes not in the table."""
         slot = self._slots(codes)
-        key = self._hash_keys[slot]
-        rows = self._hash_rows[slot]
+        key = self._hash_keys.take(slot)
+        rows = self._hash_rows.take(slot)
         hit = key == codes
         if hit.all():
             return rows
@@ -133,9 +147,18 @@ class QTable:
         """Recompute :attr:`best` and :attr:`value` of ``rows`` from their Q and open bits."""
         if self.penalty is None or not len(rows):
             return
-        masked = self.q[rows] + self.penalty[self._open[rows]]
-        self.best[rows] = masked.argmax(-1)
-        self.value[rows] = masked.max(-1)
+        rows = np.asarray(rows, dtype=np.int64)
+        count, width = rows.size, self.n_actions
+        if self._scratch.shape[0] < count:
+            self._scratch = np.empty((2 * count, width))
+            self._scratch_pen = np.empty((2 * count, width))
+        masked = np.take(self.q, rows, 0, out=self._scratch[:count])
+        masked += np.take(self.penalty, self._open.take(rows), 0,
+                          out=self._scratch_pen[:count])
+        best = masked.argmax(-1)
+        self.best[rows] = best
+        # The max is the entry at the argmax: a gather instead of a second reduction.
+        self.value[rows] = masked.reshape(-1).take(best + np.arange(0, count * width, width))
 
     def state_keys(self) -> np.ndarray:
         return self._keys[:self.size]

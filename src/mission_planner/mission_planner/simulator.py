@@ -28,6 +28,7 @@ from mission_common.costs import cost_matrix, CostWeights, coupling_costs, DISTA
 from mission_common.mission import Mission, TaskArrays
 from mission_common.motion import move_agents
 from mission_common.progress import update_progress
+from mission_planner import batch_rows
 
 #: The paper setting: unit square, one decision per second, step 0.185 of the world side.
 PAPER_SPEED = 0.185
@@ -216,6 +217,13 @@ class BatchStep:
     dual: np.ndarray
 
 
+def _batch_view(get, doc):
+    """Make a ``(B, ...)`` attribute of :class:`BatchSim`: reads a view, assignment copies in."""
+    def assign(self, value):
+        get(self)[...] = value
+    return property(get, assign, doc=doc)
+
+
 class BatchSim:
     """Many random paper-setting episodes stepped together (the trainer's simulator).
 
@@ -241,32 +249,60 @@ class BatchSim:
         self.tasks = TaskArrays(
             xy=np.zeros((m, 2)), radius=np.full(m, float(radius)), dwell=np.full(m, float(dwell)),
             window_open=np.zeros(m), window_close=np.full(m, np.inf), priority=np.ones(m))
-        shape = (self.num_envs,)
-        self.xy = np.zeros(shape + (self.n, 2))
-        self.task_xy = np.zeros(shape + (m, 2))
-        self.done = np.zeros(shape + (m,), dtype=bool)
-        self.dwell_done = np.zeros(shape + (m,))
-        self.alloc = np.full(shape + (self.n,), -1, dtype=np.int64)
-        self.t = np.zeros(shape)
-        self.steps = np.zeros(shape, dtype=np.int64)
-        # The paper setting takes the column-wise path below (same arithmetic, same stream).
+        b = self.num_envs
+        # The state is stored env-minor (one contiguous row over the batch per agent or task
+        # and axis): the paper path and the batch encoders work on whole rows. The (B, ...)
+        # attributes below are views of it.
+        self._coords = np.zeros((2, self.n + m, b))     # x and y planes, agents then tasks
+        self._done = np.zeros((m, b), dtype=bool)
+        self._dwell = np.zeros((m, b))
+        self._alloc = np.full((self.n, b), -1, dtype=np.int64)
+        self._env = np.arange(b, dtype=np.int64)
+        self.t = np.zeros(b)
+        self.steps = np.zeros(b, dtype=np.int64)
+        # The paper setting takes the row-wise path below (same arithmetic, same stream).
         self._paper = (weights == DISTANCE_ONLY and radius == 0.0 and dwell == 0.0
                        and self.dt > 0 and m > 0)
-        self.reset(np.ones(shape, dtype=bool))
+        self.reset(np.ones(b, dtype=bool))
+
+    # (B, ...) views of the env-minor state; assigning to one copies into it.
+    xy = _batch_view(lambda self: self._coords[:, :self.n].transpose(2, 1, 0),
+                     '``(B, n, 2)`` agent positions')
+    task_xy = _batch_view(lambda self: self._coords[:, self.n:].transpose(2, 1, 0),
+                          '``(B, m, 2)`` task positions')
+    done = _batch_view(lambda self: self._done.T, '``(B, m)`` done flags')
+    # In the paper setting a task's dwell is dt once it is done (done at once, never again).
+    dwell_done = _batch_view(lambda self: (self._done * self.dt).T if self._paper
+                             else self._dwell.T, '``(B, m)`` dwell accumulated')
+    alloc = _batch_view(lambda self: self._alloc.T, '``(B, n)`` current allocation')
 
     def reset(self, which: np.ndarray) -> None:
-        """Start fresh random episodes in the envs where ``which`` is True."""
+        """Start fresh random episodes in the envs where ``which`` ``(B,)`` bool is True."""
+        which = np.asarray(which, dtype=bool)
         idx = np.flatnonzero(which)
         if not idx.size:
             return
-        pts = self.rng.uniform(0.0, self.world_size, size=(idx.size, self.n + self.m, 2))
-        self.xy[idx] = pts[:, :self.n]
-        self.task_xy[idx] = pts[:, self.n:]
-        self.done[idx] = False
-        self.dwell_done[idx] = 0.0
-        self.alloc[idx] = -1
-        self.t[idx] = 0.0
-        self.steps[idx] = 0
+        # As rng.uniform(0, world) draws them (0 + world * u), faster.
+        pts = self.rng.random((idx.size, self.n + self.m, 2))
+        pts *= self.world_size
+        rows = self._coords.reshape(-1, self.num_envs)
+        rows[:, idx] = pts.transpose(2, 1, 0).reshape(len(rows), -1)
+        # The rest is cleared by products over the whole batch (cheaper than scatters; every
+        # value here is finite).
+        stay = ~which
+        self._done &= stay
+        if not self._paper:
+            self._dwell *= stay
+        self._alloc += 1
+        self._alloc *= stay
+        self._alloc -= 1
+        self.t *= stay
+        self.steps *= stay
+
+    @property
+    def finite_costs(self) -> bool:
+        """Whether every cost is finite (the paper setting's distances are)."""
+        return self._paper
 
     def costs(self, which=None) -> np.ndarray:
         """``(B, n, m)`` normalised cost matrices (of the envs ``which`` if given)."""
@@ -283,95 +319,20 @@ class BatchSim:
         return cost if self.world_size == 1.0 else cost / self.world_size
 
     def step(self, action) -> BatchStep:
+        """Apply the joint actions ``(B, n)`` (a transposed ``(n, B)`` array is cheapest)."""
         action = np.asarray(action, dtype=np.int64)
-        before = self.done
         if self._paper:
-            self._paper_step(action)
+            terminal, completed = self._paper_step(action)
         else:
+            before = self._done.copy()
             self.xy, self.done, self.dwell_done, self.alloc, self.t, _ = decision_step(
                 self.xy, self.task_xy, self.tasks, self.done, self.dwell_done, self.t, action,
                 self.step_len, self.dt, self.world_size, self.rng)
+            terminal = self._done.all(0)
+            completed = (self._done & ~before).sum(0)
         self.steps += 1
-        # Per-task loops instead of reductions over the short task axis (faster on a batch).
-        terminal = np.ones(self.num_envs, dtype=bool)
-        completed = np.zeros(self.num_envs, dtype=np.int64)
-        for j in range(self.m):
-            terminal &= self.done[:, j]
-            completed += self.done[:, j] & ~before[:, j]
         return BatchStep(terminal=terminal, completed=completed, dual=count_dual(action))
 
-    # --- the paper setting, laid out for a big batch ------------------------------------------
-    # decision_step and cost_matrix broadcast over tiny trailing axes (agents, tasks, x/y),
-    # where numpy's per-inner-loop overhead dominates; at radius 0, no dwell, no time windows
-    # and distance-only costs the same element-wise arithmetic runs on whole columns instead
-    # (tests check both paths equal bit for bit, random stream included).
-
-    def _paper_costs(self, which=None):
-        """cost_matrix's distances (0 for done tasks), computed pair-major.
-
-        Returned as the ``(B, n, m)`` view of an ``(n, m, B)`` array: the batch encoders work
-        pair-major too, so they need no transposed copy.
-        """
-        xy, task_xy, done = ((self.xy, self.task_xy, self.done) if which is None else
-                             (self.xy[which], self.task_xy[which], self.done[which]))
-        agent_cols = np.ascontiguousarray(xy.transpose(1, 2, 0))      # (n, 2, B)
-        task_cols = np.ascontiguousarray(task_xy.transpose(1, 2, 0))  # (m, 2, B)
-        dx = agent_cols[:, None, 0] - task_cols[None, :, 0]
-        dy = agent_cols[:, None, 1] - task_cols[None, :, 1]
-        dx *= dx
-        dy *= dy
-        dx += dy
-        np.sqrt(dx, out=dx)
-        # A product, not np.where: selects over an irregular mask are slow.
-        dx *= ~np.ascontiguousarray(done.T)
-        cost = dx.transpose(2, 0, 1)
-        return cost if self.world_size == 1.0 else cost / self.world_size
-
-    def _paper_step(self, action):
-        """:func:`decision_step` at radius 0, no dwell, no windows (same arithmetic)."""
-        b, n, m = self.num_envs, self.n, self.m
-        step = self.step_len
-        flat_task = np.minimum(np.maximum(action, 0), m - 1)
-        flat_task += (np.arange(b) * m)[:, None]
-        done_flat = self.done.reshape(-1)
-        allocated = (action >= 0) & ~done_flat[flat_task]
-        task_coords = self.task_xy.reshape(-1)
-        flat_task = flat_task.reshape(-1)
-        gx, gy = task_coords[2 * flat_task], task_coords[2 * flat_task + 1]
-        # One row per agent of the batch; x and y are strided views into it.
-        agent_xy = self.xy.reshape(-1, 2)
-        x, y = agent_xy[:, 0], agent_xy[:, 1]
-        # motion.move_agents: a heading drawn for every agent, step_toward or wander.
-        heading = self.rng.uniform(0.0, 2.0 * np.pi, size=(b, n)).reshape(-1)
-        dx, dy = gx - x, gy - y
-        dist = np.sqrt(dx * dx + dy * dy)
-        # step_toward's where(dist > step, step / dist, 1): step / dist rounds to <= 1 exactly
-        # when dist > step, and fmin maps the rest (>= 1, inf or nan at dist 0) to 1.
-        with np.errstate(divide='ignore', invalid='ignore'):
-            scale = np.fmin(step / dist, 1.0)
-        new = np.empty_like(agent_xy)
-        new_x, new_y = new[:, 0], new[:, 1]
-        np.multiply(dx, scale, out=new_x)
-        new_x += x
-        np.multiply(dy, scale, out=new_y)
-        new_y += y
-        # cos and sin (the costly part) only for the wandering agents.
-        allocated = allocated.reshape(-1)
-        wandering = np.flatnonzero(~allocated)
-        if wandering.size:
-            head = heading[wandering]
-            world = self.world_size
-            new_x[wandering] = np.clip(x[wandering] + np.cos(head) * step, 0.0, world)
-            new_y[wandering] = np.clip(y[wandering] + np.sin(head) * step, 0.0, world)
-        # progress.update_progress: an allocated agent on its open task does it at once.
-        ex, ey = new_x - gx, new_y - gy
-        at_task = allocated & (np.sqrt(ex * ex + ey * ey) <= 0.0 + 1e-9)
-        worked = flat_task[at_task]      # repeated indices set / add once
-        done = self.done.copy()
-        done.reshape(-1)[worked] = True
-        dwell_done = self.dwell_done.copy()
-        dwell_done.reshape(-1)[worked] += self.dt
-        self.xy, self.done, self.dwell_done = new.reshape(b, n, 2), done, dwell_done
-        keep = allocated & ~done.reshape(-1)[flat_task]
-        self.alloc = np.where(keep.reshape(b, n), action, -1)
-        self.t = self.t + self.dt
+    # --- the paper setting, row-wise over the batch (mission_planner.batch_rows) -------------
+    _paper_costs = batch_rows.paper_costs
+    _paper_step = batch_rows.paper_step

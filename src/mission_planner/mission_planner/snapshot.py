@@ -15,9 +15,16 @@ every agent's odometry. Between two cost messages :func:`live_costs` advances th
 by the planner's own odometry:
 ``J'[i, j] = max(J[i, j] + d(x_i(now), task_j) - d(x_i(at J), task_j), 0)``, where
 ``x_i(at J)`` is the position the planner had when ``J`` arrived. This is exact for the default
-distance-only cost (priority 1, outside the completion radius), keeps ``inf`` (forbidden) and
-done tasks (0) as they are, and the next cost message replaces the estimate. So an odometry
-message can change the reduced state a policy decides from.
+distance-only cost outside the completion radius (the move is divided by the task's priority,
+as the cost model divides the cost), keeps ``inf`` (forbidden) and finished tasks (0) as they
+are, and the next cost message replaces the estimate. So an odometry message can change the
+reduced state a policy decides from.
+
+**The operator.** A task is finished when it is done or cancelled
+(:func:`~mission_common.operator_state.finished`): every policy sees it as done. The task
+server's costs carry the operator's forbids (``inf``) and priorities; :func:`policy_inputs`
+applies the operator's forbids to the live costs too, so a forbid is honoured from the moment
+the planner's ``operator/state`` has it, whatever cost message is the latest.
 
 Pure: numpy only, no rclpy.
 """
@@ -27,7 +34,8 @@ import math
 
 import numpy as np
 
-from mission_common.progress import DONE
+from mission_common.operator_state import finished
+from mission_planner.policy_protocol import decide_with_scene, Scene
 
 #: How many task counts per topic are remembered for the consistent snapshot.
 KEEP_SIZES = 8
@@ -43,11 +51,11 @@ class Snapshot:
     status: np.ndarray
     #: agent positions when ``costs`` arrived (an agent's first odometry if it had none yet).
     ref_xy: np.ndarray
-    #: ``(m,)`` bool, status == DONE.
+    #: ``(m,)`` bool, the task is finished: done or cancelled.
     done: np.ndarray = None
 
     def __post_init__(self):
-        object.__setattr__(self, 'done', self.status == DONE)
+        object.__setattr__(self, 'done', finished(self.status))
 
     @property
     def n_tasks(self) -> int:
@@ -98,6 +106,20 @@ class SnapshotAssembler:
             if math.isnan(ref_xy[i, 0]):
                 ref_xy[i] = xy
 
+    def latest_counts(self) -> tuple:
+        """Return the task count of each topic's latest message (poses, costs, status; or None)."""
+        # Each topic's sizes are in arrival order (_store re-inserts): the last is the latest.
+        return tuple(next(reversed(self._latest[t]), None) for t in _TOPICS)
+
+    def forget_messages(self) -> None:
+        """Forget every message so far, keeping the snapshot until a new one is complete.
+
+        For a re-synchronisation (:mod:`mission_planner.topic_watch`): what arrives next is
+        assembled from scratch, so nothing a vanished publisher sent can complete a snapshot.
+        """
+        for sizes in self._latest.values():
+            sizes.clear()
+
     def _store(self, topic: str, m: int, value) -> bool:
         self._seq += 1
         sizes = self._latest[topic]
@@ -128,11 +150,12 @@ class SnapshotAssembler:
         return previous is None or previous.n_tasks != m
 
 
-def live_costs(snap: Snapshot, agent_xy, scale: float = 1.0) -> np.ndarray:
+def live_costs(snap: Snapshot, agent_xy, scale: float = 1.0, priority=None) -> np.ndarray:
     """Return ``snap``'s costs advanced by the agents' moves since they arrived (module doc).
 
     :param agent_xy: ``(n, 2)`` the agents' positions now (nan = not seen yet: left as is).
     :param scale: multiplies the result (``1 / world_size`` for the policy).
+    :param priority: optional ``(m,)`` task priorities (the move is divided by them).
     """
     costs = snap.costs
     if not costs.size:
@@ -141,6 +164,8 @@ def live_costs(snap: Snapshot, agent_xy, scale: float = 1.0) -> np.ndarray:
     hypot, isfinite = math.hypot, math.isfinite
     task_xy = snap.xy.tolist()
     done = snap.done.tolist()
+    inv_p = [1.0] * len(done) if priority is None else [1.0 / p for p in np.asarray(
+        priority, dtype=float).tolist()]
     out = costs.tolist()
     for i, ((x, y), (rx, ry)) in enumerate(zip(np.asarray(agent_xy).tolist(),
                                                snap.ref_xy.tolist())):
@@ -151,7 +176,7 @@ def live_costs(snap: Snapshot, agent_xy, scale: float = 1.0) -> np.ndarray:
             c = row[j]
             if done[j] or not isfinite(c):
                 continue
-            c += hypot(x - tx, y - ty) - hypot(rx - tx, ry - ty)
+            c += (hypot(x - tx, y - ty) - hypot(rx - tx, ry - ty)) * inv_p[j]
             row[j] = c if c > 0.0 else 0.0
     if scale != 1.0:
         out = [[c * scale for c in row] for row in out]
@@ -162,25 +187,48 @@ def live_costs(snap: Snapshot, agent_xy, scale: float = 1.0) -> np.ndarray:
 class PolicyInputs:
     """What a policy decides from (see :mod:`mission_planner.policy_protocol`).
 
-    ``alloc (n,)`` is the current allocation with unavailable agents and done tasks masked to
-    -1, ``costs (n, m)`` are live and in unit-square units, ``done (m,)``, ``available (n,)``.
+    ``alloc (n,)`` is the current allocation with unavailable agents and finished tasks masked
+    to -1, ``costs (n, m)`` are live and in unit-square units (``inf`` = forbidden), ``done
+    (m,)`` (finished), ``available (n,)``; ``scene`` the geometry for route planners, or None.
     """
 
     alloc: np.ndarray
     costs: np.ndarray
     done: np.ndarray
     available: np.ndarray
+    scene: Scene | None = None
 
     def ask(self, policy):
         """Return ``policy``'s next allocation for these inputs."""
-        return policy.decide(self.alloc, self.costs, self.done, self.available)
+        return decide_with_scene(policy, self.alloc, self.costs, self.done, self.available,
+                                 self.scene)
 
 
-def policy_inputs(snap: Snapshot, alloc, agent_xy, available, world_size: float) -> PolicyInputs:
-    """Build the inputs of a decision from the snapshot, the allocation and the odometry."""
+def decision_scene(snap: Snapshot, agent_xy, step: float, radius: float) -> Scene:
+    """Return the :class:`Scene` of a decision, in world units (an unseen agent at its task 0)."""
+    xy = np.array(agent_xy, dtype=float)
+    unseen = ~np.isfinite(xy).all(-1)
+    if unseen.any():
+        xy[unseen] = snap.xy[0] if snap.n_tasks else 0.0
+    return Scene(xy, snap.xy, float(step), np.full(snap.n_tasks, float(radius)))
+
+
+def policy_inputs(snap: Snapshot, alloc, agent_xy, available, world_size: float, *,
+                  forbidden=(), priority=None, scene=None) -> PolicyInputs:
+    """Build the inputs of a decision from the snapshot, the allocation and the odometry.
+
+    :param forbidden: the operator's forbidden ``(agent, task)`` pairs: their cost is ``inf``.
+    :param priority: optional ``(m,)`` task priorities (:func:`live_costs`).
+    """
     # Plain Python on a few agents: this runs in the callback of the input that decides.
     done_l, ok = snap.done.tolist(), available.tolist()
     masked = np.array([j if j >= 0 and ok[i] and not done_l[j] else -1
                        for i, j in enumerate(alloc.tolist())], dtype=np.int64)
-    costs = live_costs(snap, agent_xy, scale=1.0 / world_size)
-    return PolicyInputs(masked, costs, snap.done, available)
+    costs = live_costs(snap, agent_xy, scale=1.0 / world_size, priority=priority)
+    m = snap.n_tasks
+    for i, j in forbidden:
+        if i < len(ok) and j < m and not done_l[j]:
+            costs[i, j] = math.inf
+            if masked[i] == j:
+                masked[i] = -1
+    return PolicyInputs(masked, costs, snap.done, available, scene)

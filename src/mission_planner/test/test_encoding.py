@@ -3,6 +3,8 @@
 
 """Encodings: paper index bijection, batch/scalar agreement, canonical order, actions, masks."""
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -16,8 +18,10 @@ from mission_planner.encoding import (
     make_encoding,
     n_actions,
     open_bits_of,
+    OrderEncoding,
     PaperEncoding,
 )
+from mission_planner.encoding_base import perm_ids, perms_of_ids
 
 
 @pytest.mark.parametrize('m, states, actions', [(1, 36, 4), (2, 729, 9), (3, 11664, 16),
@@ -182,3 +186,54 @@ def test_canonical_to_real():
     perm = np.array([[2, 0, 1]])
     np.testing.assert_array_equal(canonical_to_real(np.array([[0, -1]]), perm), [[2, -1]])
     np.testing.assert_array_equal(canonical_to_real(np.array([[1, 2]]), perm), [[0, 1]])
+
+
+@pytest.mark.parametrize('n, m, params', [
+    (2, 1, {}), (2, 2, {}), (2, 3, {}), (2, 4, {}), (2, 4, {'summary_above': 0}),
+    (2, 3, {'summary_above': 2}), (3, 2, {}), (2, 4, {'thresholds': [0.1, 0.3, 0.6]}),
+    (2, 4, {'summary_thresholds': [0.3]})])
+def test_order_tables_give_the_direct_codes(n, m, params):
+    # The batch table path (the sorted order as a factorial number indexes a table, the
+    # summary's entries by the order and its near counts) against the direct comparisons,
+    # on a batch big enough to take it: ties, done tasks, every task open.
+    enc = make_encoding('order', n, m, **params)
+    assert enc._table_path
+    alloc, costs, done = _random_inputs(np.random.default_rng(7), OrderEncoding.TABLE_BATCH,
+                                        n, m)
+    finite = np.where(np.isinf(costs), 0.45, costs)
+    for batch in (finite, costs):       # forbidden pairs take the direct path
+        expected = enc._encode_batch_direct(alloc, batch, done)
+        codes, perm = enc.encode_batch(alloc, batch, done)
+        np.testing.assert_array_equal(codes, expected[0])
+        np.testing.assert_array_equal(perm, expected[1])
+        codes, ids = enc.encode_batch_ids(alloc, batch, done)
+        np.testing.assert_array_equal(codes, expected[0])
+        np.testing.assert_array_equal(perms_of_ids(ids, m), expected[1])
+
+
+def test_perm_ids_round_trip():
+    perms = np.array(list(itertools.permutations(range(4))))
+    ids = perm_ids(perms)
+    assert ids.dtype == np.int64 and len(set(ids.tolist())) == len(perms)
+    np.testing.assert_array_equal(perms_of_ids(ids, 4), perms)
+
+
+@pytest.mark.parametrize('n, m, params', [(2, 2, {}), (2, 3, {}), (2, 4, {}),
+                                          (2, 4, {'summary_above': 0}), (3, 2, {})])
+def test_order_decision_key_fixes_the_code_and_perm(n, m, params):
+    # Live decisions answer from a cache under the key: inputs sharing a key must share the
+    # encoding. Costs on a coarse grid (ties, values across every cut) share keys often.
+    enc = make_encoding('order', n, m, **params)
+    rng = np.random.default_rng(n * 10 + m)
+    seen = {}
+    for _ in range(4000):
+        costs = rng.integers(0, 5, (n, m)) * 0.09
+        done = rng.random(m) < 0.3
+        key = enc.decision_key(costs.ravel().tolist(), done.tolist())
+        assert key is not None
+        code = enc.encode([-1] * n, costs.tolist(), done.tolist())
+        assert seen.setdefault(key, code) == code
+        assert enc.encode_keyed(key, [-1] * n, costs.tolist(), done.tolist()) == code
+    assert len(seen) < 3500
+    assert make_encoding('order', 2, 4, summary='relative').decision_key(
+        costs.ravel().tolist(), [False] * 4) is None

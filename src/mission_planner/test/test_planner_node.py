@@ -10,6 +10,7 @@ test_planner_startup.py.
 import dataclasses
 import math
 from pathlib import Path
+import time
 
 import numpy as np
 import pytest
@@ -26,7 +27,8 @@ from planner_stack import odom, overrides, policy_for_tests, stack_factory, stam
 
 #: The planner parameters that only take effect at startup.
 STARTUP_ONLY = {'agents', 'pose_sources', 'policy', 'policy_file', 'encoding', 'fallback',
-                'world_size', 'frame_id', 'odom_frame_id'}
+                'world_size', 'frame_id', 'odom_frame_id', 'task_radius', 'model_grid',
+                'model_region_prior'}
 
 # The fake stack and the 2 x 3 policy of planner_stack.py, as this module's fixtures.
 stack = pytest.fixture(stack_factory, name='stack')
@@ -62,7 +64,8 @@ def test_allocations_follow_the_policy_respect_masks_and_are_latched(stack, exec
 
 
 def test_goal_pose_is_sent_on_change_and_resent_without_progress(stack, executor):
-    planner, fake = stack(goal_retry_s=0.2)
+    # goal_retry_s well above one spin step below, so a loaded machine's slow spin is no stall.
+    planner, fake = stack(goal_retry_s=0.4)
     assert spin_until(executor, lambda: fake.goals['robot1'] and fake.goals['robot2'], 3.0)
     goal = fake.goals['robot1'][0]
     assert goal.header.frame_id == 'map'
@@ -71,8 +74,7 @@ def test_goal_pose_is_sent_on_change_and_resent_without_progress(stack, executor
             fake.goals['robot2'][0].pose.position.y) == (3.0, 3.0)
     # Nobody moves: the goals are sent again every goal_retry_s.
     n1 = len(fake.goals['robot1'])
-    spin_for(executor, 0.7)
-    assert len(fake.goals['robot1']) >= n1 + 2
+    assert spin_until(executor, lambda: len(fake.goals['robot1']) >= n1 + 2, 5.0)
     # robot1 drives toward its goal: no resend while it progresses.
     n1 = len(fake.goals['robot1'])
     for k in range(1, 11):
@@ -82,20 +84,30 @@ def test_goal_pose_is_sent_on_change_and_resent_without_progress(stack, executor
     assert planner.core.counters['goals_resent'] >= 2
 
 
-def test_an_agent_that_drops_out_loses_its_task_and_rejoins_event_driven(stack, executor):
+def test_an_agent_that_drops_out_loses_its_task_and_rejoins_event_driven(stack, executor,
+                                                                          capfd):
     # decision_rate 0.2 Hz: the regular decision never comes in this test, so every decision
     # below is event-driven (availability changes are urgent).
     planner, fake = stack(positions=((0.5, 0.5), (3.2, 1.2)), tasks=TASKS[2:],
                           decision_rate=0.2, odom_timeout=0.25)
     assert spin_until(executor, lambda: fake.last_alloc == [-1, 0], 3.0), fake.allocs
+    capfd.readouterr()
     fake.live.discard('robot2')
     assert spin_until(executor, lambda: fake.last_alloc == [0, -1], 3.0), fake.allocs
+    # Said in the log too (once), not only in /diagnostics.
+    log = capfd.readouterr().err
+    assert log.count('robot2 dropped out: no pose for ') == 1, log
+    assert '[WARN]' in log.split('robot2 dropped out')[0].splitlines()[-1]
+    assert '(timeout 0.25 s); masked out, its task goes back to the others' in log
     assert planner.core.stats(planner.core.last.time)['unavailable'] == 'robot2'
     assert spin_until(executor, lambda: fake.goals['robot1'], 1.0), 'robot1 got no goal'
     assert (fake.goals['robot1'][-1].pose.position.x, fake.goals['robot1'][-1].pose.position.y
             ) == tuple(TASKS[2])
     fake.live.add('robot2')
     assert spin_until(executor, lambda: fake.last_alloc == [-1, 0], 3.0), fake.allocs
+    log = capfd.readouterr().err
+    assert log.count('robot2 rejoined: its pose resumed after ') == 1, log
+    assert '[INFO]' in log.split('robot2 rejoined')[0].splitlines()[-1]
     assert planner.core.counters['timer_decisions'] == 0
     assert planner.core.counters['event_decisions'] >= 3
 
@@ -149,8 +161,11 @@ def test_diagnostics_and_markers(stack, executor, policy_path):
                       and fake.last_diag.get('decided_by'), 3.0)
     diag = fake.last_diag
     for key in ('state_index', 'value', 'decided_by', 'greedy_fallbacks', 'agents_available',
-                'inputs_rejected', 'policy', 'decisions', 'allocation'):
+                'inputs_rejected', 'policy', 'decisions', 'allocation', 'model_correction',
+                'speed_factor/robot1', 'prediction_error/robot2', 'predicted_remaining_s',
+                'predicted_completion_s'):
         assert key in diag, key
+    assert float(diag['predicted_remaining_s']) > 0.0
     assert diag['decided_by'] in ('learned', 'greedy:unvisited')
     assert int(diag['state_index']) >= 0 and diag['agents_available'] == '2'
     assert diag['policy'] == str(policy_path)
@@ -187,7 +202,9 @@ def bad_costs(layout=None, data=None):
 
 def test_bad_input_on_every_subscription_is_rejected_keeping_the_last_good_state(
         stack, executor):
-    planner, fake = stack()
+    # A long odom_timeout: on a loaded machine the fake's odometry may pause, which would
+    # change the allocation this test expects to stay.
+    planner, fake = stack(odom_timeout=5.0)
     assert spin_until(executor, lambda: fake.last_alloc == [0, 1], 3.0)
     nan = float('nan')
     bad_status = messages.status_msg(np.zeros(3, dtype=np.uint8))
@@ -246,12 +263,14 @@ def test_bad_input_on_every_subscription_is_rejected_keeping_the_last_good_state
 def test_a_flood_is_rejected_and_counted(stack, executor):
     planner, fake = stack(max_input_rate=20.0)
     assert spin_until(executor, lambda: fake.last_alloc == [0, 1], 3.0)
-    for _ in range(20):
+    # Bursts of 10 until enough are counted: the sensor QoS keeps only the last 5 of a burst
+    # the planner has not taken yet, so how many arrive depends on the machine's load.
+    deadline = time.monotonic() + 10.0
+    while planner.rejected.get('robot1/odom:flood', 0) <= 20 and time.monotonic() < deadline:
         for _ in range(10):
             fake.send_odom('robot1', odom(0.5, 0.5))
-        spin_for(executor, 0.01)
-    assert spin_until(executor, lambda: planner.rejected.get('robot1/odom:flood', 0) > 100,
-                      3.0), planner.rejected
+        spin_for(executor, 0.02)
+    assert planner.rejected.get('robot1/odom:flood', 0) > 20, planner.rejected
     spin_for(executor, 0.2)
     assert fake.last_alloc == [0, 1]
 
@@ -290,6 +309,14 @@ def test_invalid_parameter_updates_are_refused_with_a_reason(stack):
     assert planner.config.decision_rate == 5.0
     assert planner.core.settings.livelock_steps == 7
     assert planner.core.settings.hold_s == pytest.approx(0.2)
+    # The observer's switch and gains change at run time; a gain out of (0, 1) is refused.
+    assert 'model_gain' in refused(planner, 'model_gain', 1.0)
+    assert 'model_clip' in refused(planner, 'model_clip', 1.0)
+    ok = planner.set_parameters([Parameter('model_correction', value=False),
+                                 Parameter('model_gain', value=0.1)])
+    assert all(r.successful for r in ok)
+    assert planner.core.settings.model_correction is False
+    assert planner.core.model.observer.params.gain == 0.1
 
 
 def test_the_params_files_are_valid_and_match_the_defaults(ros_context):

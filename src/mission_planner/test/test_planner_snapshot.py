@@ -197,3 +197,73 @@ def test_fleet_odometry_tracks_positions_freshness_and_counts():
     assert fleet.available(1.5, 1.0).tolist() == [True, False]
     assert fleet.available(1.6, 1.0).tolist() == [False, False]
     assert fleet.distance(1, (1.0, 1.0)) == pytest.approx(5.0)
+
+
+def test_fleet_odometry_reports_drop_outs_and_rejoins_once():
+    fleet = FleetOdometry(2)
+    assert fleet.changes(0.0, 1.0) == []  # nobody seen yet: nothing to say
+    fleet.update(0, (1.0, 1.0), 0.0)
+    first = fleet.changes(0.1, 1.0)
+    assert [(c.agent, c.available, c.first) for c in first] == [(0, True, True)]
+    assert fleet.changes(0.2, 1.0) == []  # said once
+    fleet.update(1, (2.0, 2.0), 0.5)
+    assert [(c.agent, c.first) for c in fleet.changes(0.6, 1.0)] == [(1, True)]
+    fleet.update(1, (2.0, 2.0), 1.5)
+    (drop,) = fleet.changes(1.6, (1.0, 1.0))  # robot1 is 1.6 s old: dropped out
+    assert (drop.agent, drop.available, drop.first) == (0, False, False)
+    assert drop.silent_s == pytest.approx(1.6)
+    assert fleet.changes(2.0, 1.0) == []
+    fleet.update(0, (1.0, 1.0), 4.0)
+    fleet.update(1, (2.0, 2.0), 3.9)
+    (back,) = fleet.changes(4.0, 1.0)
+    assert (back.agent, back.available, back.first) == (0, True, False)
+    assert back.silent_s == pytest.approx(4.0)  # from its last pose before it dropped out
+    # Per-agent timeouts (an amcl_pose agent's own).
+    assert [c.agent for c in fleet.changes(5.4, (10.0, 1.0))] == [1]
+    assert fleet.changes(5.4, (10.0, 1.0)) == []
+
+
+def test_the_core_says_who_dropped_out_and_rejoined_as_log_lines():
+    core = ready_core(odom_timeout=(0.5, 1.0))
+    assert core.availability_news(0.1) == [
+        (False, 'robot1 available: first pose received'),
+        (False, 'robot2 available: first pose received')]
+    core.set_odom(0, (0.5, 0.5), 0.9)
+    assert core.availability_news(1.2) == [
+        (True, 'robot2 dropped out: no pose for 1.20 s (timeout 1 s); masked out, its task '
+               'goes back to the others')]
+    core.set_odom(1, (3.5, 3.5), 3.0)
+    assert core.availability_news(3.0) == [
+        (True, 'robot1 dropped out: no pose for 2.10 s (timeout 0.5 s); masked out, its task '
+               'goes back to the others'),
+        (False, 'robot2 rejoined: its pose resumed after 3.0 s')]
+
+
+# -- re-synchronising the task topics ----------------------------------------------------------
+
+def test_latest_counts_follow_each_topic_and_forgetting_keeps_the_snapshot():
+    asm = SnapshotAssembler(2)
+    assert asm.latest_counts() == (None, None, None)
+    asm.add_poses(TASKS)
+    asm.add_costs(distance_costs(((0.5, 0.5), (3.5, 3.5))), NO_POSITION)
+    asm.add_status([0, 0, 0])
+    asm.add_poses(TASKS[:2])  # a task count only tasks/poses has
+    assert asm.latest_counts() == (2, 3, 3)
+    assert asm.snapshot.n_tasks == 3
+    asm.add_poses(TASKS)  # the 3 again: re-inserted, so the latest
+    assert asm.latest_counts() == (3, 3, 3)
+    kept = asm.snapshot
+    asm.forget_messages()
+    assert asm.latest_counts() == (None, None, None) and asm.snapshot is kept
+    # What arrives next is assembled from scratch: poses and status alone complete nothing.
+    assert not asm.add_poses(TASKS[:2]) and not asm.add_status([0, 0])
+    assert asm.snapshot is kept
+    assert asm.add_costs(distance_costs(((0.5, 0.5), (3.5, 3.5)), TASKS[:2]), NO_POSITION)
+    assert asm.snapshot.n_tasks == 2
+
+
+def test_the_core_resyncs_its_task_inputs():
+    core = ready_core()
+    assert core.task_topic_counts() == (3, 3, 3)
+    core.resync_tasks()
+    assert core.task_topic_counts() == (None, None, None) and core.n_tasks == 3

@@ -34,7 +34,8 @@ def test_policy_file_problems_are_one_line_startup_errors(ros_context, tmp_path,
     corrupt.write_bytes(b'not a zip file at all')
     truncated = tmp_path / 'truncated.npz'
     truncated.write_bytes(Path(policy_path).read_bytes()[:200])
-    cases = [(missing, 'no such policy file'), (corrupt, 'corrupt'), (truncated, 'corrupt'),
+    cases = [(missing, 'no such policy file'), (corrupt, 'not an .npz archive'),
+             (truncated, 'corrupt'),
              (policy_path, 'expected 3 agents')]
     for path, problem in cases:
         agents = ['a', 'b', 'c'] if path == policy_path else list(AGENTS)
@@ -59,13 +60,14 @@ def test_fallback_greedy_runs_greedy_and_says_so(stack, executor, tmp_path):
     assert fake.last_diag['_level'] == b'\x01'
 
 
-def test_a_task_count_no_policy_covers_stops_the_planner(stack, executor, policy_path):
+def test_a_task_count_no_policy_covers_is_decided_by_auction_ls(stack, executor,
+                                                                policy_path):
     tasks = np.array([[0.5 + 0.4 * k, 2.0] for k in range(7)])
     planner, fake = stack(tasks=tasks, policy='learned')
-    assert spin_until(executor, lambda: planner.finished.done(), 3.0)
-    assert planner.finished.result() == 2 and planner.failed
-    assert '2 agents x 7 tasks' in planner.failure and '\n' not in planner.failure
-    assert fake.allocs == []
+    assert spin_until(executor, lambda: fake.last_diag.get('decided_by') == str(
+        DecidedBy.AUCTION_LS_NO_POLICY), 3.0), fake.last_diag
+    assert not planner.failed and fake.last_alloc is not None
+    assert fake.last_diag['policy'].startswith('auction_ls (no policy covers 2 agents x 7')
     stack.stop(planner)
     stack.stop(fake)
     # A policy file for another task count: the message names the file.

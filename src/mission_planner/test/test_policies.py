@@ -16,6 +16,7 @@ from mission_planner.policies import (
     LearnedPolicy,
     RoutePolicy,
 )
+from mission_planner.policy_file import load_policy, shipped_policy_path
 from mission_planner.policy_protocol import BatchPolicy, DecisionTrace, NO_TRACE, Policy
 from mission_planner.qlearning import recipe, train
 
@@ -168,3 +169,24 @@ def test_shape_mismatch_is_refused():
     enc = make_encoding('paper', 2, 2)
     with pytest.raises(ValueError, match='does not match'):
         LearnedPolicy(enc, np.array([1, 2]), np.zeros((2, 4)), np.array([3, 3]), RULES)
+
+
+@pytest.mark.parametrize('m', [2, 4])
+def test_cached_decisions_equal_fresh_ones(m):
+    # Answers come from a cache under the encoding's decision key: they must be what a policy
+    # without a cache decides, trace included (2 x 4: the summary with every task open).
+    pol = load_policy(shipped_policy_path(2, m, 'order'))
+    rng = np.random.default_rng(m)
+    states = []
+    for _ in range(200):
+        alloc, costs, done = _inputs(rng, 2, m)
+        costs = np.round(costs * 12) / 12           # ties, and keys shared between states
+        costs[:, done] = 0.0
+        states.append((alloc, costs, done))
+    for alloc, costs, done in states * 3:           # the cache answers the repeats
+        fresh = LearnedPolicy(pol.enc, pol.keys, pol.q, pol.open_bits, pol.rules,
+                              best_action=pol.best_action, values=pol.values)
+        np.testing.assert_array_equal(pol.decide(alloc, costs, done),
+                                      fresh.decide(alloc, costs, done))
+        assert pol.last == fresh.last
+    assert 0 < len(pol._answers) <= 200

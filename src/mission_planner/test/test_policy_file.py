@@ -93,9 +93,27 @@ def test_not_a_policy_file(tmp_path):
     path = tmp_path / 'other.npz'
     np.savez(path, x=np.zeros(3))
     _expect_error(path, 'missing')
-    text = tmp_path / 'text.npz'
-    text.write_text('hello')
-    _expect_error(text, 'corrupt or truncated')
+
+
+def test_a_file_that_is_no_npz_archive_is_one_clear_line_without_numpy_advice(tmp_path):
+    cases = {'text.npz': (b'hello\n', 'not an .npz archive'),
+             'empty.npz': (b'', 'the file is empty')}
+    np.save(tmp_path / 'array.npy', np.arange(3))
+    np.save(tmp_path / 'objects.npy', np.array([{}], dtype=object))
+    for name in ('array.npy', 'objects.npy'):
+        cases[name] = ((tmp_path / name).read_bytes(), 'a single .npy array')
+    for name, (data, problem) in cases.items():
+        path = tmp_path / name
+        path.write_bytes(data)
+        message = _expect_error(path, f'not a policy file: {problem}')
+        assert 'pickle' not in message and 'allow_pickle' not in message, message
+    # An .npz of Python objects: refused by name, pickles are never loaded.
+    objects = tmp_path / 'objects.npz'
+    np.savez(objects, meta=np.array([{}], dtype=object),
+             **{name: np.zeros(1) for name in ('keys', 'q', 'best_action', 'value',
+                                               'open_bits')})
+    message = _expect_error(objects, "not a policy file: 'meta' holds Python objects")
+    assert 'allow_pickle' not in message
 
 
 def _rewrite_meta(src, dst, **changes):

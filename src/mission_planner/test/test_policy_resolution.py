@@ -6,6 +6,7 @@
 import pytest
 
 from mission_planner import policy_resolution
+from mission_planner.peers import PEER_NAMES
 from mission_planner.policy_file import DEFAULT_ENCODING, PolicyFileError, shipped_policy_path
 from mission_planner.policy_protocol import DecidedBy
 from mission_planner.policy_resolution import (
@@ -35,18 +36,34 @@ def test_the_shipped_policy_decides_a_shipped_count():
     assert found.loaded == f'shipped policy {SHIPPED.name}'
 
 
-def test_a_count_no_policy_covers_is_fatal_only_before_the_mission_without_fallback():
+def test_a_count_no_policy_covers_is_decided_by_auction_ls_or_greedy_with_fallback():
     found = resolve_policy(2, 7)
     counts = shipped_counts(2, DEFAULT_ENCODING)
-    assert found.problem == (
-        f'no policy covers 2 agents x 7 tasks (shipped {DEFAULT_ENCODING} policies for 2 '
-        f'agents: {counts} tasks); set policy_file, or fallback:=greedy')
-    assert found.fatal and found.policy is None
-    assert found.decided_by == DecidedBy.GREEDY_NO_POLICY
-    assert found.description == f'greedy ({found.problem})'
-    assert not resolve_policy(2, 7, fallback='greedy').fatal
-    late = resolve_policy(2, 7, mission_started=True)
-    assert not late.fatal and late.problem == found.problem
+    uncovered = (f'no policy covers 2 agents x 7 tasks (shipped {DEFAULT_ENCODING} policies '
+                 f'for 2 agents: {counts} tasks)')
+    assert found.problem is None and not found.fatal
+    assert found.policy.name == 'auction_ls' and found.policy.uses_scene
+    assert found.decided_by == DecidedBy.AUCTION_LS_NO_POLICY
+    assert found.description == (f'auction_ls ({uncovered}; set policy_file to use a learned '
+                                 'policy)')
+    # fallback:=greedy still means greedy, never fatal.
+    greedy = resolve_policy(2, 7, fallback='greedy')
+    assert not greedy.fatal and greedy.policy is None
+    assert greedy.decided_by == DecidedBy.GREEDY_NO_POLICY
+    assert greedy.problem == f'{uncovered}; set policy_file to use a learned policy'
+    assert greedy.description == f'greedy ({greedy.problem})'
+
+
+def test_every_peer_name_is_a_policy():
+    for name in PEER_NAMES:
+        found = resolve_policy(3, 5, policy=name)
+        assert found.problem is None and str(found.decided_by) == name
+        assert (found.policy is None) == (name == 'greedy')
+    # One instance per resolution: the route planners keep a plan of their own.
+    assert resolve_policy(2, 3, policy='auction').policy is not resolve_policy(
+        2, 3, policy='auction').policy
+    with pytest.raises(ValueError, match='auction_ls'):
+        resolve_policy(2, 3, policy='nope')
 
 
 @needs_shipped
@@ -71,10 +88,19 @@ def test_an_unloadable_policy_file_reports_why():
 
 def test_a_corrupt_shipped_policy_is_a_problem_naming_it(tmp_path, monkeypatch):
     corrupt = tmp_path / 'order_2x3.npz'
-    corrupt.write_bytes(b'not a zip file')
+    corrupt.write_bytes(b'PK\x03\x04 and then no zip archive')
     monkeypatch.setattr(policy_resolution, 'shipped_policy_path', lambda n, m, enc: corrupt)
     found = resolve_policy(2, 3)
     assert str(corrupt) in found.problem and 'corrupt' in found.problem and found.fatal
+
+
+def test_a_fleet_without_shipped_policies_says_so_in_words():
+    found = resolve_policy(3, 2)
+    assert shipped_counts(3, DEFAULT_ENCODING) == 'none'
+    assert found.description == (f'auction_ls (no policy covers 3 agents x 2 tasks (no '
+                                 f'{DEFAULT_ENCODING} policy is shipped for 3 agents); set '
+                                 'policy_file to use a learned policy)')
+    assert 'none tasks' not in found.description
 
 
 def test_shipped_counts_lists_the_task_counts_of_an_encoding():

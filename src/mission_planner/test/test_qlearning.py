@@ -6,8 +6,11 @@
 import numpy as np
 import pytest
 
+from mission_planner.action_space import ActionSpace, canonical_to_real
+from mission_planner.encoding_base import perms_of_ids
 from mission_planner.evaluation import episode_mission, run_batch, wander_rng
 from mission_planner.policies import GreedyPolicy
+from mission_planner.policy_file import load_policy, shipped_policy_path
 from mission_planner.qlearning import (
     cohort_curve,
     epsilon_at,
@@ -17,6 +20,7 @@ from mission_planner.qlearning import (
     step_reward,
     train,
 )
+from mission_planner.qlearning_batch import relabel_table, UpdateMerger
 from mission_planner.qlearning_reference import (
     plain_policy,
     reference_policy,
@@ -159,6 +163,10 @@ def test_learning_curve_of_a_stationary_stream_is_flat():
     t, steps = res.learning_curve(8)
     assert len(t) == 8 and t[-1] < res.env_steps - cfg.max_episode_steps * cfg.num_envs
     assert np.abs(steps / steps.mean() - 1).max() < 0.06
+    # The same episodes binned by start time up to the end of training: the last window
+    # holds only the episodes short enough to have ended, so this check catches that.
+    _, biased = cohort_curve(res.episode_start_t, res.episode_steps, res.env_steps, 8)
+    assert biased[-1] / biased.mean() - 1 < -0.06
 
 
 def test_paper_schedule_literal_run():
@@ -236,3 +244,43 @@ def test_n_step_returns():
     learned = run_batch(a.policy(), 2, 2, 300, seed=3)
     greedy = run_batch(GreedyPolicy(), 2, 2, 300, seed=3)
     assert learned.mean < greedy.mean
+
+
+def test_update_merger_counts_and_means_in_input_order():
+    # Each key's targets are summed in input order (the mean's bits depend on it); magnitudes
+    # far apart make the order matter.
+    rng = np.random.default_rng(0)
+    merger = UpdateMerger()
+    for space in (7, 300, 5000):
+        key = rng.integers(0, space, 3000)
+        target = rng.standard_normal(3000) * 10.0 ** rng.integers(-8, 8, 3000)
+        uniq, cnt, mean = merger.merge(key, target, space)
+        assert sorted(uniq.tolist()) == sorted(set(key.tolist()))
+        for k, c, value in zip(uniq.tolist(), cnt.tolist(), mean.tolist()):
+            total = 0.0
+            for v in target[key == k].tolist():
+                total += v
+            assert c == (key == k).sum() and value == total / c
+
+
+def test_relabel_table_is_canonical_to_real():
+    space = ActionSpace(2, 3)
+    table = relabel_table(space)
+    perms = perms_of_ids(np.arange(27), 3)
+    for pid, perm in enumerate(perms):
+        if len(set(perm.tolist())) < 3:
+            continue
+        real = canonical_to_real(space.table, np.broadcast_to(perm, (space.size, 3)))
+        for i in range(2):
+            np.testing.assert_array_equal(table[i, pid * space.size:(pid + 1) * space.size],
+                                          real[:, i])
+
+
+def test_retraining_reproduces_the_shipped_policy():
+    # The trainer's arithmetic is fixed: the recipe retrains the shipped 2 x 1 policy exactly
+    # (keys, best actions and its float16 Q values).
+    shipped = load_policy(shipped_policy_path(2, 1, 'order'))
+    again = train(recipe('order', 2, 1, seed=0)).policy()
+    np.testing.assert_array_equal(again.keys, shipped.keys)
+    np.testing.assert_array_equal(again.best_action, shipped.best_action)
+    np.testing.assert_array_equal(again.q.astype(np.float16), shipped.q)

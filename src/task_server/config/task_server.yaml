@@ -14,7 +14,8 @@
     random_tasks: 3
     # seed of the random mission (read-only: set at startup)
     seed: 0
-    # side of the square world (m) of the random mission (read-only: set at startup)
+    # side of the square world (m) of the random mission (a mission file gives its own); a task
+    # must lie in the world, within its radius (read-only: set at startup)
     world_size: 4.0
     # frame of task poses; odometry and tasks/add must use it (read-only: set at startup)
     frame_id: map
@@ -43,3 +44,8 @@
     max_message_rate: 1000.0
     # limit (Hz) on tasks/add; excess is rejected as flood
     max_add_rate: 20.0
+    # limit (Hz) on each operator command topic (tasks/cancel, operator/assign, forbid, allow,
+    # priority); excess is rejected as flood
+    max_command_rate: 20.0
+    # most tasks (mission and added); a tasks/add beyond it is rejected as too_many_tasks
+    max_tasks: 100

@@ -11,21 +11,45 @@ current allocation, because the status depends on it. Completion is
 :func:`mission_common.progress.task_status`, both called in one place each, so a new status is
 added by changing :meth:`TaskBoard._refresh_status` alone.
 
+The board also holds the operator's standing commands
+(:class:`~mission_common.operator_state.OperatorState`): :meth:`TaskBoard.command` validates one
+against the current status and applies it. A cancelled task has status
+:data:`~mission_common.progress.CANCELLED`, earns no progress and counts as finished like a done
+one; forbidden pairs cost ``inf`` and the operator's priorities replace the tasks' own in
+:meth:`TaskBoard.costs`; a pin is released when its task finishes.
+
 Every change returns a :class:`BoardChange` naming the tasks to persist and whether the status
-(and so the costs) must be republished. Times are seconds since the mission start.
+(and so the costs) or the operator state must be republished. Times are seconds since the
+mission start.
 """
 
 from dataclasses import dataclass, replace
+import math
 
 import numpy as np
 
 from mission_common.costs import cost_matrix, CostWeights, coupling_costs
-from mission_common.mission import Mission, TaskArrays, TaskSpec
-from mission_common.progress import DONE, IN_PROGRESS, OPEN, task_status, update_progress
+from mission_common.mission import (
+    Mission,
+    mission_problems,
+    task_problems,
+    TaskArrays,
+    TaskProblem,
+    TaskSpec,
+)
+from mission_common.operator_state import Command, finished, OperatorState
+from mission_common.progress import (
+    CANCELLED,
+    DONE,
+    IN_PROGRESS,
+    OPEN,
+    task_status,
+    update_progress,
+)
 from task_server.store import TaskRecord
 
 #: Status code -> its name in the diagnostics counts, in code order.
-STATUS_NAMES = {OPEN: 'open', IN_PROGRESS: 'in_progress', DONE: 'done'}
+STATUS_NAMES = {OPEN: 'open', IN_PROGRESS: 'in_progress', DONE: 'done', CANCELLED: 'cancelled'}
 #: Where a task came from: the mission (file or random) or ``tasks/add`` at runtime.
 SOURCES = ('mission', 'added')
 
@@ -46,11 +70,13 @@ class BoardChange:
     :ivar progressed: tasks whose done flag or dwell changed.
     :ivar completed: tasks newly done, with the agent that did them.
     :ivar status_changed: tasks whose status changed (empty: nothing to republish).
+    :ivar operator_changed: the operator state changed (a command, a pin released).
     """
 
     progressed: tuple[int, ...] = ()
     completed: tuple[Completion, ...] = ()
     status_changed: tuple[int, ...] = ()
+    operator_changed: bool = False
 
     @property
     def changed(self) -> tuple[int, ...]:
@@ -62,7 +88,8 @@ class BoardChange:
         return BoardChange(
             tuple(sorted(set(self.progressed) | set(later.progressed))),
             self.completed + later.completed,
-            tuple(sorted(set(self.status_changed) | set(later.status_changed))))
+            tuple(sorted(set(self.status_changed) | set(later.status_changed))),
+            self.operator_changed or later.operator_changed)
 
 
 NO_CHANGE = BoardChange()
@@ -77,6 +104,14 @@ class _Views:
     status: np.ndarray
 
 
+@dataclass(frozen=True)
+class _CostInputs:
+    """The task arrays and coupling with the operator's priorities and forbidden pairs."""
+
+    arrays: TaskArrays
+    coupling: np.ndarray
+
+
 def _read_only(values: np.ndarray) -> np.ndarray:
     values.setflags(write=False)
     return values
@@ -89,7 +124,8 @@ class TaskBoard:
         allocation's) and, unless ``records`` are given, the tasks.
     :param records: stored tasks (:meth:`task_server.store.MissionStore.tasks`), indexed
         ``0..m-1``; their specs replace the mission's and their progress is kept. The status is
-        recomputed with no agent allocated (see :meth:`changed_since`).
+        recomputed with no agent allocated and no task cancelled until the stored commands are
+        replayed (:meth:`replay`, then :meth:`changed_since`).
     :raises ValueError: records not indexed ``0..m-1`` or of an unknown source;
         :class:`~mission_common.mission.MissionError` (a ValueError) for an invalid task.
     """
@@ -104,6 +140,7 @@ class TaskBoard:
             _check_source(r.source)
         self._records = records
         self._alloc = np.full(len(mission.agents), -1, dtype=np.int64)
+        self._operator = OperatorState(len(mission.agents))
         self._set_mission(mission.with_tasks(r.spec for r in records))
         self._refresh_status()
 
@@ -146,6 +183,21 @@ class TaskBoard:
         return self._views().status
 
     @property
+    def finished(self) -> np.ndarray:
+        """``(m,)`` bool: task done or cancelled (nobody works on it any more)."""
+        return finished(self.status)
+
+    @property
+    def complete(self) -> bool:
+        """Whether the mission is complete: it has tasks and every one is done or cancelled."""
+        return bool(len(self)) and bool(self.finished.all())
+
+    @property
+    def operator(self) -> OperatorState:
+        """The operator's standing commands (to read: change them with :meth:`command`)."""
+        return self._operator
+
+    @property
     def allocation(self) -> np.ndarray:
         """Task per agent (-1 = none), as last set by :meth:`set_allocation`."""
         return self._alloc.copy()
@@ -171,10 +223,35 @@ class TaskBoard:
         counts['tasks_added'] = sum(r.source == 'added' for r in self._records)
         return counts
 
+    def problems(self) -> tuple[TaskProblem, ...]:
+        """Return the tasks the fleet cannot do or that name an agent it lacks (to report).
+
+        See :func:`~mission_common.mission.mission_problems`.
+        """
+        return mission_problems(self._mission)
+
+    def refusal(self, spec: TaskSpec, max_tasks: int) -> tuple[str, str] | None:
+        """Return ``(reason, detail)`` why :meth:`add` must not take ``spec``, or None.
+
+        Reasons (diagnostics counter names): ``too_many_tasks`` (the board holds ``max_tasks``),
+        then the first of :func:`~mission_common.mission.task_problems` (outside the world
+        within the task's radius, infeasible for this fleet, an unknown agent named).
+        """
+        if len(self) >= max_tasks:
+            return 'too_many_tasks', f'{len(self)} tasks, max_tasks is {max_tasks}'
+        problems = task_problems(spec, self._mission.agents, self._mission.world_size)
+        return problems[0] if problems else None
+
     def costs(self, agent_xy, t: float, weights: CostWeights) -> np.ndarray:
-        """Compute the agents x tasks cost matrix at mission time ``t``."""
-        return cost_matrix(agent_xy, self._arrays, self.done, t=t, dwell_done=self.dwell,
-                           coupling=self._coupling, weights=weights)
+        """Compute the agents x tasks cost matrix at mission time ``t``.
+
+        The core cost model with the operator's commands: 0 for a finished (done or cancelled)
+        task, ``inf`` for a forbidden pair, each task's cost divided by its priority (the
+        operator's where given, else the task's own).
+        """
+        inputs = self._cost_inputs()
+        return cost_matrix(agent_xy, inputs.arrays, self.finished, t=t, dwell_done=self.dwell,
+                           coupling=inputs.coupling, weights=weights)
 
     # -- changes -----------------------------------------------------------------------------
 
@@ -186,6 +263,46 @@ class TaskBoard:
         self._records.append(TaskRecord(index, spec, source))
         self._refresh_status()
         return index
+
+    def command(self, cmd: Command) -> tuple[tuple[str, str] | None, BoardChange]:
+        """Apply the operator's ``cmd`` if it is valid now.
+
+        :returns: ``(refusal, change)``: ``(reason, detail)`` from
+            :meth:`~mission_common.operator_state.OperatorState.refusal` and no change, or
+            None and the change (a cancelled task's status).
+        """
+        refusal = self._operator.refusal(cmd, self.status)
+        if refusal is not None:
+            return refusal, NO_CHANGE
+        self._operator.apply(cmd, self.status)
+        self._cost_cache = None
+        return None, BoardChange(status_changed=self._refresh_status(), operator_changed=True)
+
+    def replay(self, entries) -> list[tuple[float, Command, str]]:
+        """Re-apply stored accepted commands, once, on a new board (after a restart).
+
+        Each command is validated against the status at its time: a task counts as done from
+        its ``completed_at`` on (as it was when the command was accepted), and pins of tasks
+        finished by then are released first.
+
+        :param entries: ``(mission time, Command)`` in the order they were accepted
+            (:meth:`task_server.store.MissionStore.commands`).
+        :returns: the entries that no longer apply, with the reason (to log).
+        """
+        done_at = np.array([r.completed_at if r.done and r.completed_at is not None
+                            else math.inf for r in self._records], dtype=float)
+        skipped = []
+        for at, cmd in entries:
+            status = np.where(done_at <= at, DONE, OPEN).astype(np.uint8)
+            status[[j for j in self._operator.cancelled if j < len(status)]] = CANCELLED
+            self._operator.release_finished(status)
+            reason = self._operator.apply(cmd, status)
+            if reason is not None:
+                skipped.append((float(at), cmd, reason))
+        self._cost_cache = None
+        self._refresh_status()
+        self._operator.release_finished(self.status)
+        return skipped
 
     def set_allocation(self, alloc) -> BoardChange:
         """Set the task of each agent (-1 = none, validated by the caller); refresh the status."""
@@ -206,24 +323,29 @@ class TaskBoard:
         if not len(self) or not (alloc >= 0).any():
             return NO_CHANGE
         views = self._views()
+        # A cancelled task is worked on like a done one: not at all.
+        blocked = views.done | (views.status == CANCELLED)
         done, dwell, by = update_progress(np.asarray(agent_xy, dtype=float), alloc,
-                                          self._arrays.xy, self._arrays, views.done,
+                                          self._arrays.xy, self._arrays, blocked,
                                           views.dwell, t, dt)
-        progressed = np.flatnonzero((done != views.done) | (dwell != views.dwell))
+        newly = done & ~blocked
+        progressed = np.flatnonzero(newly | (dwell != views.dwell))
         if not progressed.size:
             return NO_CHANGE
         completed = []
+        pins = dict(self._operator.pins)
         for j in progressed:
             record = replace(self._records[j], dwell_done=float(dwell[j]))
-            if done[j] and not views.done[j]:
+            if newly[j]:
                 completion = Completion(int(j), self.agent_names[by[j]], float(t))
                 completed.append(completion)
                 record = replace(record, done=True, completed_at=completion.at,
                                  completed_by=completion.agent)
+                self._operator.release_task(int(j))
             self._records[j] = record
         self._views_cache = None
         return BoardChange(tuple(int(j) for j in progressed), tuple(completed),
-                           self._refresh_status())
+                           self._refresh_status(), self._operator.pins != pins)
 
     # -- internals ---------------------------------------------------------------------------
 
@@ -232,6 +354,15 @@ class TaskBoard:
         self._arrays = mission.task_arrays()
         self._coupling = coupling_costs(mission)
         self._views_cache = None
+        self._cost_cache = None
+
+    def _cost_inputs(self) -> _CostInputs:
+        if self._cost_cache is None:
+            m = len(self._records)
+            arrays = replace(self._arrays,
+                             priority=self._operator.priority(self._arrays.priority))
+            self._cost_cache = _CostInputs(arrays, self._coupling + self._operator.coupling(m))
+        return self._cost_cache
 
     def _views(self) -> _Views:
         if self._views_cache is None:
@@ -248,7 +379,9 @@ class TaskBoard:
     def _refresh_status(self) -> tuple[int, ...]:
         """Recompute every task's status (the one place status rules live); return the changed."""
         views = self._views()
-        status = task_status(views.done, self._alloc, views.dwell, len(self))
+        cancelled = np.zeros(len(self), dtype=bool)
+        cancelled[[j for j in self._operator.cancelled if j < len(self)]] = True
+        status = task_status(views.done, self._alloc, views.dwell, len(self), cancelled)
         changed = tuple(int(j) for j in np.flatnonzero(status != views.status))
         for j in changed:
             self._records[j] = replace(self._records[j], status=int(status[j]))

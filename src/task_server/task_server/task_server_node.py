@@ -12,160 +12,67 @@ clock.
 
 Topics: see docs/design.md; ``--help`` lists them. Odometry from an agent that is not in
 ``agents`` cannot arrive: there is one subscription per listed agent and nothing else is
-subscribed.
+subscribed. A ``tasks/add`` outside the world or beyond ``max_tasks`` is rejected
+(:meth:`TaskBoard.refusal`); tasks nobody can do are reported at start; a second publisher on
+``allocations`` turns ``/diagnostics`` ERROR; the database is the server's alone
+(:class:`~task_server.store.MissionStore` with a holder).
+
+Operator commands (:mod:`task_server.operator_topics`) are validated by the board against the
+current status; an accepted one is applied, appended to the mission log and replayed after a
+restart; every one is reported on the latched ``operator/state``.
 """
 
-from dataclasses import dataclass, replace
 import math
-from pathlib import Path
 import sqlite3
 import sys
+import time
 
+from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 
 from mission_common import messages
-from mission_common.costs import CostWeights
+from mission_common.graph_watch import endpoints, node_list, PublisherWatch, WatchReport
 from mission_common.input_guard import (
     diagnostic_array,
     diagnostic_status,
     InputGuard,
     RateLimiter,
 )
-from mission_common.mission import (
-    AgentSpec,
-    load_mission,
-    Mission,
-    MissionError,
-    random_mission,
-    TaskSpec,
-)
+from mission_common.mission import Mission, MissionError, TaskSpec
 from mission_common.node_main import help_text, run_node
-from mission_common.node_params import (
-    agent_names,
-    check_agent_names,
-    configure,
-    guard_updates,
-    param,
-    require_non_negative,
-    require_positive,
-)
-from mission_common.package_files import package_file
-from mission_common.pose_sources import (
-    amcl_pose_timeout_param,
-    pose_sources,
-    pose_sources_param,
-    pose_timeouts,
-    subscribe_poses,
-)
+from mission_common.node_params import configure, guard_updates
+from mission_common.operator_state import Command
+from mission_common.pose_sources import pose_sources, subscribe_poses
 from mission_common.topics import (
     ALLOCATIONS,
     AMCL_POSE,
     DIAGNOSTICS,
     ODOM,
+    OPERATOR_STATE,
     TASK_ADD,
     TASK_COSTS,
     TASK_POSES,
     TASK_STATUS,
 )
+from task_server.operator_topics import COMMAND_TOPICS, OperatorTopics
 from task_server.store import MissionStore, StoreError, TaskRecord
 from task_server.task_board import BoardChange, TaskBoard
+from task_server.task_server_params import (  # noqa: F401 (build_mission: used by the runner)
+    build_mission,
+    resolve_mission_file,
+    TaskServerConfig,
+)
 
 DIAGNOSTICS_PERIOD = 1.0
-PUBLISHES = (TASK_POSES, TASK_COSTS, TASK_STATUS, DIAGNOSTICS)
-SUBSCRIBES = (ODOM, AMCL_POSE, ALLOCATIONS, TASK_ADD)
+PUBLISHES = (TASK_POSES, TASK_COSTS, TASK_STATUS, OPERATOR_STATE, DIAGNOSTICS)
+SUBSCRIBES = (ODOM, AMCL_POSE, ALLOCATIONS, TASK_ADD, *(topic for topic, _ in COMMAND_TOPICS))
 SUMMARY = """
 Task server: publishes the tasks, the agents x tasks cost matrix and the task
-status (latched), decides completion from odometry and allocations, and keeps the
+status (latched), decides completion from odometry and allocations, applies the
+operator's commands (cancel, assign, forbid, allow, priority) and keeps the
 mission in SQLite."""
-
-
-@dataclass(frozen=True)
-class TaskServerConfig:
-    """Parameters of the task server node."""
-
-    agents: tuple[str, ...] = param(
-        ('robot1', 'robot2'), 'agent names (namespaces); cost matrix rows in this order',
-        read_only=True)
-    mission_file: str = param(
-        '', 'mission YAML file (relative paths are also looked up in the package config/missions'
-        '); empty = a seeded random mission', read_only=True)
-    random_tasks: int = param(3, 'number of tasks of the random mission', read_only=True)
-    seed: int = param(0, 'seed of the random mission', read_only=True)
-    world_size: float = param(4.0, 'side of the square world (m) of the random mission',
-                              read_only=True)
-    frame_id: str = param('map', 'frame of task poses; odometry and tasks/add must use it',
-                          read_only=True)
-    task_radius: float = param(
-        0.05, 'completion radius (m) of random and added tasks; minimum radius of file tasks',
-        read_only=True)
-    cost_rate: float = param(10.0, 'Hz at which costs are recomputed (published if changed)')
-    wait_weight: float = param(0.0, 'cost per second until a task time window opens')
-    lateness_weight: float = param(0.0, 'cost per second past a task deadline')
-    dwell_weight: float = param(0.0, 'cost per second of dwell still to do')
-    database: str = param('', 'SQLite file keeping the mission across restarts; empty = memory',
-                          read_only=True)
-    odom_timeout: float = param(
-        1.0, 'seconds after which an agent without odometry stops accumulating dwell')
-    pose_sources: tuple[str, ...] = pose_sources_param()
-    amcl_pose_timeout: float = amcl_pose_timeout_param()
-    max_message_rate: float = param(
-        1000.0, 'per-topic limit (Hz) on odom and allocations; excess is rejected as flood')
-    max_add_rate: float = param(20.0, 'limit (Hz) on tasks/add; excess is rejected as flood')
-
-    def validate(self) -> None:
-        check_agent_names(self.agents)
-        if self.random_tasks < 0:
-            raise ValueError(f'random_tasks must be >= 0, got {self.random_tasks}')
-        if not self.frame_id:
-            raise ValueError('frame_id must not be empty')
-        require_positive('world_size', self.world_size)
-        require_non_negative('task_radius', self.task_radius)
-        for name in ('cost_rate', 'odom_timeout', 'max_message_rate', 'max_add_rate'):
-            require_positive(name, getattr(self, name))
-        require_non_negative('amcl_pose_timeout', self.amcl_pose_timeout)
-        self.pose_timeouts()
-        self.weights()
-
-    def pose_timeouts(self) -> np.ndarray:
-        """Seconds after which each agent's last pose is stale (it then earns no dwell)."""
-        sources = pose_sources(self.pose_sources, len(self.agents))
-        return pose_timeouts(sources, self.odom_timeout, self.amcl_pose_timeout)
-
-    def weights(self) -> CostWeights:
-        return CostWeights(wait=self.wait_weight, lateness=self.lateness_weight,
-                           dwell=self.dwell_weight)
-
-
-def resolve_mission_file(path: str) -> Path:
-    """``path`` as given if it exists, else the same name in the package's config/missions."""
-    given = Path(path).expanduser()
-    if given.is_absolute() or given.exists():
-        return given
-    shipped = package_file('task_server', Path('config', 'missions', given),
-                           Path(__file__).resolve().parents[1])
-    return given if shipped is None else shipped
-
-
-def build_mission(config: TaskServerConfig) -> Mission:
-    """Build the mission the server starts from: the mission file's or a seeded random one.
-
-    Rows follow ``config.agents``: an agent the file describes keeps its spec (start, speed,
-    capabilities, which the couplings use), any other gets a default spec. Random missions use
-    ``numpy.random.default_rng(seed)`` and place the agents too, so a one-process stack can start
-    its agents where the server's mission says.
-    """
-    names = agent_names(config.agents)
-    if not config.mission_file:
-        return random_mission(np.random.default_rng(config.seed), len(names),
-                              config.random_tasks, world_size=config.world_size,
-                              radius=config.task_radius, agent_names=list(names))
-    loaded = load_mission(resolve_mission_file(config.mission_file))
-    by_name = {a.name: a for a in loaded.agents}
-    agents = tuple(by_name.get(name, AgentSpec(name)) for name in names)
-    tasks = tuple(replace(k, radius=max(k.radius, config.task_radius)) for k in loaded.tasks)
-    return Mission(agents, tasks, loaded.world_size)
 
 
 class TaskServer(Node):
@@ -182,7 +89,11 @@ class TaskServer(Node):
         self._weights = cfg.weights()
 
         mission = build_mission(cfg)
-        self._store = MissionStore(cfg.database)
+        # Exclusive: a second task server on this database refuses to start (StoreError).
+        self._store = MissionStore(cfg.database, holder=self.get_fully_qualified_name())
+        if self._store.was_empty:
+            self.get_logger().warning(
+                f'database {self._store.path} was an empty file: starting a fresh mission in it')
         now = self._now()
         resumed = self._store.start_time() is not None
         self._t0 = self._store.ensure_start_time(now)
@@ -191,12 +102,21 @@ class TaskServer(Node):
             self._board = TaskBoard(mission, records)
         except ValueError as exc:
             raise StoreError(f'{self._store.path}: {exc}') from exc
+        commands = self._store.commands()
+        for at, cmd, reason in self._board.replay(commands):
+            self.get_logger().warning(f'stored operator command {cmd.to_dict()} (t={at:.2f} s) '
+                                      f'no longer applies: {reason}')
         # A task in progress when the server stopped is open until it is allocated again.
         self._persist(self._board.changed_since(records))
         self._xy = mission.agent_xy()
         self._odom_at = np.full(len(cfg.agents), -math.inf)
         self._progress_at = now
         self._last_costs = None
+        # Infeasible tasks keep the mission from completing: say so once, and in /diagnostics.
+        self._problems = self._board.problems()
+        for problem in self._problems:
+            self.get_logger().warning(f'{problem}: the mission cannot complete as it is'
+                                      if problem.reason != 'unknown_agent' else str(problem))
 
         self._pubs = {topic: self.create_publisher(topic.msg_type, topic.name, topic.qos)
                       for topic in PUBLISHES}
@@ -207,6 +127,11 @@ class TaskServer(Node):
                                                    self._on_allocations, ALLOCATIONS.qos)
         self._add_sub = self.create_subscription(TASK_ADD.msg_type, TASK_ADD.name, self._on_add,
                                                  TASK_ADD.qos)
+        self._operator = OperatorTopics(self, self._guard, lambda: self._command_limiter,
+                                        self._on_command, lambda: self._board.operator,
+                                        self._board.agent_names)
+        # Only the planner may publish allocations: another publisher is an ERROR.
+        self._alloc_watch = PublisherWatch(self._alloc_sub.topic_name, allowed=1)
         self._cost_timer = self.create_timer(1.0 / cfg.cost_rate, self._on_cost_timer)
         self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics)
         guard_updates(self, TaskServerConfig, self._on_config)
@@ -215,10 +140,12 @@ class TaskServer(Node):
         self.get_logger().info(
             f'{counts["tasks"]} tasks ({counts["done"]} done) for agents '
             f'{list(self._board.agent_names)}, database {self._store.path}'
-            + (f', resumed mission started {now - self._t0:.1f} s ago' if resumed else ''))
+            + (f', resumed mission started {now - self._t0:.1f} s ago' if resumed else '')
+            + (f' with {len(commands)} operator commands' if commands else ''))
         self._publish_poses()
         self._publish_status()
         self._publish_costs(force=True)
+        self._operator.publish()
 
     def _stored_tasks(self, mission: Mission) -> list[TaskRecord]:
         """Store the mission's tasks unless stored; return the stored ones (they win)."""
@@ -299,6 +226,8 @@ class TaskServer(Node):
         if change.status_changed:
             self._publish_status()
             self._publish_costs(force=True)
+        if change.operator_changed:
+            self._operator.publish()    # a pin released: its task is finished
 
     # -- publishing ------------------------------------------------------------------------
 
@@ -326,6 +255,7 @@ class TaskServer(Node):
     def _publish_diagnostics(self):
         now = self._now()
         counts = self._board.counts()
+        operator = self._board.operator
         stale = [name for name, at, timeout in zip(self._board.agent_names, self._odom_at,
                                                    self._timeouts) if now - at > timeout]
         values = {
@@ -334,12 +264,35 @@ class TaskServer(Node):
             'allocation': ' '.join(str(int(a)) for a in self._board.allocation),
             'agents_without_odom': ' '.join(stale),
             'database': self._store.path,
+            'infeasible_tasks': ' '.join(f'{p.index}:{p.reason}' for p in self._problems),
+            'operator_commands': str(self._operator.seq),
+            'pins': ' '.join(f'{i}:{j}' for i, j in sorted(operator.pins.items())),
+            'forbidden': ' '.join(f'{i}:{j}' for i, j in sorted(operator.forbidden)),
         }
+        watch = self._watch_allocations()
+        values['allocations_publishers'] = node_list(self._alloc_watch.publishers)
         status = diagnostic_status(
             f'{self.get_name()}: tasks', self.get_fully_qualified_name(), values,
-            message=f'{counts["done"]}/{counts["tasks"]} tasks done')
+            message=f'{counts["done"]}/{counts["tasks"]} tasks done'
+            + (f', {counts["cancelled"]} cancelled' if counts['cancelled'] else ''))
+        if self._problems:
+            status.level = DiagnosticStatus.WARN
+            status.message += f'; {len(self._problems)} task problems (infeasible_tasks)'
+        if not watch.ok:
+            status.level = DiagnosticStatus.ERROR
+            status.message = f'{watch.message}; {status.message}'
         self._pubs[DIAGNOSTICS].publish(
             diagnostic_array(self._stamp(), self._guard.annotate(status)))
+
+    def _watch_allocations(self) -> WatchReport:
+        """Look at the publishers of ``allocations`` (1 Hz, with the diagnostics); log changes."""
+        infos = self.get_publishers_info_by_topic(self._alloc_watch.topic)
+        report = self._alloc_watch.update(endpoints(infos), time.monotonic())
+        if report.log and report.ok:
+            self.get_logger().info(report.log)
+        elif report.log:
+            self.get_logger().error(report.log)
+        return report
 
     # -- subscriptions ---------------------------------------------------------------------
 
@@ -379,6 +332,11 @@ class TaskServer(Node):
             return
         j = len(self._board)
         task = TaskSpec(f'task{j}', float(xy[0]), float(xy[1]), radius=self._cfg.task_radius)
+        # Outside the world (within the radius), over max_tasks: a reason and a counter.
+        refusal = self._board.refusal(task, self._cfg.max_tasks)
+        if refusal is not None:
+            self._guard.reject(TASK_ADD.name, *refusal)
+            return
         try:
             self._store.add_tasks([(j, task)], 'added')
         except sqlite3.Error as exc:
@@ -389,12 +347,33 @@ class TaskServer(Node):
         self._publish_status()
         self._publish_costs(force=True)
 
+    def _on_command(self, topic, cmd: Command):
+        """Validate and apply an operator command; return ``(reason, detail)`` if rejected."""
+        now = self._now()
+        # The interval so far counts under the old commands (a task cancelled now earns no more).
+        self._apply(self._advance(now))
+        refusal, change = self._board.command(cmd)
+        if refusal is not None:
+            return refusal
+        try:
+            self._store.append_command(now - self._t0, cmd,
+                                       self._board.records(change.changed))
+        except sqlite3.Error as exc:
+            self._db_failure(exc)
+        self.get_logger().info(f'operator command on {topic.name} applied: {cmd.to_dict()}')
+        if change.status_changed:
+            self._publish_status()
+        self._publish_costs(force=True)
+        return None
+
     def _set_limits(self, config: TaskServerConfig, old=None):
         """Build the flood limiters whose rate is new (all of them at startup)."""
         if old is None or config.max_message_rate != old.max_message_rate:
             self._msg_limiter = RateLimiter(config.max_message_rate, config.max_message_rate)
         if old is None or config.max_add_rate != old.max_add_rate:
             self._add_limiter = RateLimiter(config.max_add_rate, config.max_add_rate)
+        if old is None or config.max_command_rate != old.max_command_rate:
+            self._command_limiter = RateLimiter(config.max_command_rate, config.max_command_rate)
 
     def _on_config(self, config: TaskServerConfig):
         old, self._cfg = self._cfg, config

@@ -1,25 +1,29 @@
 # Copyright 2026 Mission Planner Maintainers
 # SPDX-License-Identifier: Apache-2.0
 
-"""Test support for the task server node: a fake fleet, mission files and topic readers.
+"""Test support for the task server node: a fake fleet, an operator, mission files, readers.
 
 A :class:`FakeFleet` node stands in for the agents and the planner: it publishes odometry for
-every agent at 100 Hz from positions the test sets, allocations (latched) and tasks/add.
+every agent at 100 Hz from positions the test sets, allocations (latched) and tasks/add. An
+:class:`Operator` node publishes operator commands and reads what the server made of them.
 """
 
 from dataclasses import replace
+import json
 from pathlib import Path
 
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.node import Node
-from std_msgs.msg import Int32MultiArray, UInt8MultiArray
+from std_msgs.msg import Float32MultiArray, Int32, Int32MultiArray, String, UInt8MultiArray
 
 from mission_common import messages, qos
 from mission_common.costs import cost_matrix, CostWeights, coupling_costs
 from mission_common.mission import Mission, mission_from_dict, save_mission
-from mission_common.testing import wait_for_message
+from mission_common.testing import spin_until, wait_for_message
+from mission_common.topics import OPERATOR_STATE
+from task_server.operator_topics import COMMAND_TOPICS
 
 # The package's own config folder (colcon runs the tests from the package's source folder).
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
@@ -98,3 +102,48 @@ def write_plain_mission(folder: Path) -> str:
                          [{'name': 'robot1', 'x': 0.0, 'y': 0.0},
                           {'name': 'robot2', 'x': 4.0, 'y': 4.0}],
                          [{'x': 1.0, 'y': 1.0}, {'x': 3.0, 'y': 3.0}, {'x': 2.0, 'y': 0.5}])
+
+
+class Operator(Node):
+    """Publishes operator commands (one publisher per command topic) for tests."""
+
+    def __init__(self, **kwargs):
+        super().__init__('operator', **kwargs)
+        self.pubs = {kind: self.create_publisher(topic.msg_type, topic.name, topic.qos)
+                     for topic, kind in COMMAND_TOPICS}
+
+    def message(self, kind, *values):
+        """Return the message of ``kind`` carrying ``values`` (as the topic table says)."""
+        if kind == 'cancel':
+            return Int32(data=int(values[0]))
+        if kind == 'priority':
+            return Float32MultiArray(data=[float(v) for v in values])
+        return Int32MultiArray(data=[int(v) for v in values])
+
+    def send(self, executor, kind, *values, msg=None):
+        """Publish one command once the server subscribes; return the state that reports it.
+
+        The server reports every command on the latched ``operator/state``: wait for the
+        report of this one (the next ``seq``).
+        """
+        pub = self.pubs[kind]
+        assert spin_until(executor, lambda: pub.get_subscription_count() > 0)
+        state = operator_state(executor, self)
+        seq = 0 if state['last'] is None else state['last']['seq']
+        pub.publish(self.message(kind, *values) if msg is None else msg)
+        return operator_state(executor, self, lambda s: s['last'] is not None
+                              and s['last']['seq'] == seq + 1)
+
+
+def operator_state(executor, node, predicate=None, timeout_sec=5.0) -> dict:
+    """Return the next ``operator/state`` (parsed JSON) that satisfies ``predicate``."""
+    msg = latest(executor, node, String, OPERATOR_STATE.name,
+                 None if predicate is None else lambda m: predicate(json.loads(m.data)),
+                 timeout_sec)
+    return json.loads(msg.data)
+
+
+def wait_costs(executor, node, predicate, timeout_sec=5.0):
+    """Return the next ``tasks/costs`` matrix that satisfies ``predicate``."""
+    return costs_of(latest(executor, node, Float32MultiArray, 'tasks/costs',
+                           lambda m: predicate(costs_of(m)), timeout_sec))

@@ -4,7 +4,9 @@
 """The SQLite mission store (pure: no ROS)."""
 
 import math
+import os
 from pathlib import Path
+import socket
 import sqlite3
 import subprocess
 import sys
@@ -13,7 +15,8 @@ import textwrap
 import pytest
 
 from mission_common.mission import Coupling, TaskSpec
-import task_server
+from mission_common.operator_state import Command
+from mission_common.testing import child_env
 from task_server.store import MissionStore, StoreError, task_from_json, task_to_json, TaskRecord
 
 TASKS = [
@@ -97,8 +100,7 @@ def test_sigkill_loses_nothing(tmp_path):
         store.add_tasks([(2, TaskSpec('c', 3.0, 3.0))], 'added')
         os.kill(os.getpid(), signal.SIGKILL)
     """)
-    src = str(Path(task_server.__file__).resolve().parents[1])
-    proc = subprocess.run([sys.executable, '-c', code], env={'PYTHONPATH': src}, timeout=60)
+    proc = subprocess.run([sys.executable, '-c', code], env=child_env(), timeout=60)
     assert proc.returncode == -9
     with MissionStore(path) as store:
         assert store.start_time() == 5.0
@@ -124,3 +126,115 @@ def test_unusable_files_raise_store_error(tmp_path):
     conn.close()
     with pytest.raises(StoreError, match='schema version'):
         MissionStore(path)
+
+
+def test_a_second_holder_is_refused_with_the_first_named(tmp_path):
+    path = str(tmp_path / 'm.db')
+    first = MissionStore(path, holder='/task_server')
+    try:
+        with pytest.raises(StoreError) as refused:
+            MissionStore(path, holder='/other_server')
+        line = str(refused.value)
+        assert '\n' not in line and line.startswith(f'{path}: in use by /task_server (pid ')
+        assert f'pid {os.getpid()} on host {socket.gethostname()}' in line
+        # A reader (a test, a tool) takes no lock.
+        with MissionStore(path) as reader:
+            assert reader.tasks() == []
+    finally:
+        first.close()
+    MissionStore(path, holder='/other_server').close()   # released by close
+    with MissionStore(path, holder='/a'), MissionStore(':memory:', holder='/b'):
+        pass                                              # memory: nothing to lock
+
+
+def test_the_lock_of_a_sigkilled_holder_is_released(tmp_path):
+    path = str(tmp_path / 'm.db')
+    code = textwrap.dedent(f"""
+        import os, signal, sys
+        from task_server.store import MissionStore
+        store = MissionStore({path!r}, holder='/task_server')
+        print('locked', flush=True)
+        sys.stdin.readline()
+        os.kill(os.getpid(), signal.SIGKILL)
+    """)
+    proc = subprocess.Popen([sys.executable, '-c', code], env=child_env(),
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == 'locked'
+        with pytest.raises(StoreError, match=f'in use by /task_server \\(pid {proc.pid} '):
+            MissionStore(path, holder='/task_server')
+        proc.stdin.write('\n')
+        proc.stdin.flush()
+        assert proc.wait(timeout=60) == -9
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    with MissionStore(path, holder='/task_server') as store:
+        assert store.tasks() == []
+
+
+def test_an_empty_file_is_a_fresh_mission_and_says_so(tmp_path):
+    empty = tmp_path / 'empty.db'
+    empty.touch()
+    with MissionStore(str(empty), holder='/task_server') as store:
+        assert store.was_empty
+        store.add_tasks(enumerate(TASKS))
+    with MissionStore(str(empty)) as store:
+        assert not store.was_empty and len(store.tasks()) == 3
+    with MissionStore(str(tmp_path / 'new.db')) as store:
+        assert not store.was_empty     # a file that did not exist is no surprise
+    tableless = tmp_path / 'tableless.db'
+    sqlite3.connect(tableless).execute('VACUUM')
+    assert tableless.stat().st_size > 0
+    with MissionStore(str(tableless)) as store:
+        assert store.was_empty
+
+
+def test_foreign_files_are_refused_and_left_untouched(tmp_path):
+    text = tmp_path / 'notes.db'
+    text.write_text('my notes, not a database\n')
+    other = tmp_path / 'other.db'
+    conn = sqlite3.connect(other)
+    with conn:
+        conn.execute('CREATE TABLE customers (name TEXT)')
+        conn.execute("INSERT INTO customers VALUES ('ada')")
+    conn.close()
+    for path, why in [(text, 'not an SQLite database'),
+                      (other, r'without the mission schema \(tables customers\)')]:
+        before = path.read_bytes()
+        for holder in ('', '/task_server'):
+            with pytest.raises(StoreError, match=why) as refused:
+                MissionStore(str(path), holder=holder)
+            assert str(refused.value).startswith(f'{path}: ') and '\n' not in str(refused.value)
+        assert path.read_bytes() == before
+        assert not Path(f'{path}-wal').exists()
+    conn = sqlite3.connect(other)
+    assert conn.execute('PRAGMA journal_mode').fetchone()[0] == 'delete'   # not switched to WAL
+    conn.close()
+    MissionStore(str(text) + '.new', holder='/task_server').close()  # the lock was released
+
+
+def test_a_database_from_before_the_operator_commands_is_resumed_and_extended(tmp_path):
+    # The schema of the release before operator commands: meta and tasks only.
+    path = tmp_path / 'old.db'
+    with MissionStore(str(path)) as store:
+        store.ensure_start_time(3.0)
+        store.add_tasks(enumerate(TASKS))
+    conn = sqlite3.connect(path)
+    with conn:
+        conn.execute('DROP TABLE operator_commands')
+    conn.close()
+    with MissionStore(str(path), holder='/task_server') as store:
+        assert store.start_time() == 3.0 and len(store.tasks()) == 3
+        assert store.commands() == []
+        store.append_command(4.0, Command('cancel', task=1))
+    with MissionStore(str(path)) as store:
+        assert store.commands() == [(4.0, Command('cancel', task=1))]
+    # A mission database with one of its tables missing is not that schema: refused.
+    conn = sqlite3.connect(path)
+    with conn:
+        conn.execute('DROP TABLE tasks')
+    conn.close()
+    with pytest.raises(StoreError, match='without the mission schema'):
+        MissionStore(str(path))

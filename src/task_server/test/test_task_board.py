@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from mission_common.costs import cost_matrix, CostWeights, coupling_costs
-from mission_common.mission import AgentSpec, Mission, TaskSpec
+from mission_common.mission import AgentSpec, Coupling, Mission, TaskSpec
 from mission_common.progress import DONE, IN_PROGRESS, OPEN
 from task_server.store import MissionStore, TaskRecord
 from task_server.task_board import BoardChange, Completion, NO_CHANGE, TaskBoard
@@ -33,7 +33,7 @@ def test_a_new_board_holds_the_mission_tasks_open_and_unallocated():
     assert list(board.allocation) == [-1, -1]
     assert [r.source for r in board.records()] == ['mission'] * 3
     assert board.counts() == {'tasks': 3, 'open': 3, 'in_progress': 0, 'done': 0,
-                              'tasks_added': 0}
+                              'cancelled': 0, 'tasks_added': 0}
     np.testing.assert_array_equal(board.arrays.xy, MISSION.task_arrays().xy)
 
 
@@ -178,3 +178,27 @@ def test_records_must_be_indexed_from_zero():
         TaskBoard(MISSION, [TaskRecord(1, TASKS[0])])
     with pytest.raises(ValueError, match='source'):
         TaskBoard(MISSION, [TaskRecord(0, TASKS[0], 'unknown')])
+
+
+def test_refusal_of_a_new_task_names_the_reason():
+    board = TaskBoard(MISSION)   # a 4 m world
+    ok = TaskSpec('task3', 4.04, 0.0, radius=0.05)
+    assert board.refusal(ok, max_tasks=100) is None
+    for spec in (TaskSpec('far', 1e30, 1e30, radius=0.05), TaskSpec('edge', 4.1, 1.0, 0.05),
+                 TaskSpec('below', 1.0, -0.06, radius=0.05)):
+        reason, detail = board.refusal(spec, max_tasks=100)
+        assert reason == 'outside_world' and 'outside the world [0, 4]^2' in detail, spec
+    assert board.refusal(ok, max_tasks=3) == ('too_many_tasks', '3 tasks, max_tasks is 3')
+    nobody = TaskSpec('nobody', 1.0, 1.0, coupling=Coupling(forbidden=('robot1', 'robot2')))
+    assert board.refusal(nobody, max_tasks=100)[0] == 'forbidden_for_all'
+    assert len(board) == 3  # refusal changes nothing
+
+
+def test_problems_of_a_loaded_board_include_stored_tasks():
+    lidar = TaskSpec('lidar', 1.0, 1.0, coupling=Coupling(required_capability='lidar'))
+    stored = [TaskRecord(0, TASKS[0]), TaskRecord(1, lidar),
+              TaskRecord(2, TaskSpec('task2', 1e30, 1e30), 'added')]
+    board = TaskBoard(MISSION, stored)
+    assert [(p.index, p.reason) for p in board.problems()] == [(1, 'no_capable_agent'),
+                                                              (2, 'outside_world')]
+    assert TaskBoard(MISSION).problems() == ()

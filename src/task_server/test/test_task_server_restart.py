@@ -18,6 +18,7 @@ from std_msgs.msg import Float32MultiArray, UInt8MultiArray
 
 from mission_common import messages
 from mission_common.mission import load_mission
+from mission_common.operator_state import CANCELLED
 from mission_common.testing import child_env, NODE_MODULES, overrides, spin_until
 from task_server.store import MissionStore
 from task_server.task_server_node import TaskServer
@@ -26,6 +27,8 @@ from task_server_support import (
     expected_costs,
     FakeFleet,
     latest,
+    Operator,
+    operator_state,
     status_of,
     wait_status,
     write_mission,
@@ -150,3 +153,51 @@ def test_restart_keeps_dwell_and_reopens_tasks_that_were_only_allocated(spawn, e
     records = stored_tasks(db)
     assert [r.status for r in records] == [1, 0]
     assert records[0].dwell_done > 0.1 and not records[0].done
+
+
+@pytest.mark.multiprocess
+def test_operator_commands_survive_a_sigkill(spawn, executor, make_node, plain_mission,
+                                            tmp_path):
+    db = str(tmp_path / 'mission.db')
+    proc = subprocess.Popen(
+        [sys.executable, '-m', NODE_MODULES['task_server'], '--ros-args', '-p',
+         f'mission_file:={plain_mission}', '-p', f'database:={db}', '--log-level', 'warn'],
+        env=child_env())
+    try:
+        fleet = spawn(FakeFleet, agents=['robot1', 'robot2'], xy=[(1.0, 1.0), (4.0, 4.0)])
+        operator = spawn(Operator)
+        wait_status(executor, operator, lambda s: s == [0, 0, 0], timeout_sec=15.0)
+        assert operator.send(executor, 'assign', 0, 0)['pins'] == [[0, 0]]
+        fleet.allocate([0, -1])
+        assert wait_status(executor, operator, lambda s: s[0] == 2) == [2, 0, 0]
+        # Task 0 is done, so its pin is released and the pair may be forbidden: on replay
+        # the forbid is valid only because the pin is released first.
+        operator_state(executor, operator, lambda s: s['pins'] == [])
+        for kind, values in [('forbid', (0, 0)), ('cancel', (1,)), ('assign', (1, 2)),
+                             ('forbid', (0, 2)), ('priority', (2, 3.0))]:
+            assert operator.send(executor, kind, *values)['last']['accepted'], kind
+        before = operator_state(executor, operator)
+        proc.send_signal(signal.SIGKILL)
+        assert proc.wait(timeout=10) == -signal.SIGKILL
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    fleet.allocate([-1, -1])
+    server = spawn(TaskServer, parameter_overrides=overrides(mission_file=plain_mission,
+                                                             database=db))
+    assert list(server.task_status) == [2, CANCELLED, 0]
+    late = make_node('late_joiner')
+    state = operator_state(executor, late)
+    assert state == {**before, 'last': None}
+    assert (state['cancelled'], state['pins'], state['forbidden'], state['priorities']) == (
+        [1], [[1, 2]], [[0, 0], [0, 2]], [[2, 3.0]])
+    assert status_of(latest(executor, late, UInt8MultiArray, 'tasks/status')) == [
+        2, CANCELLED, 0]
+    plain = expected_costs(load_mission(plain_mission), [(1.0, 1.0), (4.0, 4.0)])
+    costs = costs_of(latest(executor, late, Float32MultiArray, 'tasks/costs'))
+    assert not costs[:, :2].any() and np.isinf(costs[0, 2])
+    assert costs[1, 2] == pytest.approx(plain[1, 2] / 3.0, rel=1e-6)
+    with MissionStore(db) as store:
+        assert [r.status for r in store.tasks()] == [2, CANCELLED, 0]
+        assert len(store.commands()) == 6

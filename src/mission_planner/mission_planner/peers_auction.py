@@ -1,0 +1,124 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
+"""The auction peers: sequential single-item auction on routes, with the commit rule.
+
+At every decision the open tasks are auctioned into per-agent routes
+(:func:`~.peers_routes.regret_insert`: makespan objective, regret order, legs of
+``ceil(d / step)`` steps) and every agent heads for the first task of its route. Re-planning
+from scratch every step is not monotone (ties and the greedy order flip plans back and forth),
+so the policy remembers its plan and keeps its **continuation** (the same routes minus what was
+done, with new or freed tasks inserted) unless the fresh plan is strictly better by
+:func:`~.peers_routes.plan_key` (makespan, then routes at the makespan, then total). When nothing
+unexpected happens the continuation's makespan drops by one every step, so the plan's makespan
+never grows. ``auction_ls`` also improves both plans by local search
+(:mod:`~.peers_local_search`) before they are compared, and re-plans from two starts: the
+regret auction and the cheapest-first one (the better after local search).
+
+The routes need task-task distances: the policy takes the decision's
+:class:`~.policy_protocol.Scene` (``uses_scene``). Called without one it cannot plan routes and
+decides by Hungarian matching instead (counted in :attr:`AuctionPolicy.without_scene`).
+"""
+
+import numpy as np
+
+from mission_planner.peers_local_search import improve
+from mission_planner.peers_matching import hungarian_allocation
+from mission_planner.peers_routes import (
+    auction_plan,
+    first_tasks,
+    plan_key,
+    regret_insert,
+    route_problem,
+    route_times,
+    to_global,
+    to_local,
+)
+from mission_planner.policy_protocol import NO_TRACE
+
+
+def same_tasks(old_xy, new_xy) -> bool:
+    """Tell whether a remembered plan's tasks are still where they were (or tasks were added)."""
+    return (old_xy is not None and new_xy.shape[0] >= old_xy.shape[0]
+            and np.array_equal(new_xy[:old_xy.shape[0]], old_xy))
+
+
+class AuctionPolicy:
+    """Route planning by auction, optionally with local search; the commit rule (see module).
+
+    :param local_search: improve every plan by :func:`~.peers_local_search.improve`.
+    :param commit: keep the current plan's continuation unless the re-planned one is strictly
+        better (False: re-plan from scratch every step, the memoryless auction).
+    :ivar plan: the current routes (global task indices per agent), None before the first plan.
+    :ivar plan_key: ``(makespan, routes at the makespan, total)`` of :attr:`plan`, in steps.
+    :ivar replanned: whether the last decision took the fresh plan over the continuation.
+    """
+
+    enc = None
+    encoding = 'none'
+    uses_scene = True
+
+    def __init__(self, *, local_search: bool = False, commit: bool = True,
+                 max_rounds: int | None = None):
+        self.local_search = bool(local_search)
+        self.commit = bool(commit)
+        self.max_rounds = max_rounds
+        self.name = 'auction_ls' if self.local_search else 'auction'
+        if not self.commit:
+            self.name += '_nocommit'
+        self.last = NO_TRACE
+        self.decisions = 0
+        self.fallbacks = 0
+        self.without_scene = 0
+        self.replans = 0
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the plan (a new mission)."""
+        self.plan = None
+        self.plan_key = None
+        self.replanned = False
+        self._task_xy = None
+
+    def _offer(self, problem, routes, times):
+        """Return the plan to follow, given the chosen one (a subclass may offer a better)."""
+        return routes, times
+
+    def _polish(self, problem, routes, times):
+        if self.local_search:
+            improve(problem, routes, times, self.max_rounds)
+
+    def decide(self, alloc, costs, done, available=None, scene=None) -> np.ndarray:
+        self.decisions += 1
+        if scene is None:
+            self.without_scene += 1
+            self.reset()
+            return hungarian_allocation(costs, done, available)
+        problem = route_problem(costs, done, available, scene)
+        routes, times = auction_plan(problem)
+        self._polish(problem, routes, times)
+        if self.local_search:
+            # A second start, the cheapest-first auction: local search ends in another
+            # optimum often enough to pay for it (about 1% fewer steps at m >= 8).
+            other, other_times = auction_plan(problem, 'cheapest')
+            self._polish(problem, other, other_times)
+            if plan_key(other_times) < plan_key(times):
+                routes, times = other, other_times
+        self.replanned = True
+        if self.commit and self.plan is not None and same_tasks(self._task_xy, problem.task_xy):
+            kept = to_local(problem, self.plan)
+            if kept is not None:
+                kept_routes, free = kept
+                kept_times = route_times(problem, kept_routes)
+                regret_insert(problem, kept_routes, kept_times, free)
+                self._polish(problem, kept_routes, kept_times)
+                if not plan_key(times) < plan_key(kept_times):
+                    routes, times = kept_routes, kept_times
+                    self.replanned = False
+        routes, times = self._offer(problem, routes, times)
+        self.replans += self.replanned
+        self.plan = to_global(problem, routes)
+        self.plan_key = plan_key(times)
+        self._task_xy = problem.task_xy.copy()
+        return first_tasks(problem, routes)
+

@@ -1,0 +1,311 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
+"""The route model the route planners share: leg step counts, plans, plan keys, insertion.
+
+A route is the ordered list of tasks one agent will do; the agent drives straight from task to
+task, so a leg from a point at distance ``d`` of task ``j`` takes ``ceil((d - radius_j) / step)``
+decision steps (at least one), plus the dwell steps past the arrival step. In the paper setting
+(radius 0, no dwell) this is exactly the simulator's count. A plan is one route per agent; it is
+judged by its **key**: the makespan (slowest route), then how many routes take that long, then
+the total of all routes, smaller is better.
+
+Everything here works on a :class:`RouteProblem`: the open tasks of one decision in local
+indices ``0..k-1``. The planners' inner loops are plain Python over nested lists: the problems
+are small (tens of tasks), where a numpy call costs more than the arithmetic it replaces.
+"""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+INF = math.inf
+#: Tolerance of the ceil: a leg of exactly k steps in exact arithmetic is k steps.
+_EPS = 1e-9
+#: A regret larger than any step count: a task only one agent may do goes first.
+_NO_SECOND = 2.0 ** 24
+#: Scores of two step counts in one float (both below 2^24 steps: exact in float64).
+_SCALE = 2.0 ** 24
+
+
+@dataclass
+class RouteProblem:
+    """The open tasks of one decision, as the route planners see them.
+
+    :ivar tasks: global task index of each local task (``k``).
+    :ivar start: ``start[i][j]``: steps from agent ``i``'s position to task ``j`` (``inf``: agent
+        ``i`` may not do ``j``: a forbidden pair, or ``i`` unavailable).
+    :ivar between: ``between[i][l][j]``: steps from task ``l`` to task ``j`` for agent ``i``
+        (agents of one step length share one table).
+    :ivar into: ``into[i][j][l] = between[i][l][j]`` (the same object when symmetric).
+    :ivar planning: agents that may take some task.
+    :ivar task_xy: ``(m, 2)`` every task's position (the fingerprint of a remembered plan).
+    :ivar start_array: ``(n, k)``; :ivar between_array: ``(n, k, k)`` the same, as arrays.
+    """
+
+    tasks: list
+    start: list
+    between: list
+    into: list
+    planning: list
+    task_xy: np.ndarray
+    start_array: np.ndarray
+    between_array: np.ndarray
+
+    @property
+    def n_agents(self) -> int:
+        return len(self.start)
+
+    @property
+    def n_tasks(self) -> int:
+        return len(self.tasks)
+
+    def legs(self) -> np.ndarray:
+        """Return the legs as one ``(n, k + 1, k)`` array.
+
+        Row 0 is from the agent, row ``1 + l`` from task ``l`` (inf: not allowed).
+        """
+        legs = np.concatenate([self.start_array[:, None, :], self.between_array], axis=1)
+        return np.where(np.isfinite(self.start_array)[:, None, :], legs, np.inf)
+
+
+def leg_steps(dist, step, radius=0.0, dwell_left=0.0, dt=1.0):
+    """Count the steps of a leg: ``max(ceil((dist - radius) / step), 1)`` + later dwell steps."""
+    travel = np.maximum(np.ceil((np.asarray(dist) - radius) / step - _EPS), 1.0)
+    if np.any(dwell_left):
+        travel = travel + np.maximum(np.ceil(np.asarray(dwell_left) / dt - _EPS) - 1.0, 0.0)
+    return travel
+
+
+def route_problem(costs, done, available, scene) -> RouteProblem:
+    """Build the :class:`RouteProblem` of one decision from the policy inputs and its scene."""
+    costs = np.asarray(costs, dtype=float)
+    n, m = costs.shape
+    open_tasks = np.flatnonzero(~np.asarray(done, dtype=bool))
+    agent_xy = np.asarray(scene.agent_xy, dtype=float).reshape(n, 2)
+    task_xy = np.asarray(scene.task_xy, dtype=float).reshape(m, 2)
+    step = np.broadcast_to(np.asarray(scene.step, dtype=float), (n,))
+    radius = 0.0 if scene.radius is None else np.asarray(scene.radius, float)[open_tasks]
+    dwell = 0.0 if scene.dwell_left is None else np.asarray(scene.dwell_left, float)[open_tasks]
+    points = np.concatenate([agent_xy, task_xy[open_tasks]])
+    dist = np.sqrt(((points[:, None, :] - points[None, n:, :]) ** 2).sum(-1))   # (n + k, k)
+    allowed = np.isfinite(costs[:, open_tasks])
+    if available is not None:
+        allowed &= np.asarray(available, dtype=bool)[:, None]
+    if n and np.all(step == step[0]):
+        legs = leg_steps(dist, step[0], radius, dwell, scene.dt)
+        start = np.where(allowed, legs[:n], np.inf)
+        between = np.broadcast_to(legs[n:], (n,) + legs[n:].shape)
+        shared = legs[n:].tolist()
+        into = shared if not np.any(radius) and not np.any(dwell) else legs[n:].T.tolist()
+        between_l, into_l = [shared] * n, [into] * n
+    else:
+        start = np.stack([np.where(allowed[i], leg_steps(dist[i], step[i], radius, dwell,
+                                                         scene.dt), np.inf) for i in range(n)])
+        between = np.stack([leg_steps(dist[n:], step[i], radius, dwell, scene.dt)
+                            for i in range(n)]).reshape(n, open_tasks.size, open_tasks.size)
+        between_l = between.tolist()
+        into_l = between.transpose(0, 2, 1).tolist()
+    return RouteProblem(open_tasks.tolist(), start.reshape(n, -1).tolist(), between_l, into_l,
+                        allowed.any(1).tolist(), task_xy, start.reshape(n, -1), between)
+
+
+def route_time(problem, i, route) -> float:
+    """Count the steps for agent ``i`` to do ``route`` (local task indices) in order."""
+    if not route:
+        return 0.0
+    between = problem.between[i]
+    total = problem.start[i][route[0]]
+    for p in range(1, len(route)):
+        total += between[route[p - 1]][route[p]]
+    return float(total)
+
+
+def route_times(problem, routes) -> list:
+    return [route_time(problem, i, r) for i, r in enumerate(routes)]
+
+
+def plan_key(times) -> tuple:
+    """``(makespan, routes at the makespan, total)``: the order plans are compared in."""
+    span = max(times, default=0.0)
+    return float(span), (sum(1 for t in times if t == span) if span > 0 else 0), \
+        float(sum(times))
+
+
+def best_insertion(problem, i, route, c):
+    """Find the cheapest insertion of task ``c`` into agent ``i``'s ``route``.
+
+    :returns: ``(added steps, position)`` (``inf`` if ``i`` may not do ``c``; the earliest
+        position on ties).
+    """
+    start = problem.start[i]
+    if start[c] == INF:
+        return INF, 0
+    if not route:
+        return start[c], 0
+    between = problem.between[i]
+    onward, arriving = between[c], problem.into[i][c]
+    prev = route[0]
+    best, where = start[c] + onward[prev] - start[prev], 0
+    for p in range(1, len(route)):
+        nxt = route[p]
+        added = arriving[prev] + onward[nxt] - between[prev][nxt]
+        if added < best:
+            best, where = added, p
+        prev = nxt
+    if arriving[prev] < best:
+        best, where = arriving[prev], len(route)
+    return best, where
+
+
+def _best_edge(problem, i, route, c):
+    """Find :func:`best_insertion` as ``(added steps, node before, node after)``.
+
+    -1 before is the agent's position, -1 after the end of the route.
+    """
+    added, where = best_insertion(problem, i, route, c)
+    return (added, route[where - 1] if where else -1,
+            route[where] if where < len(route) else -1)
+
+
+def regret_insert(problem, routes, times, unassigned, order='regret') -> None:
+    """Sequential single-item auction, makespan objective, regret order (in place).
+
+    Every round, each planning agent bids on each unassigned task the time its route would take
+    with the task inserted at the cheapest position; the task whose best bid is furthest below
+    its second best (the largest regret: the one that hurts most if its best agent does not take
+    it; the larger best bid first on ties, then the lower index) goes to its best bidder (fewer
+    added steps first, then the lower index). ``order='cheapest'`` takes the task of the lowest
+    best bid instead (the classic min-max auction: fewer added steps, then the lower index, on
+    ties). Only the winner's bids change, and of its route
+    only the edge the task went into: each remaining task's cheapest insertion there is updated
+    from the two new edges (recomputed only if it was the replaced edge), and each task's two
+    best bids from the winner's new bid.
+    """
+    agents = [i for i, ok in enumerate(problem.planning) if ok]
+    alive = sorted(unassigned)
+    if not alive or not agents:
+        return
+    k = problem.n_tasks
+    # edge[i][c] = (added steps, node before, node after) of the cheapest insertion.
+    edge = [[None] * k for _ in range(problem.n_agents)]
+    for i in agents:
+        row, route, start = edge[i], routes[i], problem.start[i]
+        for c in alive:
+            row[c] = _best_edge(problem, i, route, c) if route else (start[c], -1, -1)
+    # rank[c] = [best agent, best bid, its added steps, second agent, second bid]
+    rank = {}
+
+    def rerank(c):
+        w = s = -1
+        b1 = b2 = wa = INF
+        for i in agents:
+            a = edge[i][c][0]
+            bid = times[i] + a
+            if bid < b1 or (bid == b1 and a < wa):
+                s, b2, w, b1, wa = w, b1, i, bid, a
+            elif bid < b2:
+                s, b2 = i, bid
+        rank[c] = [w, b1, wa, s, b2]
+
+    for c in alive:
+        rerank(c)
+    by_regret = order == 'regret'
+    while alive:
+        # Scores as one float: (regret, best bid) or (-best bid, -added), lexicographically.
+        choice, top = -1, -INF
+        for c in alive:
+            w, b1, wa, _, b2 = rank[c]
+            if b1 == INF:
+                continue
+            if by_regret:
+                gap = b2 - b1
+                score = (gap if gap < _NO_SECOND else _NO_SECOND) * _SCALE + b1
+            else:
+                score = -(b1 * _SCALE + wa)
+            if score > top:
+                choice, top = c, score
+        if choice < 0:
+            return            # what is left no planning agent may do
+        w = rank[choice][0]
+        route = routes[w]
+        added, before, after = edge[w][choice]
+        route.insert(0 if before < 0 else route.index(before) + 1, choice)
+        times[w] += added
+        alive.remove(choice)
+        row, t_w = edge[w], times[w]
+        start, between, into = problem.start[w], problem.between[w], problem.into[w]
+        x = choice
+        into_x = start[x] if before < 0 else between[before][x]
+        x_after = between[x][after] if after >= 0 else 0.0
+        for c in alive:
+            old = row[c]
+            if old[0] == INF:
+                continue
+            if old[1] == before and old[2] == after:
+                row[c] = _best_edge(problem, w, route, c)
+            else:
+                # The two edges that replaced (before, after): before -> x and x -> after.
+                onward, arriving = between[c], into[c]
+                via_before = (start[c] if before < 0 else arriving[before]) + onward[x] - into_x
+                via_after = arriving[x] + (onward[after] - x_after if after >= 0 else 0.0)
+                best = old
+                if via_before < best[0]:
+                    best = (via_before, before, x)
+                if via_after < best[0]:
+                    best = (via_after, x, after)
+                row[c] = best
+            entry = rank[c]
+            if entry[0] == w or entry[3] == w:
+                rerank(c)
+                continue
+            a = row[c][0]
+            bid = t_w + a
+            if bid < entry[1] or (bid == entry[1] and a < entry[2]):
+                entry[3], entry[4] = entry[0], entry[1]
+                entry[0], entry[1], entry[2] = w, bid, a
+            elif bid < entry[4]:
+                entry[3], entry[4] = w, bid
+
+
+def auction_plan(problem, order='regret'):
+    """Make a fresh plan: ``(routes, times)`` by :func:`regret_insert` from empty routes."""
+    routes = [[] for _ in range(problem.n_agents)]
+    times = [0.0] * problem.n_agents
+    regret_insert(problem, routes, times, range(problem.n_tasks), order)
+    return routes, times
+
+
+def to_local(problem, global_routes):
+    """Keep a remembered plan (global task indices) where it still holds, in local indices.
+
+    Done tasks, tasks an agent may no longer do and the routes of agents that left are dropped;
+    the tasks so freed (and new ones) are returned as unassigned: ``(routes, unassigned)``, or
+    None when the plan is for another fleet size.
+    """
+    if global_routes is None or len(global_routes) != problem.n_agents:
+        return None
+    local = {g: j for j, g in enumerate(problem.tasks)}
+    routes = [[] for _ in range(problem.n_agents)]
+    for i, route in enumerate(global_routes):
+        if not problem.planning[i]:
+            continue
+        start = problem.start[i]
+        for g in route:
+            j = local.get(g)
+            if j is not None and start[j] != INF:
+                routes[i].append(j)
+    taken = {j for r in routes for j in r}
+    return routes, [j for j in range(problem.n_tasks) if j not in taken]
+
+
+def to_global(problem, routes):
+    tasks = problem.tasks
+    return tuple(tuple(tasks[j] for j in r) for r in routes)
+
+
+def first_tasks(problem, routes) -> np.ndarray:
+    """Return the allocation: every agent heads for the first task of its route (-1 for none)."""
+    tasks = problem.tasks
+    return np.array([tasks[r[0]] if r else -1 for r in routes], dtype=np.int64)

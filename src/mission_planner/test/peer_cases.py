@@ -1,0 +1,75 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
+"""Shared inputs and checks of the peer planner tests."""
+
+import dataclasses
+import math
+
+import numpy as np
+
+from mission_common.mission import Coupling
+from mission_planner.evaluation import episode_mission, wander_rng
+from mission_planner.policy_protocol import decide_with_scene, Scene
+from mission_planner.simulator import MissionSim
+
+
+def random_decision(rng, n, m, *, p_done=0.3, p_forbidden=0.15, p_unavailable=0.2):
+    """``(alloc, costs, done, available, scene)`` of one random decision in the unit square."""
+    agent_xy, task_xy = rng.random((n, 2)), rng.random((m, 2))
+    costs = np.sqrt(((agent_xy[:, None] - task_xy[None]) ** 2).sum(-1))
+    costs[rng.random((n, m)) < p_forbidden] = math.inf
+    done = rng.random(m) < p_done
+    costs[:, done] = 0.0
+    available = rng.random(n) >= p_unavailable
+    alloc = np.full(n, -1, dtype=np.int64)
+    return alloc, costs, done, available, Scene(agent_xy, task_xy, 0.185)
+
+
+def check_allocation(out, costs, done, available=None):
+    """Assert the decide contract: shape, no dual allocation, no done / forbidden / idle agent."""
+    n, _ = costs.shape
+    out = np.asarray(out)
+    assert out.shape == (n,) and out.dtype.kind == 'i'
+    taken = out[out >= 0]
+    assert taken.size == np.unique(taken).size, f'dual allocation {out}'
+    for i, j in enumerate(out.tolist()):
+        if j < 0:
+            continue
+        assert not done[j], f'agent {i} got done task {j}'
+        assert math.isfinite(costs[i, j]), f'agent {i} got forbidden task {j}'
+        assert available is None or available[i], f'unavailable agent {i} got task {j}'
+
+
+def scene_of(sim: MissionSim) -> Scene:
+    """Return the scene of a :class:`MissionSim` now (what the scale runner hands over)."""
+    return Scene(sim.xy[0], sim.task_xy[0], sim.step_len[0], sim.tasks.radius,
+                 sim.tasks.dwell - sim.dwell_done[0])
+
+
+def run_with_scene(policy, mission, rng, max_steps=200, on_step=None):
+    """Run one episode, handing the policy its scene; ``on_step(policy)`` after each decision."""
+    sim = MissionSim()
+    sim.reset(mission, rng)
+    while not sim.finished and sim.steps < max_steps:
+        alloc, costs, done = sim.observe()
+        action = decide_with_scene(policy, alloc, costs, done, None, scene_of(sim))
+        check_allocation(action, costs, done)
+        if on_step is not None:
+            on_step(policy)
+        sim.step(action)
+    return sim.steps
+
+
+def paper_episode(seed, e, n, m):
+    return episode_mission(seed, e, n, m), wander_rng(seed, e)
+
+
+def with_forbidden(mission, rng, p=0.2):
+    """Forbid some agent-task pairs of ``mission`` (every task keeps its first agent)."""
+    names = [a.name for a in mission.agents]
+    tasks = []
+    for task in mission.tasks:
+        banned = tuple(a for a in names[1:] if rng.random() < p)
+        tasks.append(dataclasses.replace(task, coupling=Coupling(forbidden=banned)))
+    return mission.with_tasks(tasks)

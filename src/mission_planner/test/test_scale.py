@@ -1,0 +1,81 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
+"""The scale benchmark: paired with the evaluation's episodes, its report, the CLI's files."""
+
+import json
+
+import numpy as np
+
+from mission_planner.cli import main
+from mission_planner.evaluation import run_sequential
+from mission_planner.peers import make_peer
+from mission_planner.scale import cell_report, run_cell, run_grid, ScaleConfig
+from mission_planner.scale_report import heatmap_values, summary_table
+
+CELL_KEYS = {'agents', 'tasks', 'best_peer', 'policies'}
+ROW_KEYS = {'episodes', 'mean', 'ci95', 'livelocks', 'decision_ms_p50', 'decision_ms_p99',
+            'minus_greedy', 'minus_greedy_ci95', 'minus_best_peer', 'minus_best_peer_ci95',
+            'vs_greedy', 'dual_allocations'}
+
+
+def test_cells_run_the_evaluations_paired_episodes():
+    # Same seed, same missions and wander stream as evaluation.run_sequential.
+    for name in ('greedy', 'hungarian'):
+        cell = run_cell(name, 3, 4, 25, 6, max_steps=100)
+        reference = run_sequential(make_peer(name), 3, 4, 25, 6, max_steps=100)
+        np.testing.assert_array_equal(cell.steps, reference.steps)
+        assert cell.decision_seconds.size == cell.steps.sum()
+
+
+def test_cell_report_compares_with_greedy_the_best_peer_and_the_optimum():
+    runs = {p: run_cell(p, 2, 4, 30, 2) for p in ('greedy', 'hungarian', 'auction')}
+    runs['optimal'] = run_cell('optimal', 2, 4, 10, 2)
+    cell = cell_report(runs)
+    assert CELL_KEYS <= set(cell) and cell['best_peer'] == 'auction'
+    for name in ('greedy', 'hungarian', 'auction'):
+        row = cell['policies'][name]
+        assert ROW_KEYS <= set(row)
+        assert row['gap_to_optimal'] >= 0.0
+    assert cell['policies']['greedy']['minus_greedy'] == 0.0
+    assert cell['policies']['auction']['minus_best_peer'] == 0.0
+    assert cell['policies']['greedy']['minus_best_peer'] > 0
+    assert cell['optimal']['episodes'] == 10
+
+
+def test_grid_is_the_same_in_processes():
+    config = ScaleConfig(agents=(2, 3), tasks=(3,), episodes=8, seed=4,
+                         policies=('greedy', 'auction'))
+    one, two = run_grid(config, jobs=1), run_grid(config, jobs=2)
+    assert [c['policies']['auction']['mean'] for c in one['cells']] == \
+        [c['policies']['auction']['mean'] for c in two['cells']]
+    assert one['policies'] == ['greedy', 'auction', 'optimal']
+
+
+def test_scale_cli_writes_the_json_and_the_heatmap(tmp_path, capsys):
+    report = tmp_path / 'scale.json'
+    assert main(['scale', '--agents', '2,3', '--tasks', '2,5', '--episodes', '12', '--seed',
+                 '3', '--json', str(report), '--plots', str(tmp_path / 'plots'), '--quiet',
+                 '--jobs', '1']) == 0
+    assert (tmp_path / 'plots' / 'scale_heatmap.png').stat().st_size > 1000
+    data = json.loads(report.read_text())
+    assert {'seed', 'episodes', 'max_steps', 'agents', 'tasks', 'policies', 'cells',
+            'wall_seconds', 'optimal_episodes'} <= set(data)
+    assert data['policies'] == ['greedy', 'hungarian', 'auction', 'auction_ls', 'optimal']
+    assert [(c['agents'], c['tasks']) for c in data['cells']] == [(2, 2), (2, 5), (3, 2),
+                                                                  (3, 5)]
+    for cell in data['cells']:
+        assert CELL_KEYS <= set(cell) and 'optimal' in cell
+        for name in ('greedy', 'hungarian', 'auction', 'auction_ls'):
+            assert ROW_KEYS <= set(cell['policies'][name])
+            assert cell['policies'][name]['livelocks'] == 0
+    ratio, num, den = heatmap_values(data)
+    assert (num, den) == ('best peer', 'greedy') and (ratio <= 1.0).all()
+    out = capsys.readouterr().out
+    assert summary_table(data).splitlines()[0] in out and 'auction_ls' in out
+
+
+def test_scale_cli_rejects_an_unknown_policy(capsys):
+    assert main(['scale', '--agents', '2', '--tasks', '2', '--episodes', '2', '--policies',
+                 'greedy', 'oracle', '--quiet']) == 2
+    assert 'oracle' in capsys.readouterr().err

@@ -1,0 +1,141 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
+"""The task server's parameters (:class:`TaskServerConfig`) and the mission it starts from.
+
+Defaults and descriptions live here only: ``config/task_server.yaml`` is generated from
+:class:`TaskServerConfig` (``make params``). :func:`build_mission` is also what the one-process
+runner and the launch file use to place the agents where the server's mission says.
+"""
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from mission_common.costs import CostWeights
+from mission_common.mission import (
+    AgentSpec,
+    check_tasks_in_world,
+    load_mission,
+    Mission,
+    MissionError,
+    random_mission,
+)
+from mission_common.node_params import (
+    agent_names,
+    check_agent_names,
+    param,
+    require_non_negative,
+    require_positive,
+)
+from mission_common.package_files import package_file
+from mission_common.pose_sources import (
+    amcl_pose_timeout_param,
+    pose_sources,
+    pose_sources_param,
+    pose_timeouts,
+)
+
+
+@dataclass(frozen=True)
+class TaskServerConfig:
+    """Parameters of the task server node."""
+
+    agents: tuple[str, ...] = param(
+        ('robot1', 'robot2'), 'agent names (namespaces); cost matrix rows in this order',
+        read_only=True)
+    mission_file: str = param(
+        '', 'mission YAML file (relative paths are also looked up in the package config/missions'
+        '); empty = a seeded random mission', read_only=True)
+    random_tasks: int = param(3, 'number of tasks of the random mission', read_only=True)
+    seed: int = param(0, 'seed of the random mission', read_only=True)
+    world_size: float = param(
+        4.0, 'side of the square world (m) of the random mission (a mission file gives its '
+        'own); a task must lie in the world, within its radius', read_only=True)
+    frame_id: str = param('map', 'frame of task poses; odometry and tasks/add must use it',
+                          read_only=True)
+    task_radius: float = param(
+        0.05, 'completion radius (m) of random and added tasks; minimum radius of file tasks',
+        read_only=True)
+    cost_rate: float = param(10.0, 'Hz at which costs are recomputed (published if changed)')
+    wait_weight: float = param(0.0, 'cost per second until a task time window opens')
+    lateness_weight: float = param(0.0, 'cost per second past a task deadline')
+    dwell_weight: float = param(0.0, 'cost per second of dwell still to do')
+    database: str = param('', 'SQLite file keeping the mission across restarts; empty = memory',
+                          read_only=True)
+    odom_timeout: float = param(
+        1.0, 'seconds after which an agent without odometry stops accumulating dwell')
+    pose_sources: tuple[str, ...] = pose_sources_param()
+    amcl_pose_timeout: float = amcl_pose_timeout_param()
+    max_message_rate: float = param(
+        1000.0, 'per-topic limit (Hz) on odom and allocations; excess is rejected as flood')
+    max_add_rate: float = param(20.0, 'limit (Hz) on tasks/add; excess is rejected as flood')
+    max_command_rate: float = param(
+        20.0, 'limit (Hz) on each operator command topic (tasks/cancel, operator/assign, '
+        'forbid, allow, priority); excess is rejected as flood')
+    max_tasks: int = param(
+        100, 'most tasks (mission and added); a tasks/add beyond it is rejected as '
+        'too_many_tasks')
+
+    def validate(self) -> None:
+        check_agent_names(self.agents)
+        if self.random_tasks < 0:
+            raise ValueError(f'random_tasks must be >= 0, got {self.random_tasks}')
+        if self.max_tasks < 0:
+            raise ValueError(f'max_tasks must be >= 0, got {self.max_tasks}')
+        if not self.frame_id:
+            raise ValueError('frame_id must not be empty')
+        require_positive('world_size', self.world_size)
+        require_non_negative('task_radius', self.task_radius)
+        for name in ('cost_rate', 'odom_timeout', 'max_message_rate', 'max_add_rate',
+                     'max_command_rate'):
+            require_positive(name, getattr(self, name))
+        require_non_negative('amcl_pose_timeout', self.amcl_pose_timeout)
+        self.pose_timeouts()
+        self.weights()
+
+    def pose_timeouts(self) -> np.ndarray:
+        """Seconds after which each agent's last pose is stale (it then earns no dwell)."""
+        sources = pose_sources(self.pose_sources, len(self.agents))
+        return pose_timeouts(sources, self.odom_timeout, self.amcl_pose_timeout)
+
+    def weights(self) -> CostWeights:
+        return CostWeights(wait=self.wait_weight, lateness=self.lateness_weight,
+                           dwell=self.dwell_weight)
+
+
+def resolve_mission_file(path: str) -> Path:
+    """``path`` as given if it exists, else the same name in the package's config/missions."""
+    given = Path(path).expanduser()
+    if given.is_absolute() or given.exists():
+        return given
+    shipped = package_file('task_server', Path('config', 'missions', given),
+                           Path(__file__).resolve().parents[1])
+    return given if shipped is None else shipped
+
+
+def build_mission(config: TaskServerConfig) -> Mission:
+    """Build the mission the server starts from: the mission file's or a seeded random one.
+
+    Rows follow ``config.agents``: an agent the file describes keeps its spec (start, speed,
+    capabilities, which the couplings use), any other gets a default spec. Random missions use
+    ``numpy.random.default_rng(seed)`` and place the agents too, so a one-process stack can start
+    its agents where the server's mission says.
+    """
+    names = agent_names(config.agents)
+    if not config.mission_file:
+        return random_mission(np.random.default_rng(config.seed), len(names),
+                              config.random_tasks, world_size=config.world_size,
+                              radius=config.task_radius, agent_names=list(names))
+    path = resolve_mission_file(config.mission_file)
+    loaded = load_mission(path)
+    by_name = {a.name: a for a in loaded.agents}
+    agents = tuple(by_name.get(name, AgentSpec(name)) for name in names)
+    tasks = tuple(replace(k, radius=max(k.radius, config.task_radius)) for k in loaded.tasks)
+    mission = Mission(agents, tasks, loaded.world_size)
+    try:
+        check_tasks_in_world(mission)
+    except MissionError as exc:
+        raise MissionError(f'{path}: {exc}') from exc
+    return mission

@@ -1,0 +1,83 @@
+"""``mission-planner op`` against a task server in another process.
+
+:func:`mission_planner.operator_cli.send` makes its own context and spins it, so the task server
+runs as a child process; the test process is the operator.
+"""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from mission_common.mission import mission_from_dict, save_mission
+from mission_common.testing import child_env, NODE_MODULES, stop_processes
+from mission_planner.operator_cli import main, send
+
+#: Seconds the first command may wait for the child to start and publish its state.
+START_TIMEOUT = 30.0
+
+
+@pytest.fixture
+def task_server(tmp_path):
+    """Yield a task server process on a two-agent, three-task mission."""
+    mission = tmp_path / 'plain.yaml'
+    save_mission(mission_from_dict({
+        'world_size': 4.0,
+        'agents': [{'name': 'robot1', 'x': 0.0, 'y': 0.0}, {'name': 'robot2', 'x': 4.0, 'y': 4.0}],
+        'tasks': [{'x': 1.0, 'y': 1.0}, {'x': 3.0, 'y': 3.0}, {'x': 2.0, 'y': 0.5}]}), mission)
+    db = tmp_path / 'mission.db'
+    log = (tmp_path / 'task_server.log').open('w')
+    proc = subprocess.Popen(
+        [sys.executable, '-m', NODE_MODULES['task_server'], '--ros-args', '-p',
+         f'mission_file:={mission}', '-p', f'database:={db}'],
+        env=child_env(), stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
+    try:
+        yield proc
+    finally:
+        stop_processes([proc])
+        log.close()
+
+
+def run(command, *args, timeout=5.0):
+    """Return ``(exit code, printed lines)`` of one ``send``."""
+    lines = []
+    code = send(command, list(args), timeout, out=lines.append)
+    return code, lines
+
+
+@pytest.mark.slow
+@pytest.mark.multiprocess
+def test_op_commands_are_accepted_rejected_and_reported(task_server, capsys):
+    code, lines = run('state', timeout=START_TIMEOUT)
+    assert code == 0, lines
+    state = json.loads(lines[0])
+    assert state['agents'] == ['robot1', 'robot2'] and state['last'] is None
+
+    assert run('cancel', '1') == (0, ['accepted: cancel 1'])
+    assert run('assign', 'robot1', '2') == (0, ['accepted: assign robot1 2'])
+    assert run('forbid', '1', '0') == (0, ['accepted: forbid 1 0'])
+    assert run('priority', '0', '4') == (0, ['accepted: priority 0 4'])
+    assert run('cancel', '1') == (1, ['rejected: task 1 is cancelled'])
+    assert run('assign', 'robot2', '0') == (1, ['rejected: agent 1 is forbidden task 0'])
+    assert run('assign', 'robot3', '0') == (
+        1, ["error: unknown agent 'robot3' (agents: robot1, robot2)"])
+
+    code, lines = run('state')
+    assert code == 0
+    state = json.loads(lines[0])
+    assert (state['cancelled'], state['pins'], state['forbidden'], state['priorities']) == (
+        [1], [[0, 2]], [[1, 0]], [[0, 4.0]])
+    assert state['last'] == {'seq': 6, 'accepted': False,
+                             'reason': 'agent 1 is forbidden task 0',
+                             'command': {'kind': 'assign', 'agent': 1, 'task': 0,
+                                         'value': 1.0}}
+    # The command line: its own parser, the same send.
+    assert main(['release', 'robot1', '--timeout', '5']) == 0
+    assert capsys.readouterr().out == 'accepted: release robot1\n'
+    assert task_server.poll() is None
+
+
+def test_no_task_server_is_an_error_within_the_timeout():
+    assert run('cancel', '1', timeout=0.5) == (
+        1, ['error: no task server answered on operator/state within 0.5 s'])
