@@ -288,18 +288,27 @@ def _open_tasks(status):
     return [j for j, s in enumerate(status) if s != DONE]
 
 
-def agent_kill(stack: Stack, victim='robot1') -> FaultResult:
-    """Kill ``victim`` while it is allocated to an open task; the others must finish."""
-    i = AGENTS.index(victim)
+def agent_kill(stack: Stack, victim=None) -> FaultResult:
+    """Kill ``victim`` while it is allocated to an open task; the others must finish.
+
+    ``victim`` None: the first agent seen on an open task (waiting for one given agent can
+    outlast a short mission that the other agent does alone).
+    """
     stack.start_all()
     t_first = stack.wait_started()
+    busy_agent = []
 
     def busy():
         a, st = stack.alloc.last, stack.status.last
-        return (time.monotonic() > t_first + 0.3 and a[i] >= 0 and st[a[i]] != DONE
-                and len(_open_tasks(st)) >= 2)
+        if time.monotonic() <= t_first + 0.3 or len(_open_tasks(st)) < 2:
+            return False
+        busy_agent[:] = [k for k, name in enumerate(AGENTS)
+                         if victim in (None, name) and a[k] >= 0 and st[a[k]] != DONE][:1]
+        return bool(busy_agent)
 
-    stack.wait(busy, MISSION_TIMEOUT, f'{victim} allocated to an open task')
+    stack.wait(busy, MISSION_TIMEOUT, f'{victim or "an agent"} allocated to an open task')
+    i = busy_agent[0]
+    victim = AGENTS[i]
     held = stack.alloc.last[i]
     t_kill, wall_kill = time.monotonic(), time.time()
     stack.kill(victim)
@@ -320,7 +329,8 @@ def agent_kill(stack: Stack, victim='robot1') -> FaultResult:
         if t0 + r.completed_at > wall_kill + 0.1:
             assert r.completed_by != victim, f'task {r.index} credited to the dead {victim}'
     return FaultResult('agent kill', stack.done(), sum(not r.done for r in records),
-                       end - t_kill, {'released_after_s': round(released - t_kill, 2),
+                       end - t_kill, {'victim': victim,
+                                      'released_after_s': round(released - t_kill, 2),
                                       'task_held': held})
 
 
