@@ -285,7 +285,13 @@ class FaultResult:
 
 
 def _open_tasks(status):
-    return [j for j, s in enumerate(status) if s != DONE]
+    """Return the open tasks of a status vector (none before the first status arrived)."""
+    return [j for j, s in enumerate(status or ()) if s != DONE]
+
+
+def midway(status) -> bool:
+    """Return whether a task is done and another open (False before the first status)."""
+    return status is not None and DONE in status and bool(_open_tasks(status))
 
 
 def agent_kill(stack: Stack, victim=None) -> FaultResult:
@@ -404,8 +410,7 @@ def task_server_restart(stack: Stack) -> FaultResult:
     """SIGKILL the task server mid-mission, start it on the same database; nothing is lost."""
     stack.start_all()
     stack.wait_started()
-    stack.wait(lambda: DONE in stack.status.last and _open_tasks(stack.status.last),
-               MISSION_TIMEOUT, 'a task done and one open')
+    stack.wait(lambda: midway(stack.status.last), MISSION_TIMEOUT, 'a task done and one open')
     seen = list(stack.status.last)
     t_kill = time.monotonic()
     stack.kill('task_server')

@@ -94,8 +94,8 @@ def repeated_sigint(nodes, restart_preexec_fn=None) -> faults.FaultResult:
     """
     nodes.start_all(together=True)
     nodes.wait_started()
-    nodes.wait(lambda: faults.DONE in nodes.status.last and faults._open_tasks(
-        nodes.status.last), faults.MISSION_TIMEOUT, 'a task done and one open')
+    nodes.wait(lambda: faults.midway(nodes.status.last), faults.MISSION_TIMEOUT,
+               'a task done and one open')
     t_stop = time.monotonic()
     stop_stack(nodes, (signal.SIGINT, signal.SIGINT))
     stopped_in = time.monotonic() - t_stop
