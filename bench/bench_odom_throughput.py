@@ -57,11 +57,10 @@ import numpy as np
 import rclpy
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
-from ros_probe import planner_command, probe, Session, summarize
+from ros_probe import planner_command, probe, Session, spin_node, summarize
 
 from mission_common import messages, qos
 from mission_common.input_guard import diagnostic_array, diagnostic_status
-from mission_common.node_main import make_executor
 from mission_common.topics import ODOM
 from ros_helpers import child_env
 
@@ -160,16 +159,7 @@ def floor_node(executor_kind, n_agents, decision_rate):
         node.create_subscription(Odometry, ODOM.of(a), on_odom, qos.SENSOR, raw=True)
     pub = node.create_publisher(DiagnosticArray, '/diagnostics', qos.RELIABLE)
     node.create_timer(1.0 / decision_rate, tick)
-    executor = make_executor(executor_kind)
-    executor.add_node(node)
-    try:
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.5)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(node, executor_kind)
 
 
 # -- one run ---------------------------------------------------------------------------------

@@ -241,6 +241,11 @@ def echo_node(executor_kind):
         pub.publish(Int32MultiArray(data=[count[0], 0]))
 
     node.create_subscription(Odometry, 'robot1/odom', on_odom, qos.SENSOR)
+    return spin_node(node, executor_kind)
+
+
+def spin_node(node, executor_kind: str) -> int:
+    """Spin ``node`` (a benchmark's child process) until shutdown or Ctrl-C; return 0."""
     executor = make_executor(executor_kind)
     executor.add_node(node)
     try:

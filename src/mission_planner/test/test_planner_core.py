@@ -21,6 +21,7 @@ from mission_planner.planner_core import check_allocation, CoreSettings, Planner
 from mission_planner.policies import GreedyPolicy
 from mission_planner.policy_file import DEFAULT_ENCODING, load_policy, shipped_policy_path
 from mission_planner.policy_protocol import DecidedBy, DecisionTrace
+from mission_planner.qlearning import QLearningConfig, train
 from planner_helpers import AGENTS, ready_core, Stub
 
 # -- availability --------------------------------------------------------------------------------
@@ -175,7 +176,6 @@ def learned():
     path = shipped_policy_path(2, 3, DEFAULT_ENCODING)
     if path is not None:
         return load_policy(path)
-    from mission_planner.qlearning import QLearningConfig, train
     return train(QLearningConfig(n_agents=2, n_tasks=3, encoding=DEFAULT_ENCODING,
                                  total_steps=300_000, mask_idle=True)).policy()
 

@@ -19,7 +19,7 @@ import yaml
 
 from mission_common import messages, qos
 from mission_common.costs import CostWeights, coupling_costs
-from mission_common.mission import load_mission, Mission
+from mission_common.mission import load_mission, Mission, random_mission
 from mission_common.node_params import read_config
 from mission_common.testing import (
     overrides,
@@ -71,7 +71,6 @@ def test_latched_topics_reach_a_late_joiner(spawn, executor, make_node):
     assert costs_of(costs).shape == (2, 4)
     assert status_of(status) == [0, 0, 0, 0]
     # The random mission is the seeded core one.
-    from mission_common.mission import random_mission
     ref = random_mission(np.random.default_rng(7), 2, 4, world_size=4.0, radius=0.05,
                          agent_names=['robot1', 'robot2'])
     xy = np.array([[p.position.x, p.position.y] for p in poses.poses])

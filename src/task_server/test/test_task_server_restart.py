@@ -46,6 +46,14 @@ def stored_tasks(db):
         return store.tasks()
 
 
+def start_task_server(mission_file, db) -> subprocess.Popen:
+    """Start a task server on ``db`` in a child process (one a test can SIGKILL)."""
+    return subprocess.Popen(
+        [sys.executable, '-m', NODE_MODULES['task_server'], '--ros-args', '-p',
+         f'mission_file:={mission_file}', '-p', f'database:={db}', '--log-level', 'warn'],
+        env=child_env())
+
+
 def test_tasks_add_appends_persists_and_republishes(spawn, executor, make_node, plain_mission,
                                                     tmp_path):
     db = tmp_path / 'mission.db'
@@ -103,10 +111,7 @@ def test_store_resume_on_a_second_server(spawn, executor, make_node, plain_missi
 def test_sigkilled_server_resumes_from_its_database(spawn, executor, make_node, plain_mission,
                                                     tmp_path):
     db = str(tmp_path / 'mission.db')
-    proc = subprocess.Popen(
-        [sys.executable, '-m', NODE_MODULES['task_server'], '--ros-args', '-p',
-         f'mission_file:={plain_mission}', '-p', f'database:={db}', '--log-level', 'warn'],
-        env=child_env())
+    proc = start_task_server(plain_mission, db)
     try:
         fleet = spawn(FakeFleet, agents=['robot1', 'robot2'], xy=[(1.0, 1.0), (4.0, 4.0)])
         probe = make_node('probe')
@@ -159,10 +164,7 @@ def test_restart_keeps_dwell_and_reopens_tasks_that_were_only_allocated(spawn, e
 def test_operator_commands_survive_a_sigkill(spawn, executor, make_node, plain_mission,
                                             tmp_path):
     db = str(tmp_path / 'mission.db')
-    proc = subprocess.Popen(
-        [sys.executable, '-m', NODE_MODULES['task_server'], '--ros-args', '-p',
-         f'mission_file:={plain_mission}', '-p', f'database:={db}', '--log-level', 'warn'],
-        env=child_env())
+    proc = start_task_server(plain_mission, db)
     try:
         fleet = spawn(FakeFleet, agents=['robot1', 'robot2'], xy=[(1.0, 1.0), (4.0, 4.0)])
         operator = spawn(Operator)
