@@ -307,7 +307,8 @@ def run_faults(executor, probe, runs, workdir, log, only=()):
                 ok, lost, detail = _one_run(name, lambda: scenario(path, seed=k),
                                             lambda: N_TASKS)
             else:
-                stack = faults.Stack(executor, probe, path, seed=k,
+                n_tasks = faults.RESTART_TASKS if name == 'planner kill/restart' else N_TASKS
+                stack = faults.Stack(executor, probe, path, seed=k, n_tasks=n_tasks,
                                      planner_args=faults.PLANNER_ARGS)
                 try:
                     ok, lost, detail = _one_run(name, lambda: SCENARIOS[name](stack), lambda: (

@@ -265,6 +265,10 @@ PLANNER_ARGS = ('-p', f'policy:={POLICY}', '-p', f'decision_rate:={1 / DECISION_
                 '-p', f'odom_timeout:={ODOM_TIMEOUT}')
 
 
+#: Tasks of the planner-restart scenario: enough that more are open than agents at the kill.
+RESTART_TASKS = len(AGENTS) + 2
+
+
 @dataclass
 class FaultResult:
     """What a fault scenario observed (``lost``: tasks not done at the end).
@@ -371,11 +375,15 @@ def unallocated_gaps(stack: Stack, since: float, until: float) -> float:
 
 
 def planner_restart(stack: Stack) -> FaultResult:
-    """Kill the planner mid-mission, start it again; it must pick the mission up at once."""
+    """Kill the planner mid-mission, start it again; it must pick the mission up at once.
+
+    The kill comes while more tasks are open than there are agents: one of them has no agent
+    whatever the planner allocated last, so the mission cannot end before the planner is back.
+    """
     stack.start_all()
     t_first = stack.wait_started()
     stack.wait(lambda: time.monotonic() > t_first + 0.3 and len(_open_tasks(
-        stack.status.last)) >= 2, MISSION_TIMEOUT, 'the mission under way')
+        stack.status.last)) > len(AGENTS), MISSION_TIMEOUT, 'more open tasks than agents')
     t_kill = time.monotonic()
     stack.kill('planner')
     stack.start('planner')
@@ -453,7 +461,7 @@ def test_killed_agent_tasks_are_finished_by_the_others(stack):
 
 @pytest.mark.multiprocess
 def test_restarted_planner_recovers_from_latched_topics(stack):
-    result = planner_restart(stack(planner_args=PLANNER_ARGS))
+    result = planner_restart(stack(planner_args=PLANNER_ARGS, n_tasks=RESTART_TASKS))
     assert result.complete and result.lost == 0
 
 

@@ -156,6 +156,47 @@ def test_the_mission_completes_with_every_node_in_its_own_process(
     assert server == {'cost_rate': 10.0 * SCALE, 'random_tasks': 3, 'odom_timeout': 0.5}
 
 
+FLEET = [f'robot{k}' for k in range(1, 7)]
+FLEET_TASKS = 12
+
+
+def test_six_agents_and_twelve_tasks_each_in_its_own_process(
+        processes, make_node, executor, tmp_path):
+    """A fleet no learned policy covers: 8 processes, the default planner, one task per agent."""
+    params = tmp_path / 'fleet.yaml'
+    text = MISSION_YAML.read_text()
+    for old, new in (('agents: [robot1, robot2]', f'agents: [{", ".join(FLEET)}]'),
+                     ('random_tasks: 3', f'random_tasks: {FLEET_TASKS}')):
+        assert old in text, old
+        text = text.replace(old, new)
+    params.write_text(text)
+    probe = make_node('fleet_probe')
+    status, allocs = [], []
+    probe.create_subscription(UInt8MultiArray, '/tasks/status',
+                              lambda m: status.append(list(bytes(m.data))), qos.LATCHED)
+    probe.create_subscription(Int32MultiArray, '/allocations',
+                              lambda m: allocs.append(list(m.data)), qos.LATCHED)
+    for name, argv in process_commands(params, [*FAST, '-p', 'odom_timeout:=2.0']).items():
+        processes.start(name, argv)
+    assert len(processes.procs) == len(FLEET) + 2
+
+    def done():
+        processes.check_alive()
+        return bool(status) and len(status[-1]) == FLEET_TASKS and all(
+            s == 2 for s in status[-1])
+
+    assert spin_until(executor, done, 2 * START_TIMEOUT + MISSION_TIMEOUT, 0.02), (
+        f'mission not complete: status {status[-1:]} allocations {allocs[-1:]}\n'
+        f'{processes.tail()}')
+    assert allocs and all(len(a) == len(FLEET) for a in allocs)
+    dual = [a for a in allocs if len([j for j in a if j >= 0]) != len({j for j in a if j >= 0})]
+    assert not dual, f'two agents on one task: {dual[:3]}'
+    busy = {i for a in allocs for i, j in enumerate(a) if j >= 0}
+    assert len(busy) >= len(FLEET) - 1, f'only agents {sorted(busy)} were given tasks'
+    planner = get_parameters(executor, probe, '/planner/get_parameters', ['agents', 'policy'])
+    assert planner == {'agents': FLEET, 'policy': 'learned'}
+
+
 # -- the launch file -------------------------------------------------------------------------
 
 class _Config:

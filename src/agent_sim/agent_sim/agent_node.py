@@ -4,11 +4,12 @@
 """A simulated agent: publishes odometry, drives to its goal, wanders when unallocated.
 
 One agent per node, run in the agent's namespace (e.g. ``/robot1``). A thin shell over
-:mod:`mission_common.motion`: every odometry period it moves ``speed / odom_rate`` straight
-toward its goal (:func:`~mission_common.motion.step_toward`, holding at the goal), or, when its
-allocation is -1, along a random heading held for ``wander_period``
-(:func:`~mission_common.motion.wander`, inside the world square). It holds still until it has a
-goal or an allocation.
+:mod:`mission_common.motion`: every odometry period it moves ``speed x`` the time since the
+last one (capped at :data:`MAX_TICKS_MOVED` periods, so a late timer on a busy machine does not
+make the agent slower than ``speed``, as a real robot would not be) straight toward its goal
+(:func:`~mission_common.motion.step_toward`, holding at the goal), or, when its allocation is
+-1, along a random heading held for ``wander_period`` (:func:`~mission_common.motion.wander`,
+inside the world square). It holds still until it has a goal or an allocation.
 
 ``speed`` is the agent's true speed; the planner's ``agent_speed`` is the modelled one, so the
 two apart are a speed mismatch its observer learns. ``detour_zones`` (rectangles, 5 numbers
@@ -52,6 +53,8 @@ from mission_common.node_params import (
 from mission_common.topics import ALLOCATIONS, DIAGNOSTICS, GOAL_POSE, ODOM
 
 DIAGNOSTICS_PERIOD = 1.0
+#: A tick moves the agent for at most this many odometry periods (a stalled process loses time).
+MAX_TICKS_MOVED = 3
 PUBLISHES = (ODOM, DIAGNOSTICS)
 SUBSCRIBES = (GOAL_POSE, ALLOCATIONS)
 SUMMARY = """
@@ -153,6 +156,7 @@ class Agent(Node):
         self._allocation = None  # None until an allocations message names this agent
         self._heading = 0.0
         self._heading_ticks = 0
+        self._ticked = None  # node-clock seconds of the last motion tick
 
         self._pubs = {topic: self.create_publisher(topic.msg_type, topic.name, topic.qos)
                       for topic in PUBLISHES}
@@ -199,9 +203,17 @@ class Agent(Node):
 
     # -- motion ----------------------------------------------------------------------------
 
+    def _elapsed(self, period: float) -> float:
+        """Seconds to move for this tick: the node clock's time since the last, capped."""
+        now = self.get_clock().now().nanoseconds * 1e-9
+        last, self._ticked = self._ticked, now
+        if last is None:
+            return period
+        return min(max(now - last, 0.0), MAX_TICKS_MOVED * period)
+
     def _on_tick(self):
         cfg = self._cfg
-        dt = 1.0 / cfg.odom_rate
+        dt = self._elapsed(1.0 / cfg.odom_rate)
         step = cfg.speed * dt * (cfg.zone_factor(self._xy) if cfg.detour_zones else 1.0)
         before = self._xy
         mode = self.mode
@@ -218,8 +230,11 @@ class Agent(Node):
         yaw_before = self._yaw
         if dist > 0:
             self._yaw = math.atan2(moved[1], moved[0])
-        yaw_rate = math.remainder(self._yaw - yaw_before, 2.0 * math.pi) / dt
-        self._publish_odom(dist / dt, yaw_rate)
+        if dt > 0.0:
+            yaw_rate = math.remainder(self._yaw - yaw_before, 2.0 * math.pi) / dt
+            self._publish_odom(dist / dt, yaw_rate)
+        else:  # the clock stood still (simulated time not running yet)
+            self._publish_odom(0.0, 0.0)
 
     def _publish_odom(self, speed, yaw_rate):
         cfg = self._cfg

@@ -16,7 +16,7 @@ from std_msgs.msg import Int32MultiArray, MultiArrayDimension
 import yaml
 
 from agent_sim import agent_node
-from agent_sim.agent_node import Agent, AgentConfig, main
+from agent_sim.agent_node import Agent, AgentConfig, main, MAX_TICKS_MOVED
 from mission_common import messages, qos
 from mission_common.node_params import read_config
 from mission_common.testing import (
@@ -50,6 +50,14 @@ class Recorder:
 def publish_when_matched(executor, pub, msg, timeout_sec=5.0):
     assert spin_until(executor, lambda: pub.get_subscription_count() > 0, timeout_sec)
     pub.publish(msg)
+
+
+def assert_steps(steps, per_tick):
+    """Check moving steps: ``speed / odom_rate`` for a tick on time, never over the cap."""
+    steps = np.abs(steps[np.abs(steps) > 1e-12])
+    assert steps.size and steps.max() <= MAX_TICKS_MOVED * per_tick + 1e-9, steps
+    # Late ticks move further (by the time that passed); most ticks are about on time.
+    assert np.median(steps) == pytest.approx(per_tick, rel=0.5), steps
 
 
 def goal_msg(node, x, y, frame='map'):
@@ -92,8 +100,7 @@ def test_follows_goal_pose_straight_to_the_goal_and_holds(spawn, executor, make_
     # Straight: every point on the segment from the start to the goal.
     cross = path[:, 0] * 1.5 - path[:, 1] * 2.0
     np.testing.assert_allclose(cross, 0.0, atol=1e-9)
-    steps = np.hypot(*np.diff(path, axis=0).T)
-    assert steps[steps > 1e-12].min() <= 5.0 / 100.0 + 1e-9
+    assert_steps(np.hypot(*np.diff(path, axis=0).T), 5.0 / 100.0)
     n = len(rec.msgs)
     assert spin_until(executor, lambda: len(rec.msgs) >= n + 10)
     np.testing.assert_allclose(rec.xy(n), np.tile((2.0, 1.5), (len(rec.msgs) - n, 1)))
@@ -178,9 +185,7 @@ def test_parameter_overrides_take_effect(spawn, executor, make_node):
     publish_when_matched(executor, pub, goal_msg(probe, 3.25, 0.75))
     assert spin_until(executor, lambda: len(rec.msgs) > 3 and rec.msgs[-1].twist.twist.linear.x
                       > 0)
-    steps = np.diff(rec.xy()[:, 0])
-    steps = steps[steps > 1e-12]
-    assert steps.min() == pytest.approx(3.0 / 80.0)
+    assert_steps(np.diff(rec.xy()[:, 0]), 3.0 / 80.0)
     assert rec.msgs[-1].twist.twist.linear.x == pytest.approx(3.0)
 
 
@@ -209,8 +214,7 @@ def test_parameter_updates_are_validated_and_take_effect(spawn, executor, make_n
     n = len(rec.msgs)
     assert spin_until(executor, lambda: len(rec.msgs) > n + 4)
     assert rec.msgs[-1].twist.twist.linear.x == pytest.approx(2.0)
-    steps = np.diff(rec.xy(n)[:, 0])
-    assert steps[steps > 1e-12].min() == pytest.approx(2.0 / 40.0)
+    assert_steps(np.diff(rec.xy(n)[:, 0]), 2.0 / 40.0)
     assert agent.set_parameters([Parameter('frame_id', value='world')])[0].successful
     assert spin_until(executor, lambda: rec.msgs[-1].header.frame_id == 'world')
 
@@ -347,7 +351,8 @@ def test_detour_zones_slow_the_agent_inside_them(spawn, executor, make_node):
     moving = [(m.pose.pose.position.x, m.twist.twist.linear.x) for m in rec.msgs
               if m.twist.twist.linear.x > 0]
     inside = [v for x, v in moving if x < 1.0 - 1e-9]
-    outside = [v for x, v in moving[:-1] if x > 1.0 + 0.02 + 1e-9]  # last step lands on goal
+    # The last step lands on the goal; a step that began inside the zone ends past x = 1.
+    outside = [v for x, v in moving[:-1] if x > 1.0 + MAX_TICKS_MOVED * 0.02 + 1e-9]
     assert inside and outside
     np.testing.assert_allclose(inside, 1.0)
     np.testing.assert_allclose(outside, 2.0)
