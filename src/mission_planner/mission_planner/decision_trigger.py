@@ -31,6 +31,7 @@ the odometry rate.
 Pure: numpy only, no rclpy.
 """
 
+import copy
 import math
 
 import numpy as np
@@ -45,13 +46,16 @@ def state_signature(policy, inputs: PolicyInputs) -> tuple:
     """Return what must change for ``events='all'`` to decide: the reduced state of ``inputs``.
 
     The task count, done tasks, available agents and the policy's state code; a policy without
-    an encoding (greedy) is memoryless, so the allocation it would pick is its state.
+    an encoding (greedy, the peers) is asked for the allocation it would pick, which is its
+    state. A route peer keeps its plan between decisions (the commit rule), so it is asked as
+    a copy: signing an input must not change what the next decision starts from.
     """
     if policy.enc is not None:
         code, _ = policy.enc.encode(inputs.alloc.tolist(), inputs.costs.tolist(),
                                     inputs.done.tolist())
     else:
-        code = tuple(np.asarray(inputs.ask(policy)).tolist())
+        asked = copy.deepcopy(policy) if getattr(policy, 'uses_scene', False) else policy
+        code = tuple(np.asarray(inputs.ask(asked)).tolist())
     done = inputs.done
     return (len(done), done.tobytes(), inputs.available.tobytes(), code)
 

@@ -3,10 +3,14 @@
 
 """Event-driven decisions and the hold (mission_planner.decision_trigger)."""
 
+import copy
+
 import numpy as np
 
 from mission_planner.decision_trigger import DecisionTrigger, state_signature
+from mission_planner.peers import make_peer
 from mission_planner.policies import GreedyPolicy
+from mission_planner.policy_protocol import Scene
 from mission_planner.snapshot import PolicyInputs
 from planner_helpers import distance_costs, ready_core, Stub, TASKS
 
@@ -146,3 +150,17 @@ def test_the_signature_is_the_encoding_for_policies_with_one():
     assert a != state_signature(stub, inputs(done=(True, False)))
     assert a != state_signature(stub, inputs(available=np.array([True, False])))
     assert stub.calls == 0  # the encoding is the state: the policy is not asked
+
+
+def test_signing_the_state_leaves_a_route_peers_plan_alone():
+    peer = make_peer('auction_ls')
+    xy = np.array([[0.2, 0.2], [0.8, 0.8]])
+    tasks = np.array([[0.3, 0.2], [0.9, 0.8], [0.5, 0.5]])
+    scene = Scene(xy, tasks, 0.185)
+    view = PolicyInputs(np.array([-1, -1]), distance_costs(xy, tasks), np.zeros(3, bool), BOTH,
+                        scene)
+    first = view.ask(peer)
+    plan, decisions = copy.deepcopy(peer.plan), peer.decisions
+    assert state_signature(peer, view) == state_signature(peer, view)
+    assert peer.plan == plan and peer.decisions == decisions
+    assert np.array_equal(view.ask(peer), first)
