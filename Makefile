@@ -39,7 +39,7 @@ help:
 	@echo 'make install   pip-install the four packages into $(VENV)'
 	@echo 'make demo      run the one-process mission stack (mission) with default parameters'
 	@echo 'make test      ruff check + the whole pytest suite'
-	@echo 'make bench     run bench/*.py'
+	@echo 'make bench     run bench/bench_*.py and bench/soak.py (the helpers are modules)'
 	@echo 'make policies  regenerate the shipped policies'
 	@echo 'make params    regenerate the per-node params files from the parameter dataclasses'
 	@echo 'make clean     remove build output (keeps $(VENV))'
@@ -72,7 +72,7 @@ test: install
 	$(BIN)/pytest
 
 bench: install
-	@set -e; for f in bench/*.py; do \
+	@set -e; for f in bench/bench_*.py bench/soak.py; do \
 		[ -e "$$f" ] || continue; \
 		echo "== $$f"; $(BIN)/python "$$f"; \
 	done
