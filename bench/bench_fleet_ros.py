@@ -12,8 +12,9 @@ r"""Fleet-size ROS benchmarks: sim-to-ROS parity at 5 x 10 and the default plann
    paired difference default - greedy is reported with its 95% half width, and every
    allocation message is checked for two agents on one task.
 
-Time runs ``--scale`` times faster than the real defaults in both (speeds, rates and timeouts
-scaled together, the step per decision unchanged). Run (about 4 minutes at the defaults)::
+``--scale`` runs time that many times faster (speeds, rates and timeouts scaled together, the
+step per decision unchanged); on the 2 shared cores already 2 overloads the one process (late
+ticks and dropped-out robots), so the default is real time. Run (about 3 minutes)::
 
     ROS_DOMAIN_ID=71 .venv/bin/python bench/bench_fleet_ros.py
 """
@@ -98,7 +99,7 @@ def parity(n, m, missions, scale, sim_runs, seed0, log):
         rows.append({'seed': seed, 'ros_steps': result.steps,
                      'sim_steps': float(np.mean(sim_steps)), 'complete': result.complete,
                      'policy': result.policy, 'dual': dual})
-        log(f'  mission {seed}: ROS {result.steps:2d} steps ({result.policy}), sim '
+        log(f'  mission {seed}: ROS {result.steps:2d} steps ({result.policy.split()[0]}), sim '
             f'{np.mean(sim_steps):5.2f}, dual {dual}')
     ros = float(np.mean([r['ros_steps'] for r in rows]))
     sim = float(np.mean([r['sim_steps'] for r in rows]))
@@ -187,7 +188,7 @@ def main(argv=None):
     parser.add_argument('--parity-missions', type=int, default=10)
     parser.add_argument('--outside-missions', type=int, default=10)
     parser.add_argument('--sim-runs', type=int, default=5)
-    parser.add_argument('--scale', type=float, default=2.0)
+    parser.add_argument('--scale', type=float, default=1.0)
     parser.add_argument('--seed', type=int, default=500,
                         help='first mission seed (nothing was tuned on 500 and up)')
     parser.add_argument('--skip', nargs='*', default=(), choices=('parity', 'outside'))
