@@ -1,10 +1,10 @@
 r"""Fleet-size ROS benchmarks: sim-to-ROS parity at 5 x 10 and the default planner against greedy.
 
 1. **Parity at 5 x 10**: seeded random 5-agent x 10-task missions run through the whole ROS
-   stack in one process (``mission_main.run_mission``: the default planner, which for a fleet no
-   learned policy covers is ``auction_ls``) and in the simulator (``MissionSim``, the same peer
-   given the same scene, the wander averaged over several seeds); mean decision steps must
-   agree within 15%.
+   stack in one process (``mission_main.run_mission``: the default planner, which for a fleet
+   no Q-table policy covers is the learned ``fleet`` layer) and in the simulator
+   (``MissionSim``, the same planner given the same scene, the wander averaged over several
+   seeds); mean decision steps must agree within 15%.
 2. **Outside robots, 5 x 16**: task server and planner nodes with five robots that are not this
    project's agents (:class:`outside_robot.OutsideRobot`: ``goal_pose`` in, map-frame ``odom``
    out, no wander), on the same seeded missions with the default planner and with
@@ -44,6 +44,7 @@ from mission_planner.mission_main import run_mission
 from mission_planner.peers import make_peer
 from mission_planner.planner_node import Planner
 from mission_planner.policy_protocol import decide_with_scene, Scene
+from mission_planner.policy_resolution import NO_POLICY_PEER
 from mission_planner.simulator import count_dual, MissionSim
 from task_server.task_server_node import build_mission, TaskServer, TaskServerConfig
 
@@ -88,7 +89,7 @@ def parity(n, m, missions, scale, sim_runs, seed0, log):
         mission = random_mission(np.random.default_rng(seed), n, m, world_size=WORLD,
                                  radius=RADIUS, speed=SPEED * scale, agent_names=names(n))
         sim = MissionSim(dt=1.0 / (RATE * scale))
-        policy = SceneOf(make_peer('auction_ls'), sim)
+        policy = SceneOf(make_peer(NO_POLICY_PEER), sim)
         sim_steps = [sim.run_episode(policy, mission, np.random.default_rng(1000 + k)).steps
                      for k in range(sim_runs)]
         result = run_mission(['--ros-args', *scaled_args(scale),

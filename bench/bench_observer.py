@@ -9,21 +9,25 @@ shipped learned policy at 2x3 and the ``auction_ls`` peer at 3x8, each without a
 detour zone (the lower-left quarter at 0.4 x progress); a zone alone (no speed mismatch); and no
 mismatch at all (correction must cost <= 1%). Also the estimated speed factors after 3 completed
 tasks per agent (the observer's own test, ``test_observer.py``, checks them at 10%), and the
-mission forecast (:meth:`~mission_planner.model_correction.ModelCorrection.forecast`) made at
-the first decision with half the tasks done, against the actual completion step (on arm).
+mission forecast (:meth:`~mission_planner.model_correction.ModelCorrection.forecast`: a route
+planner's plan, half a step more per leg of whole steps) made at the first decision with half
+the tasks done, against the actual completion step (on arm).
 
 The default seed (2027) is not one anything was tuned on (the observer's gains are the lead's
-defaults, unchanged). ``--ros N`` first runs N seeded 2x3 missions through the ROS stack
-(``mission_main.run_mission``, agent nodes at 1.5 and 0.5 x the planner's ``agent_speed``)
-with ``model_correction`` off and on and prints the mean mission seconds. Run (about 40 s at
-the defaults on a shared core; ``--ros 20`` adds about 3 minutes)::
+defaults, unchanged). ``--ros N`` first runs N seeded missions (``--ros-fleet``, default 2x3,
+``--ros-policy``) through the ROS stack (:mod:`observer_ros`: agent nodes at 1.5 and 0.5 x the
+planner's ``agent_speed``) with ``model_correction`` off and on, and prints the mean mission
+seconds, the paired gain with its 95% interval and the error of the planner's
+``predicted_completion_s`` at half-way. Run (about 40 s at the defaults on a shared core;
+``--ros 20`` adds about 5 minutes at 2x3)::
 
     .venv/bin/python bench/bench_observer.py --episodes 300 --seed 2027
     ROS_DOMAIN_ID=48 .venv/bin/python bench/bench_observer.py --ros 20 --seed 3000 --sim 0
+    ROS_DOMAIN_ID=48 .venv/bin/python bench/bench_observer.py --ros 30 --seed 4000 --sim 0 \
+        --ros-fleet 3x8 --ros-policy auction_ls
 """
 
 import argparse
-import math
 import time
 
 import bench_env  # noqa: F401 (first: source-tree packages)
@@ -55,48 +59,6 @@ def rows(episodes, seed, peer_episodes):
            MismatchSpec((1.0,)))
 
 
-AGENT_SPEEDS = """/robot1/agent:
-  ros__parameters:
-    speed: {fast}
-/robot2/agent:
-  ros__parameters:
-    speed: {slow}
-"""
-
-
-def ros_rows(missions, seed, log=print):
-    """Run seeded 2x3 missions through the ROS stack, correction off and on; print the means.
-
-    One process, agent nodes (goal_pose in, odom out) whose true speeds are 3:1 around the
-    planner's agent_speed (1.48 m/s), set per namespace in a params file.
-    """
-    import tempfile  # ROS only here: the simulator rows need none of it
-
-    from mission_planner.mission_main import run_mission
-
-    with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
-        f.write(AGENT_SPEEDS.format(fast=1.5 * 1.48, slow=0.5 * 1.48))
-    seconds = {'off': [], 'on': []}
-    for k in range(missions):
-        for arm in ('off', 'on'):
-            result = run_mission(['--ros-args', '--params-file', f.name, '-p',
-                                  f'seed:={seed + k}', '-p',
-                                  f'model_correction:={str(arm == "on").lower()}'],
-                                 timeout=60.0, echo=None)
-            seconds[arm].append(result.seconds if result.complete else math.nan)
-        log(f'  ROS mission seed {seed + k}: off {seconds["off"][-1]:.2f} s, on '
-            f'{seconds["on"][-1]:.2f} s')
-    off, on = np.array(seconds['off']), np.array(seconds['on'])
-    diff = on - off
-    ok = np.isfinite(diff)
-    half = 1.96 * diff[ok].std(ddof=1) / math.sqrt(ok.sum())
-    gain = -100 * diff[ok].mean() / off[ok].mean()
-    print(f'ROS, {missions} missions (seeds {seed}..{seed + missions - 1}), learned 2x3, speeds '
-          f'3:1: off {np.nanmean(off):.2f} s, on {np.nanmean(on):.2f} s, on - off '
-          f'{diff[ok].mean():+.2f} +- {half:.2f} s ({gain:+.1f}% shorter), incomplete '
-          f'{int((~ok).sum())}')
-
-
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--episodes', type=int, default=300, help='paired episodes, 2x3 rows')
@@ -105,10 +67,15 @@ def main(argv=None) -> int:
     parser.add_argument('--seed', type=int, default=2027)
     parser.add_argument('--ros', type=int, default=0,
                         help='also this many ROS missions (about 15 s each), speeds 3:1')
+    parser.add_argument('--ros-fleet', default='2x3', help='agents x tasks of the ROS rows')
+    parser.add_argument('--ros-policy', default='learned', help="the planner's policy, ROS rows")
     parser.add_argument('--sim', type=int, default=1, help='0: skip the simulator rows')
     args = parser.parse_args(argv)
     if args.ros:
-        ros_rows(args.ros, args.seed)
+        from observer_ros import ros_rows  # ROS only here: the simulator rows need none of it
+
+        n_agents, n_tasks = (int(v) for v in args.ros_fleet.split('x'))
+        ros_rows(args.ros, args.seed, n_agents, n_tasks, args.ros_policy)
     if not args.sim:
         return 0
     print(f'seed {args.seed}; zone {ZONE} (x0,y0,x1,y1,factor, unit square)')

@@ -30,7 +30,7 @@ def checks(report) -> list:
     for cell in report['cells']:
         best = cell['policies'][cell['best_peer']]
         label = f"{cell['agents']}x{cell['tasks']}"
-        if cell['tasks'] >= 4 and best['vs_greedy'] > -0.07:
+        if cell['tasks'] >= 4 and best.get('vs_greedy', -1.0) > -0.07:
             lines.append(f'  {label}: best peer only {100 * best["vs_greedy"]:+.1f}% vs greedy')
         for name, row in cell['policies'].items():
             if row['livelocks'] or row['dual_allocations']:

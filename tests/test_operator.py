@@ -5,6 +5,7 @@ runs as a child process; the test process is the operator.
 """
 
 import json
+import signal
 import subprocess
 import sys
 
@@ -81,3 +82,31 @@ def test_op_commands_are_accepted_rejected_and_reported(task_server, capsys):
 def test_no_task_server_is_an_error_within_the_timeout():
     assert run('cancel', '1', timeout=0.5) == (
         1, ['error: no task server answered on operator/state within 0.5 s'])
+
+
+@pytest.mark.slow
+@pytest.mark.multiprocess
+def test_the_state_the_cli_sees_survives_a_task_server_sigkill(task_server, tmp_path):
+    assert run('state', timeout=START_TIMEOUT)[0] == 0
+    for command in (('cancel', '1'), ('forbid', 'robot2', '0'), ('assign', 'robot1', '2'),
+                    ('priority', '0', '2.5')):
+        assert run(*command)[0] == 0, command
+    before = json.loads(run('state')[1][0])
+    task_server.send_signal(signal.SIGKILL)
+    assert task_server.wait(timeout=10) == -signal.SIGKILL
+    # The same command line: the same mission file and database.
+    with (tmp_path / 'task_server.restarted.log').open('w') as log:
+        restarted = subprocess.Popen(task_server.args, env=child_env(), stdin=subprocess.DEVNULL,
+                                     stdout=log, stderr=subprocess.STDOUT)
+    try:
+        code, lines = run('state', timeout=START_TIMEOUT)
+        assert code == 0, lines
+        after = json.loads(lines[0])
+        keys = ('cancelled', 'pins', 'forbidden', 'priorities')
+        assert [after[k] for k in keys] == [before[k] for k in keys] == [
+            [1], [[0, 2]], [[1, 0]], [[0, 2.5]]]
+        # Validated against the replayed state: still cancelled, still forbidden.
+        assert run('cancel', '1') == (1, ['rejected: task 1 is cancelled'])
+        assert run('assign', 'robot2', '0') == (1, ['rejected: agent 1 is forbidden task 0'])
+    finally:
+        stop_processes([restarted])

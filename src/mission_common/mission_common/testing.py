@@ -22,6 +22,7 @@ import re
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 import pytest
@@ -48,7 +49,8 @@ def set_test_environment(environ=None):
     id) unless one is set, so that parallel runs do not see each other's nodes; ``sys.prefix``
     on AMENT_PREFIX_PATH (the ROS wheels do not set it: they and ``make install`` put the
     packages there), after any prefix already there (a colcon workspace's come first); the Agg
-    matplotlib backend.
+    matplotlib backend; a ROS_HOME of its own (a new temporary folder) unless one is set, so the
+    files nodes write there (logs, the planner's guided policies) never land in the user's.
 
     :param environ: the mapping to update (default ``os.environ``).
     """
@@ -60,6 +62,8 @@ def set_test_environment(environ=None):
     if not any(os.path.realpath(p) == os.path.realpath(sys.prefix) for p in prefixes):
         env['AMENT_PREFIX_PATH'] = os.pathsep.join([*prefixes, sys.prefix])
     env['MPLBACKEND'] = 'Agg'
+    if not env.get('ROS_HOME'):
+        env['ROS_HOME'] = tempfile.mkdtemp(prefix='mission-ros-home-')
 
 
 def pytest_configure(config):

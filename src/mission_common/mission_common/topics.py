@@ -14,7 +14,15 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray, PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile
-from std_msgs.msg import Float32MultiArray, Int32, Int32MultiArray, String, UInt8MultiArray
+from std_msgs.msg import (
+    Empty,
+    Float32MultiArray,
+    Float64MultiArray,
+    Int32,
+    Int32MultiArray,
+    String,
+    UInt8MultiArray,
+)
 from visualization_msgs.msg import MarkerArray
 
 from mission_common import qos
@@ -58,6 +66,8 @@ TASK_POSES = Topic('tasks/poses', PoseArray, 'latched', 'task poses; task index 
 TASK_COSTS = Topic('tasks/costs', Float32MultiArray, 'latched', 'agents x tasks, inf = forbidden')
 TASK_STATUS = Topic('tasks/status', UInt8MultiArray, 'latched',
                     '0 open, 1 in progress, 2 done, 3 cancelled')
+TASK_WINDOWS = Topic('tasks/windows', Float64MultiArray, 'latched',
+                     'mission start, then [open, close] per task (s from the start), inf = none')
 TASK_ADD = Topic('tasks/add', PoseStamped, 'reliable', 'appends a task (RViz goal tool)')
 ODOM = Topic('odom', Odometry, 'sensor', 'agent pose in frame_id', per_agent=True)
 AMCL_POSE = Topic('amcl_pose', PoseWithCovarianceStamped, 'latched', 'map pose (Nav2 AMCL)',
@@ -73,11 +83,13 @@ OPERATOR_PRIORITY = Topic('operator/priority', Float32MultiArray, 'reliable',
                           "[task, priority]: the task's priority")
 OPERATOR_STATE = Topic('operator/state', String, 'latched',
                        'JSON: cancelled, pins, forbidden, priorities, last command')
+SAVE_POLICY = Topic('operator/save_policy', Empty, 'reliable',
+                    'the planner writes its adapted (guided) policy as a new versioned file')
 EXPLANATION = Topic('mission/explanation', String, 'latched', 'JSON: why each agent has its task')
 MARKERS = Topic('mission/markers', MarkerArray, 'reliable', 'tasks, agents, allocations (RViz)')
 DIAGNOSTICS = Topic('/diagnostics', DiagnosticArray, 'reliable', 'state, counters, rejections')
 
 #: Every topic, in the order of the table in docs/design.md.
-ALL = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_ADD, TASK_CANCEL, OPERATOR_ASSIGN,
-       OPERATOR_FORBID, OPERATOR_ALLOW, OPERATOR_PRIORITY, OPERATOR_STATE, ODOM, AMCL_POSE,
-       GOAL_POSE, ALLOCATIONS, EXPLANATION, MARKERS, DIAGNOSTICS)
+ALL = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_WINDOWS, TASK_ADD, TASK_CANCEL, OPERATOR_ASSIGN,
+       OPERATOR_FORBID, OPERATOR_ALLOW, OPERATOR_PRIORITY, OPERATOR_STATE, SAVE_POLICY, ODOM,
+       AMCL_POSE, GOAL_POSE, ALLOCATIONS, EXPLANATION, MARKERS, DIAGNOSTICS)

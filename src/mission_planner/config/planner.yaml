@@ -9,9 +9,9 @@
     agents: [robot1, robot2]
     # regular decisions per second (inputs that change the reduced state also decide)
     decision_rate: 2.0
-    # 'learned' (policy_file or the shipped policy; auction_ls where none covers the fleet shape),
-    # or a peer planner: greedy, hungarian, auction, auction_ls, optimal (read-only: set at
-    # startup)
+    # 'learned' (policy_file or the shipped policy; the learned fleet layer where none covers the
+    # fleet shape), or a peer planner: greedy, hungarian, auction, auction_ls, optimal, fleet
+    # (read-only: set at startup)
     policy: learned
     # policy file (.npz); empty = the shipped policy for the agent and task count (read-only: set
     # at startup)
@@ -64,6 +64,14 @@
     model_grid: 4
     # samples' worth of prior pulling each region's factor to 1 (read-only: set at startup)
     model_region_prior: 2.0
+    # learn from the operator's overrides (a new pin against the planner's choice, a forbid): a
+    # learned per-(agent, region) preference term on every policy's costs and human-reward Q
+    # updates of the learned policy (off: neither)
+    guided_learning: true
+    # directory the adapted policy is written to as <base>.guided-<N>.npz (next free N, never a
+    # shipped file) on operator/save_policy and at shutdown; empty =
+    # $ROS_HOME/mission_planner/policies (ROS_HOME defaults to ~/.ros)
+    guided_policy_dir: ''
     # the task topics may disagree on the task count this long (s) before the planner re-subscribes
     # them (also done when a publisher of them goes away)
     resync_timeout: 3.0

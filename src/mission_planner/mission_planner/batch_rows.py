@@ -13,6 +13,23 @@ distance-only costs the same element-wise arithmetic runs on whole rows over the
 import numpy as np
 
 
+def squared_bound(limit):
+    """Return the largest double ``v`` with ``sqrt(v) <= limit``.
+
+    sqrt rounds correctly, so it is monotone: ``sqrt(v) <= limit`` exactly when ``v <=``
+    this bound, and the comparison needs no sqrt.
+    """
+    v = np.float64(limit) * limit
+    while np.sqrt(np.nextafter(v, np.inf)) <= limit:
+        v = np.nextafter(v, np.inf)
+    while np.sqrt(v) > limit:
+        v = np.nextafter(v, -np.inf)
+    return v
+
+
+#: progress.update_progress's reach ``dist <= 0.0 + 1e-9`` as a bound on the squared distance.
+SQUARED_REACH = squared_bound(0.0 + 1e-9)
+
 def paper_costs(sim, which=None):
     """Return cost_matrix's distances (0 for done tasks), computed pair-major.
 
@@ -42,6 +59,34 @@ def paper_costs(sim, which=None):
     return cost if sim.world_size == 1.0 else cost / sim.world_size
 
 
+def paper_pair_costs(sim):
+    """Return paper_costs' distances pair-major ``(n m, B)``, +inf for done tasks, and done.
+
+    The order encoder's trainer path: the same values for the open tasks; a done task's x is
+    taken as +inf, so ``(x - inf)^2`` and the distance are +inf. ``done`` is the ``(m, B)``
+    flags.
+    """
+    n, coords, done = sim.n, sim._coords, sim._done
+    # 0.0 or +inf by the bits (an integer product: np.where is several times slower).
+    task_x = done.astype(np.int64)
+    task_x *= np.int64(0x7FF0000000000000)
+    task_x = task_x.view(float)
+    task_x += coords[0, n:]
+    dist = np.empty((n, sim.m, coords.shape[-1]))
+    dy = np.empty(dist.shape[1:])
+    for i in range(n):
+        dx = dist[i]
+        np.subtract(coords[0, i], task_x, out=dx)
+        dx *= dx
+        np.subtract(coords[1, i], coords[1, n:], out=dy)
+        dy *= dy
+        dx += dy
+    np.sqrt(dist, out=dist)
+    if sim.world_size != 1.0:
+        dist /= sim.world_size
+    return dist.reshape(n * sim.m, -1), done
+
+
 def paper_step(sim, action):
     """Apply :func:`~.simulator.decision_step` at radius 0, no dwell, no windows.
 
@@ -51,39 +96,54 @@ def paper_step(sim, action):
     step = sim.step_len
     act = np.ascontiguousarray(action.T)                  # (n, B)
     # Each agent's task as a flat index into the (m, B) rows.
-    flat_task = np.minimum(np.maximum(act, 0), m - 1)
+    flat_task = np.maximum(act, 0)
+    np.minimum(flat_task, m - 1, out=flat_task)
     flat_task *= b
     flat_task += sim._env
     flat_task = flat_task.reshape(-1)
     done_flat = sim._done.reshape(-1)
     allocated = act.reshape(-1) >= 0
-    allocated &= ~done_flat.take(flat_task)
-    gx = sim._coords[0, n:].reshape(-1).take(flat_task)
-    gy = sim._coords[1, n:].reshape(-1).take(flat_task)
+    # Gathers with mode='clip' (the indices are valid; numpy's default mode is slower).
+    allocated &= ~done_flat.take(flat_task, mode='clip')
+    gx = sim._coords[0, n:].reshape(-1).take(flat_task, mode='clip')
+    gy = sim._coords[1, n:].reshape(-1).take(flat_task, mode='clip')
     x, y = sim._coords[0, :n].reshape(-1), sim._coords[1, :n].reshape(-1)   # views
     # motion.move_agents: a heading drawn for every agent, step_toward or wander.
     # uniform(0, 2 pi) is 0 + 2 pi u per draw: the same values as random() * 2 pi, faster.
+    # (Only the wanderers' draws are scaled: the same product per value.)
     heading = sim.rng.random((b, n))
-    heading *= 2.0 * np.pi
     # cos and sin (the costly part) only for the wandering agents (numpy's cos and sin
     # give each value the same bits wherever it sits in an array: tested).
     wandering = np.flatnonzero(~allocated)
     if wandering.size:
-        # Wanderer (agent i, env e) has the heading drawn at (e, i).
-        agent, env = np.divmod(wandering, b)
-        env *= n
-        env += agent
-        head = heading.reshape(-1).take(env)
+        # Wanderer (agent i, env e), at i b + e, has the heading drawn at e n + i: n times
+        # its index less i (b n - 1) (wanderers come agent by agent: no integer division).
+        head_at = wandering * n
+        for start in np.searchsorted(wandering, b * np.arange(1, n)).tolist():
+            head_at[start:] -= b * n - 1
+        head = heading.reshape(-1).take(head_at, mode='clip')
+        head *= 2.0 * np.pi
         world = sim.world_size
         # np.clip's bounds as minimum(maximum()): the same values, less overhead.
-        wander_x = np.minimum(np.maximum(x[wandering] + np.cos(head) * step, 0.0), world)
-        wander_y = np.minimum(np.maximum(y[wandering] + np.sin(head) * step, 0.0), world)
+        wander_x = np.cos(head)
+        wander_x *= step
+        wander_x += x.take(wandering, mode='clip')
+        np.maximum(wander_x, 0.0, out=wander_x)
+        np.minimum(wander_x, world, out=wander_x)
+        wander_y = np.sin(head, out=head)
+        wander_y *= step
+        wander_y += y.take(wandering, mode='clip')
+        np.maximum(wander_y, 0.0, out=wander_y)
+        np.minimum(wander_y, world, out=wander_y)
     dx, dy = gx - x, gy - y
-    dist = np.sqrt(dx * dx + dy * dy)
+    dist = dx * dx
+    dist += dy * dy
+    np.sqrt(dist, out=dist)
     # step_toward's where(dist > step, step / dist, 1): step / dist rounds to <= 1 exactly
     # when dist > step, and fmin maps the rest (>= 1, inf or nan at dist 0) to 1.
     with np.errstate(divide='ignore', invalid='ignore'):
-        scale = np.fmin(step / dist, 1.0)
+        scale = np.divide(step, dist, out=dist)
+        np.fmin(scale, 1.0, out=scale)
     dx *= scale
     dy *= scale
     x += dx             # in place: x + dx * scale, the same sum as (dx * scale) + x
@@ -92,18 +152,18 @@ def paper_step(sim, action):
         x[wandering] = wander_x
         y[wandering] = wander_y
     # progress.update_progress: an allocated agent on its open task does it at once.
-    ex, ey = x - gx, y - gy
+    ex = np.subtract(x, gx, out=dx)
+    ey = np.subtract(y, gy, out=dy)
     ex *= ex
     ey *= ey
     ex += ey
-    np.sqrt(ex, out=ex)
-    at_task = ex <= 0.0 + 1e-9
+    at_task = ex <= SQUARED_REACH
     at_task &= allocated
     # Tasks reached this step (they were open), per task and agent: row ops on each agent's
     # task where it arrived (-1 elsewhere), no scatter of repeated indices.
     task8 = act.astype(np.int8)
     arrived = task8 + np.int8(1)
-    arrived *= at_task.reshape(n, b)
+    arrived *= at_task.reshape(n, b).view(np.int8)
     arrived -= np.int8(1)
     terminal = np.ones(b, dtype=bool)
     completed = np.zeros(b, dtype=np.int8)

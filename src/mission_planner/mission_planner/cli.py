@@ -246,10 +246,12 @@ def cmd_scale(args) -> int:
     from mission_planner.scale_report import detail_table, plot_heatmap, summary_table
 
     policies = tuple(args.policies or FAST_PEER_NAMES)
-    unknown = sorted(set(policies) - set(FAST_PEER_NAMES))
+    # 'fleet' (learned, on top of auction_ls) is a column of its own, never the best peer.
+    allowed = (*FAST_PEER_NAMES, 'fleet')
+    unknown = sorted(set(policies) - set(allowed))
     if unknown:
         print(f'error: unknown policies {unknown}: expected some of '
-              f'{" ".join(FAST_PEER_NAMES)}', file=sys.stderr)
+              f'{" ".join(allowed)}', file=sys.stderr)
         return 2
     config = ScaleConfig(agents=args.agents, tasks=args.tasks, episodes=args.episodes,
                          seed=args.seed, policies=policies,
@@ -384,7 +386,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--episodes', type=int, default=500, help='paired episodes per cell')
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--policies', nargs='+', default=None,
-                   help='peers to run: greedy hungarian auction auction_ls (default: all)')
+                   help='peers to run: greedy hungarian auction auction_ls, and fleet '
+                        '(default: the four peers)')
     p.add_argument('--optimal-episodes', type=int, default=100,
                    help='episodes of the exact optimum in cells with m > 8 (all episodes for '
                         'm <= 8; 0: no optimum)')

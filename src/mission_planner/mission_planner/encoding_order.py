@@ -93,6 +93,8 @@ class OrderEncoding(Encoding):
                             and (self.summary is None or self.summary_above == m - 1
                                  and isinstance(self.summary, RankEncoding)
                                  and orders * self.summary.near_codes <= 2 * self.TABLE_LIMIT))
+        # Open bits (canonical: the low n_open) per done-task bits.
+        self._open_of_done = np.array([(1 << m - bin(d).count('1')) - 1 for d in range(1 << m)])
 
     def params(self):
         return {'thresholds': list(self.thresholds), 'summary_above': self.summary_above,
@@ -121,51 +123,87 @@ class OrderEncoding(Encoding):
             # Forbidden (infinite) costs tie with the done pairs: orders not in the tables.
             codes, perm = self._encode_batch_direct(alloc, costs, done)
             return codes, perm_ids(perm)
-        done_t = np.ascontiguousarray(done.T)
-        key, open_pair = self._order_keys(flat, done_t)
-        cuts = np.zeros(b, dtype=np.int32)
+        return self._table_codes(flat, np.ascontiguousarray(done.T))[:2]
+
+    def takes_pair_rows(self, batch):
+        """Whether :meth:`encode_pair_rows` serves batches of ``batch`` envs (the table path)."""
+        return self._use_table(batch)
+
+    def encode_pair_rows(self, flat, done_t):
+        """Return :meth:`encode_batch_ids` and :meth:`open_bits_batch` at once (the trainer's).
+
+        Of pair-major ``(pairs, B)`` finite costs, +inf at the done pairs (no masks needed).
+        """
+        return self._table_codes(flat, done_t, inf_done=True)
+
+    def _table_codes(self, flat, done_t, inf_done=False):
+        """Codes, perm ids (and with ``inf_done`` open bits) through the table."""
+        key, open_pair = self._order_keys(flat, done_t, inf_done)
+        done_bits = key & ((1 << self.n_tasks) - 1)
+        open_bits = self._open_of_done.take(done_bits, mode='clip') if inf_done else None
+        cuts = None
         for thr in self.thresholds:
             near = flat <= thr
-            near &= open_pair
-            cuts *= np.int32(self.radix)
-            cuts += near.view(np.int8).sum(0, dtype=np.int8)
-        if self.summary is not None:
+            if not inf_done:
+                near &= open_pair
+            count = near.view(np.int8).sum(0, dtype=np.int8)
+            if cuts is None:    # int8 while the cut codes fit (same-type products are fast)
+                cuts = count if self.radix ** len(self.thresholds) <= 128 else count * np.int64(1)
+            else:
+                cuts *= self.radix
+                cuts += count
+        if self.summary is not None and (fresh := np.flatnonzero(done_bits == 0)).size:
             # Every task open: the summary's entry for the order and its near counts, and no
-            # cuts (the selects by arithmetic: np.where over integers is several times slower).
-            all_open = ~done_t.any(0)
-            if all_open.any():
-                summary = key >> np.int32(self.n_tasks)
-                summary *= np.int32(self.summary.near_codes)
-                summary += self.summary.open_near(flat.reshape(self.n_agents, -1, b))
-                summary += np.int32(self._summary_offset)
-                summary -= key
-                summary *= all_open
-                key += summary
-                cuts *= ~all_open
-        packed = self._table().take(key)
+            # cuts (on those envs only: a third or so of a training batch).
+            near = self.summary.open_near(flat.reshape(self.n_agents, -1, len(key)))
+            summary = key.take(fresh, mode='clip') >> self.n_tasks
+            summary *= self.summary.near_codes
+            summary += near.take(fresh, mode='clip')
+            summary += self._summary_offset
+            key[fresh] = summary
+            if cuts is not None:
+                cuts[fresh] = 0
+        packed = self._table().take(key, mode='clip')
         code = packed >> ID_BITS
-        code += cuts
-        return code, packed & ID_MASK
+        if cuts is not None:
+            code += cuts
+        return code, packed & ID_MASK, open_bits
 
-    def _order_keys(self, flat, done_t):
+    def _order_keys(self, flat, done_t, inf_done=False):
         """Table index of every env of a pair-major ``(pairs, B)`` batch; the open pairs.
 
-        Done pairs sort last in index order (as if infinite). The sorted order (ties by pair
-        index) is the factorial number ``sum_p p! s_p``, ``s_p`` the pairs before ``p`` among
-        ``0..p-1`` (one comparison per pair of pairs), above the done-task bits.
+        Done pairs sort last in index order (as if infinite: with ``inf_done`` they are, and
+        no open pairs are returned). The sorted order (ties by pair index) is the factorial
+        number ``sum_p p! s_p``, ``s_p`` the pairs before ``p`` among ``0..p-1`` (one
+        comparison per pair of pairs), above the done-task bits.
         """
-        m = self.n_tasks
-        done_pair = np.concatenate([done_t] * self.n_agents)
-        open_pair = ~done_pair
-        key = np.zeros(flat.shape[1], dtype=np.int32)
-        for j in range(m):
-            key += done_t[j].view(np.int8) << np.int32(j)
+        m, done8 = self.n_tasks, done_t.view(np.int8)
+        bits = done8[0].copy()
+        for j in range(1, m):
+            bits |= done8[j] << j
+        key, done_pair, open_pair = bits.astype(np.int64), None, None
+        if not inf_done:
+            done_pair = np.concatenate([done_t] * self.n_agents)
+            open_pair = ~done_pair
+        # Runs of digits [a, p] summed as s_q q! / a! in int8 while (p + 1)! / a! <= 128 (mixed
+        # int8 * int64 products are several times slower), then times a!.
+        start = 1
         for p in range(1, self.pairs):
             before = flat[:p] <= flat[p]
-            before &= open_pair[:p]
-            before |= done_pair[p]
-            key += before.view(np.int8).sum(0, dtype=np.int8) * np.int32(
-                math.factorial(p) << m)
+            if not inf_done:
+                before &= open_pair[:p]
+                before |= done_pair[p]
+            digit = before.view(np.int8).sum(0, dtype=np.int8)
+            if p == start:
+                group = digit
+            else:
+                digit *= np.int8(math.factorial(p) // math.factorial(start))
+                group += digit
+            if p + 1 == self.pairs or math.factorial(p + 2) > 128 * math.factorial(start):
+                group = group.astype(np.int64)
+                group *= math.factorial(start) << m
+                key += group
+                start = p + 1
         return key, open_pair
 
     @property

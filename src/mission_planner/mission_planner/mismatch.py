@@ -97,13 +97,15 @@ class MismatchSpec:
 
 
 def run_episode(policy, mission, rng, spec: MismatchSpec, correction: bool,
-                max_steps: int = MISMATCH_MAX_STEPS, forecasts: list | None = None
-                ) -> tuple[int, ModelCorrection]:
+                max_steps: int = MISMATCH_MAX_STEPS, forecasts: list | None = None,
+                leg_overhead: float = 0.5) -> tuple[int, ModelCorrection]:
     """Run one mismatched episode; return its steps and the observer it trained.
 
     :param forecasts: when given, ``(t, predicted completion time)`` is appended at the first
         decision with at least half the tasks done (the observer's
-        :meth:`~mission_planner.model_correction.ModelCorrection.forecast`, in steps).
+        :meth:`~mission_planner.model_correction.ModelCorrection.forecast`, in steps, with a
+        route planner's plan and ``leg_overhead`` steps per leg, the current one included: a
+        leg of whole steps takes half a step more than its distance on average).
     """
     sim = MissionSim()
     sim.reset(mission, rng)
@@ -125,7 +127,9 @@ def run_episode(policy, mission, rng, spec: MismatchSpec, correction: bool,
         action = np.asarray(inputs.ask(policy), dtype=np.int64).reshape(n)
         if forecasts is not None and 2 * done.sum() >= len(done) and not done.all():
             f = model.forecast(xy, task_xy, action, done, np.ones(n, dtype=bool),
-                               np.isfinite(costs))
+                               np.isfinite(costs), routes=getattr(policy, 'plan', None),
+                               leg_overhead=leg_overhead * sim.dt,
+                               current_overhead=leg_overhead * sim.dt)
             forecasts.append((float(sim.t[0]), float(sim.t[0]) + f.remaining))
             forecasts = None
         driving = [(i, j) for i, j in enumerate(action.tolist()) if j >= 0 and not done[j]]

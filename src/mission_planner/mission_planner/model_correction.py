@@ -16,10 +16,14 @@
   per agent, ``step * f[i]`` (the region factors reach it through the costs only).
 - **prediction** (:meth:`ModelCorrection.forecast`): the time to finish the mission, simple and
   documented: each available agent first finishes its current task (corrected travel time),
-  then the open unallocated tasks are dealt out greedily, each to the agent that reaches it
-  first (list scheduling on corrected travel times, from where that agent's last task is).
-  Dwell times are not known to the planner and count 0; a task no available agent may do
-  (forbidden, every agent out) gets no time and is not in the mission's prediction.
+  then, for a route planner, the rest of its route in the plan's order; the open tasks left
+  are dealt out greedily, each to the agent that reaches it first (list scheduling on
+  corrected travel times, from where that agent's last task is). Every leg after the current
+  one starts ``leg_overhead`` later (the planner: half a decision period, the mean wait for
+  the decision that starts it; without it the forecast ran about 10% short), and a task is
+  not finished before its window opens. Dwell times are not known to the planner and count
+  0; a task no available agent may do (forbidden, every agent out) gets no time and is not in
+  the mission's prediction.
 
 Pure: numpy only, no rclpy.
 """
@@ -120,35 +124,55 @@ class ModelCorrection:
             rows.append(cached[1])
         return np.array(rows)
 
-    def forecast(self, agent_xy, task_xy, alloc, done, available, allowed) -> Forecast:
+    def forecast(self, agent_xy, task_xy, alloc, done, available, allowed, *, routes=None,
+                 leg_overhead: float = 0.0, current_overhead: float = 0.0,
+                 ready_in=None) -> Forecast:
         """Predict the mission's remaining time (module docstring).
 
         :param allowed: ``(n, m)`` bool, the pairs that may be allocated (finite cost).
+        :param routes: a route planner's plan, the tasks per agent in the order it will do them
+            (its first the current one); its open tasks are forecast in that order, before the
+            list scheduling of the rest.
+        :param leg_overhead: seconds each leg after an agent's current one waits before it
+            starts (half a decision period: the next leg starts at the next decision).
+        :param current_overhead: seconds added to each agent's current leg (the simulator's
+            legs of whole steps: half a step on average; 0 in ROS, where a leg ends on arrival).
+        :param ready_in: ``(m,)`` seconds from now until each task's window opens (a task
+            cannot be finished before); None: every window is open.
         """
         agent_xy = np.asarray(agent_xy, dtype=float)
         task_xy = np.asarray(task_xy, dtype=float).reshape(-1, 2)
         m = len(task_xy)
         eta = np.full(m, math.nan)
+        ready = np.zeros(m) if ready_in is None else np.maximum(np.asarray(ready_in, float), 0.0)
         ok = np.asarray(available, dtype=bool) & np.isfinite(agent_xy).all(-1)
         free_at = np.where(ok, 0.0, math.inf)
         pos = np.where(ok[:, None], agent_xy, 0.0)
         open_tasks = ~np.asarray(done, dtype=bool)
+        allowed = np.asarray(allowed, dtype=bool) & ok[:, None]
+
+        def finish(i, j, at):
+            at = max(at, ready[j])
+            free_at[i], pos[i], eta[j] = at, task_xy[j], at
+            open_tasks[j] = False
+
         first = self._travel(pos, task_xy) if m else None
         for i, j in enumerate(np.asarray(alloc).tolist()):
             if ok[i] and 0 <= j < m and open_tasks[j]:
-                free_at[i] = first[i, j]
-                pos[i] = task_xy[j]
-                eta[j] = free_at[i]
-                open_tasks[j] = False
-        allowed = np.asarray(allowed, dtype=bool) & ok[:, None]
+                finish(i, j, first[i, j] + current_overhead)
+        for i, route in enumerate(routes if routes is not None else ()):
+            for j in (int(j) for j in route):
+                if i < len(ok) and 0 <= j < m and open_tasks[j] and allowed[i, j]:
+                    finish(i, j, free_at[i] + leg_overhead
+                           + self._travel(pos[i:i + 1], task_xy[j:j + 1])[0, 0])
         while open_tasks.any():
-            reach = free_at[:, None] + self._travel(pos, task_xy)
+            reach = np.maximum(free_at[:, None] + leg_overhead + self._travel(pos, task_xy),
+                               ready[None, :])
             reach[~(allowed & open_tasks[None, :])] = math.inf
             i, j = np.unravel_index(int(np.argmin(reach)), reach.shape)
             if not math.isfinite(reach[i, j]):
                 break
-            free_at[i], pos[i], eta[j] = reach[i, j], task_xy[j], reach[i, j]
-            open_tasks[j] = False
+            finish(i, j, reach[i, j])
         reached = eta[np.isfinite(eta)]
         if open_tasks.any() and not reached.size:
             return Forecast(math.nan, eta)

@@ -12,11 +12,14 @@ Examples::
     mission-planner op allow robot2 0
     mission-planner op priority 1 4.0
     mission-planner op state                  # print the current operator state
+    mission-planner op save-policy            # the planner writes its adapted policy file
 
 The command reads the latched ``operator/state`` first (the agent names, the command count),
 publishes the command on its topic, then waits until the state reports it (a later ``seq`` with
 this command's kind, agent and task): exit 0 when accepted, 1 when rejected (the reason is
-printed) or when no task server answers within ``--timeout``.
+printed) or when no task server answers within ``--timeout``. ``save-policy`` asks the planner
+(``operator/save_policy``) to write its adapted policy as a new versioned file and prints the
+file (from the planner's ``/diagnostics``): exit 0 when written, 1 otherwise.
 """
 
 import argparse
@@ -27,7 +30,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.task import Future
-from std_msgs.msg import Float32MultiArray, Int32, Int32MultiArray
+from std_msgs.msg import Empty, Float32MultiArray, Int32, Int32MultiArray
 
 from mission_common import topics
 from mission_common.operator_state import parse_state_message
@@ -62,12 +65,14 @@ def build_parser(prog: str = 'mission-planner op') -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     """Run ``mission-planner op`` with ``argv`` (the arguments after ``op``)."""
     args = build_parser().parse_args(argv)
+    if args.command == 'save-policy':
+        return save_policy(args.timeout)
     return send(args.command, args.args, args.timeout)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the ``op`` arguments to ``parser``."""
-    parser.add_argument('command', choices=[*COMMANDS, 'state'])
+    parser.add_argument('command', choices=[*COMMANDS, 'state', 'save-policy'])
     parser.add_argument('args', nargs='*', help='; '.join(
         f'{name} {what}' for name, (_, what) in COMMANDS.items()))
     parser.add_argument('--timeout', type=float, default=5.0,
@@ -133,6 +138,57 @@ def _spin_until(executor, condition, timeout: float) -> bool:
     executor.spin_until_future_complete(future, timeout_sec=timeout)
     executor.get_nodes()[0].destroy_timer(timer)
     return future.done()
+
+
+class _GuidedProbe:
+    """The planner's latest guided-learning values from ``/diagnostics``."""
+
+    def __init__(self, node: Node):
+        self.values = None
+        node.create_subscription(topics.DIAGNOSTICS.msg_type, topics.DIAGNOSTICS.name,
+                                 self._on_diagnostics, topics.DIAGNOSTICS.qos)
+
+    def _on_diagnostics(self, msg):
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if 'guided_save_requests' in values:
+                self.values = values
+
+    def requests(self) -> int:
+        return -1 if self.values is None else int(self.values['guided_save_requests'])
+
+
+def save_policy(timeout: float = 5.0, out=print) -> int:
+    """Ask the planner to write its adapted policy; print the file; return the exit code."""
+    context = Context()
+    rclpy.init(context=context)
+    node = Node('mission_operator', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        probe = _GuidedProbe(node)
+        if not _spin_until(executor, lambda: probe.values is not None, timeout):
+            raise OperatorError(f'no planner reported guided learning on '
+                                f'{topics.DIAGNOSTICS.name} within {timeout:g} s')
+        before = probe.requests()
+        topic = topics.SAVE_POLICY
+        publisher = node.create_publisher(topic.msg_type, topic.name, topic.qos)
+        if not _spin_until(executor, lambda: publisher.get_subscription_count() > 0, timeout):
+            raise OperatorError(f'nobody subscribes to {topic.name}')
+        publisher.publish(Empty())
+        if not _spin_until(executor, lambda: probe.requests() > before, timeout):
+            raise OperatorError(f'the planner did not report the save within {timeout:g} s')
+        saved = probe.values['guided_last_saved']
+        written = not saved.startswith(('nothing to save', 'failed'))
+        out(f'saved: {saved}' if written else f'not saved: {saved}')
+        return 0 if written else 1
+    except OperatorError as exc:
+        out(f'error: {exc}')
+        return 1
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
 
 
 def send(command: str, args, timeout: float = 5.0, out=print) -> int:

@@ -14,13 +14,16 @@ CLI's ``--policies``:
 * ``optimal``: the exact optimum where the DP fits (:func:`~.peers_optimal.fits`), else
   ``auction_ls``;
 * ``ortools`` (only where the optional ``ortools`` package is installed): min-max routing by
-  OR-Tools, warm-started from ``auction_ls`` (:mod:`~.peers_ortools`).
+  OR-Tools, warm-started from ``auction_ls`` (:mod:`~.peers_ortools`);
+* ``fleet``: ``auction_ls`` plus learned plan edits (:mod:`~.fleet_guidance`, the shipped
+  operator table): never a worse plan than ``auction_ls`` from the same state.
 
 The route planners (``uses_scene``) need the decision's
 :class:`~.policy_protocol.Scene`; pass it with :func:`~.policy_protocol.decide_with_scene`.
 """
 
 from mission_planner import peers_ortools
+from mission_planner.fleet_guidance import make_fleet_policy
 from mission_planner.peers_auction import AuctionPolicy
 from mission_planner.peers_matching import HungarianPolicy
 from mission_planner.peers_optimal import OptimalPolicy
@@ -32,6 +35,7 @@ _FACTORIES = {
     'auction': lambda: AuctionPolicy(),
     'auction_ls': lambda: AuctionPolicy(local_search=True),
     'optimal': OptimalPolicy,
+    'fleet': make_fleet_policy,
 }
 if peers_ortools.AVAILABLE:
     # The optional extra: OR-Tools routing, 1 s per solve, solved in the decision (the

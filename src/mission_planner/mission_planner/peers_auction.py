@@ -18,6 +18,10 @@ regret auction and the cheapest-first one (the better after local search).
 The routes need task-task distances: the policy takes the decision's
 :class:`~.policy_protocol.Scene` (``uses_scene``). Called without one it cannot plan routes and
 decides by Hungarian matching instead (counted in :attr:`AuctionPolicy.without_scene`).
+
+Every decision's :attr:`AuctionPolicy.last` lists the plans it compared (the followed one first,
+then the others by key) as ``top_actions``: each plan's first tasks with its makespan in steps,
+for the decision's explanation.
 """
 
 import numpy as np
@@ -34,7 +38,7 @@ from mission_planner.peers_routes import (
     to_global,
     to_local,
 )
-from mission_planner.policy_protocol import NO_TRACE
+from mission_planner.policy_protocol import DecisionTrace, NO_TRACE
 
 
 def same_tasks(old_xy, new_xy) -> bool:
@@ -52,11 +56,14 @@ class AuctionPolicy:
     :ivar plan: the current routes (global task indices per agent), None before the first plan.
     :ivar plan_key: ``(makespan, routes at the makespan, total)`` of :attr:`plan`, in steps.
     :ivar replanned: whether the last decision took the fresh plan over the continuation.
+    :ivar problem: the last decision's :class:`~.peers_routes.RouteProblem` (the explanation's).
     """
 
     enc = None
     encoding = 'none'
     uses_scene = True
+    #: What the scores in :attr:`last`'s ``top_actions`` are (the explanation's ``score_kind``).
+    score_kind = 'makespan'
 
     def __init__(self, *, local_search: bool = False, commit: bool = True,
                  max_rounds: int | None = None):
@@ -78,6 +85,7 @@ class AuctionPolicy:
         self.plan = None
         self.plan_key = None
         self.replanned = False
+        self.problem = None
         self._task_xy = None
 
     def _offer(self, problem, routes, times):
@@ -93,15 +101,18 @@ class AuctionPolicy:
         if scene is None:
             self.without_scene += 1
             self.reset()
+            self.last = NO_TRACE
             return hungarian_allocation(costs, done, available)
         problem = route_problem(costs, done, available, scene)
         routes, times = auction_plan(problem)
         self._polish(problem, routes, times)
+        compared = [(routes, times)]
         if self.local_search:
             # A second start, the cheapest-first auction: local search ends in another
             # optimum often enough to pay for it (about 1% fewer steps at m >= 8).
             other, other_times = auction_plan(problem, 'cheapest')
             self._polish(problem, other, other_times)
+            compared.append((other, other_times))
             if plan_key(other_times) < plan_key(times):
                 routes, times = other, other_times
         self.replanned = True
@@ -112,6 +123,7 @@ class AuctionPolicy:
                 kept_times = route_times(problem, kept_routes)
                 regret_insert(problem, kept_routes, kept_times, free)
                 self._polish(problem, kept_routes, kept_times)
+                compared.append((kept_routes, kept_times))
                 if not plan_key(times) < plan_key(kept_times):
                     routes, times = kept_routes, kept_times
                     self.replanned = False
@@ -119,6 +131,22 @@ class AuctionPolicy:
         self.replans += self.replanned
         self.plan = to_global(problem, routes)
         self.plan_key = plan_key(times)
-        self._task_xy = problem.task_xy.copy()
+        self._task_xy, self.problem = problem.task_xy.copy(), problem
+        self.last = plans_trace(problem, routes, times, compared)
         return first_tasks(problem, routes)
+
+
+def plans_trace(problem, routes, times, compared) -> DecisionTrace:
+    """Return the trace listing the followed plan, then the other ``compared`` ones by key.
+
+    Each is ``(first task per agent, makespan in steps)``; a plan met twice is listed once.
+    """
+    listed, top = set(), []
+    for r, t in [(routes, times)] + sorted(compared, key=lambda plan: plan_key(plan[1])):
+        alloc = tuple(first_tasks(problem, r).tolist())
+        span = max(t, default=0.0)
+        if (alloc, span) not in listed:
+            listed.add((alloc, span))
+            top.append((alloc, span))
+    return DecisionTrace(top_actions=tuple(top))
 

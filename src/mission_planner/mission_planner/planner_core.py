@@ -45,6 +45,7 @@ from mission_planner.decision_trigger import DecisionTrigger, EVENT_MODES
 from mission_planner.fleet_odometry import FleetOdometry
 from mission_planner.goal_tracker import GoalTracker
 from mission_planner.model_correction import ModelCorrection
+from mission_planner.pin_hold import PinHold
 from mission_planner.planner_settings import CoreSettings, Decision
 from mission_planner.policies import GreedyPolicy
 from mission_planner.policy_protocol import DecidedBy
@@ -89,6 +90,10 @@ class PlannerCore:
         self.model = ModelCorrection(n, settings.world_size, settings.speed, settings.observer)
         #: The operator's pins, forbids and priorities (``operator/state``).
         self.operator = OperatorState(n)
+        self._pin_hold = PinHold()
+        #: ``cost_hook(costs, snapshot) -> costs``: a term added to every policy's costs
+        #: (unit-square units), e.g. the learned preference of :mod:`.guided_learning`.
+        self.cost_hook = None
         self.alloc = np.full(n, -1, dtype=np.int64)
         self.last = None
         self.counters = dict.fromkeys(_COUNTERS, 0)
@@ -133,10 +138,13 @@ class PlannerCore:
 
     def set_status(self, status) -> None:
         """Task status ``(m,)`` (0 open, 1 in progress, 2 done)."""
+        self._pin_hold.status_arrived()
         self._resized(self._tasks.add_status(status))
 
     def set_operator(self, state: OperatorState) -> None:
         """Adopt the operator's state (validated); the next input decides with it."""
+        finished = None if self.snapshot is None else self.snapshot.done
+        self._pin_hold.released(self.operator, state, finished)
         self.operator = state
         self._trigger.forget()
 
@@ -252,6 +260,8 @@ class PlannerCore:
                                forbidden=op.forbidden, priority=priority, scene=scene)
         if s.model_correction:
             inputs = self.model.correct(inputs, self.odom_xy, snap.xy)
+        if self.cost_hook is not None:
+            inputs = replace(inputs, costs=self.cost_hook(inputs.costs, snap))
         return inputs
 
     def poll(self, now: float, trigger: str = 'input'):
@@ -283,6 +293,9 @@ class PlannerCore:
 
     def _decide(self, now, trigger, policy, label, inputs: PolicyInputs) -> Decision:
         pins = self.operator.pinned(self.n_tasks) if self.operator.pins else None
+        if self._pin_hold:
+            pins = self._pin_hold.pins(pins, self.operator, self.snapshot.done, now,
+                                       self.settings.hold_s)
         checked = checked_allocation(policy, label, self.greedy, inputs, pins)
         new, previous = checked.alloc, self.alloc
         goals = self._goals.assign(new, previous, self.agent_task_distance, now)
@@ -351,14 +364,20 @@ class PlannerCore:
 
     # -- reporting -------------------------------------------------------------------------
 
-    def forecast(self, now: float):
-        """Return the observer's :class:`~mission_planner.model_correction.Forecast` (or None)."""
-        snap = self.snapshot
+    def forecast(self, now: float, ready_in=None):
+        """Return the observer's :class:`~mission_planner.model_correction.Forecast` (or None).
+
+        A route planner's plan orders its agents' tasks; a later leg waits half a decision
+        period; ``ready_in``: seconds until each task's window opens (None: all open).
+        """
+        snap, s = self.snapshot, self.settings
         if snap is None:
             return None
         allowed = np.isfinite(self._inputs(now).costs)
+        routes = getattr(self.last.policy, 'plan', None) if self.last is not None else None
         return self.model.forecast(self.odom_xy, snap.xy, self.alloc, snap.done,
-                                   self.available(now), allowed)
+                                   self.available(now), allowed, routes=routes,
+                                   leg_overhead=0.5 * s.step / s.speed, ready_in=ready_in)
 
     def stats(self, now: float) -> dict:
         """Plain values for ``/diagnostics`` and the mission summary."""

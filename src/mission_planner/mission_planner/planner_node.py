@@ -32,12 +32,14 @@ until progress resumes. Once a second the planner checks the graph
 ``/diagnostics`` and a log line naming its node; the task topics are re-subscribed (their
 latched samples delivered again by the publishers that remain) when a publisher of them goes
 away or they disagree on the task count for longer than ``resync_timeout``. A task
-count no learned policy covers is decided by the ``auction_ls`` peer (greedy with
+count no Q-table policy covers is decided by the learned ``fleet`` layer (greedy with
 ``fallback:=greedy``); a policy file that is missing, corrupt or mismatched stops the planner
 with one line naming the file and problem (exit code 2), unless ``fallback:=greedy``.
 
 The operator (``operator/state``, latched JSON from the task server) is honoured in every
-policy: pins held, forbidden pairs never allocated, cancelled tasks finished. Every decision
+policy: pins held, forbidden pairs never allocated, cancelled tasks finished; with
+``guided_learning`` its overrides adapt the policy (:mod:`mission_planner.guided_planner`),
+written as a new versioned file on ``operator/save_policy`` and at shutdown. Every decision
 publishes ``mission/explanation`` (latched JSON, :mod:`mission_planner.explanation`).
 """
 
@@ -45,7 +47,7 @@ from collections import deque
 import sys
 import time
 
-from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.task import Future
@@ -54,9 +56,7 @@ from std_msgs.msg import String
 from mission_common import messages
 from mission_common.input_guard import diagnostic_array, diagnostic_status, InputGuard, RateLimiter
 from mission_common.node_main import (
-    EXECUTORS,
     EXIT_STARTUP,
-    help_text,
     run_node,
 )
 from mission_common.node_params import (
@@ -68,9 +68,9 @@ from mission_common.pose_sources import (
     pose_sources,
     subscribe_poses,
 )
+from mission_common.task_windows import windows_from_msg
 from mission_common.topics import (
     ALLOCATIONS,
-    AMCL_POSE,
     DIAGNOSTICS,
     EXPLANATION,
     GOAL_POSE,
@@ -80,23 +80,19 @@ from mission_common.topics import (
     TASK_COSTS,
     TASK_POSES,
     TASK_STATUS,
+    TASK_WINDOWS,
 )
+from mission_planner.deadlines import DeadlineMonitor, with_late
 from mission_planner.explanation import explanation_json
+from mission_planner.guided_planner import GuidedPlanner
 from mission_planner.markers import mission_markers
 from mission_planner.planner_core import check_allocation, PlannerCore
+from mission_planner.planner_diagnostics import allocation_report
 from mission_planner.planner_graph import GraphChecks
+from mission_planner.planner_help import add_options, describe, PUBLISHES
 from mission_planner.planner_params import PlannerParams
 from mission_planner.policy_file import PolicyFileError
-from mission_planner.policy_protocol import DecidedBy
 from mission_planner.policy_resolution import load_policy_file, resolve_policy
-
-PUBLISHES = (ALLOCATIONS, GOAL_POSE, EXPLANATION, MARKERS, DIAGNOSTICS)
-SUBSCRIBES = (TASK_POSES, TASK_COSTS, TASK_STATUS, OPERATOR_STATE, ODOM, AMCL_POSE)
-SUMMARY = """
-Planner: allocates tasks to agents with the learned policy (or a peer planner) from
-the task server's latched topics, the operator's state and the agents' odometry."""
-EXECUTOR_OPTION = (f'--executor {{{",".join(EXECUTORS)}}}',
-                   'rclpy executor (default events: lowest latency)')
 
 
 class PlannerStartupError(RuntimeError):
@@ -140,6 +136,7 @@ class Planner(Node):
                 self._explicit_error = str(exc)
                 self.get_logger().warning(f'{exc}; deciding greedy (fallback:=greedy)')
         self.core = PlannerCore(self._names, cfg.core_settings())
+        self._guided = GuidedPlanner(self, self.core, cfg, self._guard)  # operator's overrides
 
         # The task topics' subscriptions, and the graph checks (allocations' own publisher).
         self._graph = GraphChecks(self, self.core, (self._on_poses, self._on_costs,
@@ -149,13 +146,21 @@ class Planner(Node):
         self._pubs = {topic: self.create_publisher(topic.msg_type, topic.name, topic.qos)
                       for topic in PUBLISHES if not topic.per_agent and topic is not ALLOCATIONS}
         self._pubs[ALLOCATIONS] = self._graph.create_allocations_publisher()
-        # goal_pose is per agent: one publisher each, in agent order.
-        self._pub_goal = [self.create_publisher(GOAL_POSE.msg_type, GOAL_POSE.of(a),
-                                                GOAL_POSE.qos) for a in cfg.agents]
+        # goal_pose is per agent: one publisher each, in agent order. goal_pose is volatile (Nav2
+        # subscribes it so): a goal sent before the robot's subscription matched is lost, so a
+        # new match gets the current goal at once rather than at the next goal retry.
+        self._pub_goal = [self.create_publisher(
+            GOAL_POSE.msg_type, GOAL_POSE.of(a), GOAL_POSE.qos,
+            event_callbacks=PublisherEventCallbacks(matched=lambda st, i=i: (
+                st.current_count_change > 0 and self._send_goal(i))))
+            for i, a in enumerate(cfg.agents)]
         self._sources = pose_sources(cfg.pose_sources, len(cfg.agents))
         self._odom_topics = subscribe_poses(self, cfg.agents, self._sources, self._on_odom)
         self._sub_operator = self.create_subscription(
             OPERATOR_STATE.msg_type, OPERATOR_STATE.name, self._on_operator, OPERATOR_STATE.qos)
+        self._deadlines = DeadlineMonitor()   # tasks/windows: deadlines against the forecast
+        self._sub_windows = self.create_subscription(
+            TASK_WINDOWS.msg_type, TASK_WINDOWS.name, self._on_windows, TASK_WINDOWS.qos)
         self._decision_timer = self.create_timer(1.0 / cfg.decision_rate, self._on_tick)
         guard_updates(self, PlannerParams, self._on_config)
         what = (cfg.policy if cfg.policy != 'learned' else
@@ -164,6 +169,11 @@ class Planner(Node):
         self.get_logger().info(
             f'planner for agents {list(self._names)}: {what}, {cfg.decision_rate} Hz, '
             f'odom timeout {cfg.odom_timeout} s, fallback {cfg.fallback}')
+
+    def destroy_node(self):
+        if hasattr(self, '_guided'):  # not when the setup failed before it
+            self._guided.shutdown()  # the adapted policy, as a new file (never a shipped one)
+        return super().destroy_node()
 
     # -- public state ----------------------------------------------------------------------
 
@@ -213,6 +223,7 @@ class Planner(Node):
             # Mid-mission (a task was added): stopping would strand the robots.
             log.error(f'{m} tasks decided greedy until the count is covered: {found.problem}')
         self.core.set_policy(m, found.policy, found.decided_by)
+        self._guided.adopt(m, found.policy)
         return True
 
     def _fail(self, problem: str) -> None:
@@ -245,7 +256,9 @@ class Planner(Node):
         # its previous goal, or holds, for the moment until its goal_pose arrives.
         for i in decision.goals:
             self._send_goal(i)
-        self._pubs[EXPLANATION].publish(String(data=explanation_json(self._names, decision)))
+        late = self._deadlines.check(self.core, decision.time, self._clock_s())
+        self._pubs[EXPLANATION].publish(String(data=with_late(
+            explanation_json(self._names, decision), late)))
         if decision.changed:
             text = ', '.join(f'{a} -> {"none" if j < 0 else f"task {j}"}'
                              for a, j in zip(self._names, decision.alloc.tolist()))
@@ -353,8 +366,17 @@ class Planner(Node):
         state = self._admit(OPERATOR_STATE.name, messages.operator_state_from_msg, msg,
                             n_agents=len(self._names))
         if state is not None:
+            self._guided.on_operator(state)  # before the core adopts it: what is new
             self.core.set_operator(state)
             self._poll(OPERATOR_STATE.name)
+
+    def _on_windows(self, msg):
+        windows = self._admit(TASK_WINDOWS.name, windows_from_msg, msg)
+        if windows is not None:
+            self._deadlines.set_windows(*windows)
+
+    def _clock_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_status(self, msg):
         status = self._admit(TASK_STATUS.name, messages.status_from_msg, msg)
@@ -378,6 +400,7 @@ class Planner(Node):
         if cfg.max_input_rate != old.max_input_rate:
             self._limiter = RateLimiter(cfg.max_input_rate, cfg.max_input_rate)
         self._graph.sync.timeout = cfg.resync_timeout
+        self._guided.configure(cfg)
 
     # -- outputs ---------------------------------------------------------------------------
 
@@ -386,33 +409,15 @@ class Planner(Node):
         self._pubs[MARKERS].publish(mission_markers(
             snap.xy, snap.status, self.core.odom_xy, self.core.alloc, self._names,
             frame_id=self._cfg.frame_id, stamp=self.get_clock().now().to_msg(),
-            available=self.core.available(now), world_size=self._cfg.world_size))
+            available=self.core.available(now), world_size=self._cfg.world_size,
+            operator=self.core.operator))
 
     def _publish_diagnostics(self, now: float) -> None:
-        stats = self.core.stats(now)
-        m = self.core.n_tasks
-        values = dict(stats)
-        values['policy'] = self.policy_description()
-        values['policy_now'] = self.core.policy_label() if m is not None else ''
-        values['decision_rate'] = self._cfg.decision_rate
-        if self._event_latency:
-            lat = sorted(self._event_latency)
-            values['input_to_allocation_ms_median'] = f'{lat[len(lat) // 2] * 1e3:.3f}'
-            values['input_to_allocation_ms_p99'] = f'{lat[int(0.99 * (len(lat) - 1))] * 1e3:.3f}'
-            values['input_to_allocation_ms_max'] = f'{lat[-1] * 1e3:.3f}'
-        level, notes = DiagnosticStatus.OK, []
-        if self._failed:
-            level, notes = DiagnosticStatus.ERROR, ['stopped: no usable policy']
-        elif m is None:
-            level, notes = DiagnosticStatus.WARN, ['waiting for tasks/poses, costs and status']
-        else:
-            label = self.core.policy_label()
-            notes.append(f'{stats["tasks_done"]}/{m} tasks done, {label} deciding')
-            if label in (DecidedBy.GREEDY_WATCHDOG, DecidedBy.GREEDY_NO_POLICY):
-                level = DiagnosticStatus.WARN
-            if stats['unavailable']:
-                level = DiagnosticStatus.WARN
-                notes.append(f'unavailable: {stats["unavailable"]}')
+        level, notes, values = allocation_report(
+            self.core, now, policy=self.policy_description(),
+            decision_rate=self._cfg.decision_rate, event_latency=self._event_latency,
+            failed=self._failed, deadlines=self._deadlines, clock_s=self._clock_s())
+        values.update(self._guided.stats())
         level = self._graph.annotate(level, notes, values)
         status = diagnostic_status(f'{self.get_name()}: allocation',
                                    self.get_fully_qualified_name(), values, level=level,
@@ -422,17 +427,6 @@ class Planner(Node):
 
 
 # -- running ---------------------------------------------------------------------------------
-
-def describe(prog: str) -> str:
-    """Return the ``--help`` text of the planner."""
-    return help_text(prog, SUMMARY, PlannerParams, publishes=PUBLISHES, subscribes=SUBSCRIBES,
-                     options=(EXECUTOR_OPTION,))
-
-
-def add_options(parser) -> None:
-    """Add the planner's own option: ``--executor`` (the EventsExecutor by default)."""
-    parser.add_argument('--executor', choices=EXECUTORS, default='events')
-
 
 def main(args=None):
     return run_node('planner', Planner, describe,

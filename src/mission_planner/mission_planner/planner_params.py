@@ -36,8 +36,9 @@ class PlannerParams:
     decision_rate: float = param(
         2.0, 'regular decisions per second (inputs that change the reduced state also decide)')
     policy: str = param(
-        'learned', "'learned' (policy_file or the shipped policy; auction_ls where none covers "
-        "the fleet shape), or a peer planner: " + ', '.join(PEER_NAMES), read_only=True)
+        'learned', "'learned' (policy_file or the shipped policy; the learned fleet layer where "
+        "none covers the fleet shape), or a peer planner: " + ', '.join(PEER_NAMES),
+        read_only=True)
     policy_file: str = param(
         '', 'policy file (.npz); empty = the shipped policy for the agent and task count',
         read_only=True)
@@ -83,6 +84,14 @@ class PlannerParams:
         4, "the observer's regions per side of the world (progress factor each)", read_only=True)
     model_region_prior: float = param(
         2.0, "samples' worth of prior pulling each region's factor to 1", read_only=True)
+    guided_learning: bool = param(
+        True, "learn from the operator's overrides (a new pin against the planner's choice, a "
+        "forbid): a learned per-(agent, region) preference term on every policy's costs and "
+        'human-reward Q updates of the learned policy (off: neither)')
+    guided_policy_dir: str = param(
+        '', 'directory the adapted policy is written to as <base>.guided-<N>.npz (next free '
+        'N, never a shipped file) on operator/save_policy and at shutdown; empty = '
+        '$ROS_HOME/mission_planner/policies (ROS_HOME defaults to ~/.ros)')
     resync_timeout: float = param(
         3.0, 'the task topics may disagree on the task count this long (s) before the planner '
         're-subscribes them (also done when a publisher of them goes away)')

@@ -26,11 +26,19 @@ Format version 1 (``numpy.savez_compressed``, loaded with ``allow_pickle=False``
 
 Loading validates everything and raises :class:`PolicyFileError` with a one-line message
 ``<path>: <problem>``.
+
+**Versioned (guided) policies.** A policy the operator's overrides adapted
+(:mod:`mission_planner.guided_reward`) is written by :func:`save_versioned` as a new file
+``<base>.guided-<N>.npz`` (``order_2x3.guided-1.npz``: ``N`` the next free number in the
+directory, ``<base>`` the file it was adapted from without any ``.guided-<N>``), with the
+learned preference term in the metadata's ``guided``. It never overwrites a file (exclusive
+create) and never writes into the shipped policies' directory.
 """
 
 import hashlib
 import json
 from pathlib import Path
+import re
 import zipfile
 import zlib
 
@@ -49,6 +57,8 @@ SHIPPED_DIR = Path(__file__).resolve().parent / 'policies'
 _ARRAYS = ('keys', 'q', 'best_action', 'value', 'open_bits')
 #: How a zip archive (an .npz) and a single .npy array begin.
 _ZIP_MAGIC = b'PK'
+#: ``<base>.guided-<N>.npz``: the name of a versioned (guided) policy file.
+_GUIDED = re.compile(r'^(?P<base>.+?)\.guided-(?P<version>\d+)\.npz$')
 _NPY_MAGIC = b'\x93NUMPY'
 
 
@@ -81,8 +91,13 @@ def _checksum(arrays) -> str:
     return h.hexdigest()
 
 
-def save_policy(path, policy: LearnedPolicy, training: dict | None = None) -> Path:
-    """Write ``policy`` (and optional training metadata) to ``path``; returns the path."""
+def save_policy(path, policy: LearnedPolicy, training: dict | None = None, *,
+                guided: dict | None = None, exclusive: bool = False) -> Path:
+    """Write ``policy`` (and optional training metadata) to ``path``; returns the path.
+
+    :param guided: the guided metadata (:func:`save_versioned`); :param exclusive: fail with
+        ``FileExistsError`` instead of replacing an existing file.
+    """
     path = Path(path)
     k = policy.keys.size
     action_dtype = np.uint8 if policy.space.size <= 256 else np.uint16
@@ -103,11 +118,56 @@ def save_policy(path, policy: LearnedPolicy, training: dict | None = None) -> Pa
         else policy.meta.get('training', {}),
         'checksum': _checksum(arrays),
     }
+    if guided is not None:
+        meta['guided'] = guided
     path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, 'wb') as f:
+    with open(path, 'xb' if exclusive else 'wb') as f:
         np.savez_compressed(f, meta=np.frombuffer(json.dumps(meta, sort_keys=True).encode(),
                                                   dtype=np.uint8), **arrays)
     return path
+
+
+def versioned_base(policy: LearnedPolicy) -> str:
+    """Return the name a versioned file of ``policy`` starts with (``order_2x3``)."""
+    source = Path(str(policy.meta.get('path', '')))
+    name = source.name if source.name.endswith('.npz') else shipped_filename(
+        policy.n_agents, policy.n_tasks, policy.encoding)
+    match = _GUIDED.match(name)
+    return match['base'] if match else name[:-len('.npz')]
+
+
+def next_versioned_path(directory, base: str) -> Path:
+    """Return ``directory/<base>.guided-<N>.npz`` with ``N`` one above any there (from 1)."""
+    directory = Path(directory).expanduser()
+    versions = [int(m['version']) for p in (directory.glob(f'{glob_escape(base)}.guided-*.npz')
+                                            if directory.is_dir() else ())
+                if (m := _GUIDED.match(p.name)) and m['base'] == base]
+    return directory / f'{base}.guided-{max(versions, default=0) + 1}.npz'
+
+
+def glob_escape(text: str) -> str:
+    """Escape the glob wildcards of ``text``."""
+    return re.sub(r'([*?\[])', r'[\1]', text)
+
+
+def save_versioned(directory, policy: LearnedPolicy, guided: dict) -> Path:
+    """Write ``policy`` as the next ``<base>.guided-<N>.npz`` in ``directory``; return its path.
+
+    :raises PolicyFileError: ``directory`` is the shipped policies' directory.
+    :raises OSError: the directory cannot be created or written.
+    """
+    directory = Path(directory).expanduser()
+    if directory.resolve() == SHIPPED_DIR.resolve():
+        raise PolicyFileError(directory, 'the shipped policies are never overwritten or added '
+                                         'to: choose another directory for guided policies')
+    base = versioned_base(policy)
+    for _ in range(100):  # another writer may take a number between the scan and the create
+        path = next_versioned_path(directory, base)
+        try:
+            return save_policy(path, policy, guided=guided, exclusive=True)
+        except FileExistsError:
+            continue
+    raise PolicyFileError(directory, f'no free version number for {base}')
 
 
 def _array(path: Path, npz, name: str) -> np.ndarray:

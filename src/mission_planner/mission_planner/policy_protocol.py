@@ -139,5 +139,8 @@ class DecidedBy(StrEnum):
     AUCTION = 'auction'
     AUCTION_LS = 'auction_ls'
     OPTIMAL = 'optimal'
-    #: No learned policy covers the fleet shape: the auction with local search decides.
-    AUCTION_LS_NO_POLICY = 'auction_ls:no_policy'
+    #: The learned fleet layer on top of auction_ls (``policy:=fleet``).
+    FLEET = 'fleet'
+    #: No Q-table policy covers the fleet shape: the learned fleet layer (auction_ls plus the
+    #: learned plan-edit search) decides.
+    FLEET_NO_POLICY = 'fleet:no_policy'

@@ -7,8 +7,9 @@ The planner resolves a policy once per task count it meets: ``policy:=greedy`` i
 ``policy:=<peer>`` (any of :data:`~mission_planner.peers.PEER_NAMES`) that peer planner; a
 ``policy_file`` (loaded at startup) decides the count it was trained for; otherwise the shipped
 policy of the ``encoding`` for ``n x m`` is loaded. When no shipped policy covers ``n x m`` the
-auction with local search decides (``auction_ls``, the best peer that fits a live decision:
-docs/scale.md), reported as :attr:`~.DecidedBy.AUCTION_LS_NO_POLICY`; ``fallback:=greedy``
+learned fleet layer decides (``fleet``: the auction with local search, the best peer that fits
+a live decision, plus a learned search of plan edits that is never worse; docs/learning.md),
+reported as :attr:`~.DecidedBy.FLEET_NO_POLICY`; ``fallback:=greedy``
 keeps the old meaning, greedy. A policy file (or a shipped one) that cannot be used is a
 problem reported in one line naming the file, and greedy decides. It is fatal (the planner
 stops, exit code 2) only before the mission started and without ``fallback:=greedy``;
@@ -30,7 +31,7 @@ from mission_planner.policy_protocol import DecidedBy
 #: What the ``policy`` parameter accepts.
 POLICY_CHOICES = ('learned', *PEER_NAMES)
 #: The peer that decides a fleet shape no learned policy covers.
-NO_POLICY_PEER = 'auction_ls'
+NO_POLICY_PEER = 'fleet'
 
 #: Task counts :func:`shipped_counts` looks for.
 _SHIPPED_TASK_COUNTS = range(1, 10)
@@ -107,13 +108,13 @@ def resolve_policy(n_agents: int, n_tasks: int, *, policy: str = 'learned',
             counts = shipped_counts(n, encoding)
             offered = (f'no {encoding} policy is shipped for {n} agents' if counts == 'none'
                        else f'shipped {encoding} policies for {n} agents: {counts} tasks')
-            uncovered = f'no policy covers {n} agents x {m} tasks ({offered})'
+            uncovered = f'no Q-table policy covers {n} agents x {m} tasks ({offered})'
             if fallback != 'greedy':
                 return PolicyResolution(
-                    make_peer(NO_POLICY_PEER), DecidedBy.AUCTION_LS_NO_POLICY,
-                    f'{NO_POLICY_PEER} ({uncovered}; set policy_file to use a learned policy)',
-                    loaded=f'peer planner {NO_POLICY_PEER}: {uncovered}')
-            problem = f'{uncovered}; set policy_file to use a learned policy'
+                    make_peer(NO_POLICY_PEER), DecidedBy.FLEET_NO_POLICY,
+                    f'{NO_POLICY_PEER} ({uncovered}; set policy_file to use one)',
+                    loaded=f'learned fleet layer {NO_POLICY_PEER}: {uncovered}')
+            problem = f'{uncovered}; set policy_file to use one'
         else:
             try:
                 shipped = load_policy(path, expect_agents=n, expect_tasks=m,

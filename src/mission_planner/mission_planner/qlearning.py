@@ -28,6 +28,7 @@ import time
 
 import numpy as np
 
+from mission_planner.batch_rows import paper_pair_costs
 from mission_planner.encoding import ActionSpace, make_encoding
 from mission_planner.encoding_base import perms_of_ids
 from mission_planner.policies import LearnedPolicy
@@ -134,6 +135,29 @@ def epsilon_at(cfg: QLearningConfig, t):
     return cfg.eps_max + (cfg.eps_min - cfg.eps_max) * np.clip(frac, 0.0, 1.0)
 
 
+def epsilon_row(cfg: QLearningConfig, env_t, t):
+    """``epsilon_at(cfg, env_t + (t + 1))`` for ascending integral ``env_t``: the same bits.
+
+    ``env_t + (t + 1) - 1`` is ``env_t + t`` exactly, and the clip is a no-op while every
+    env's step is within the horizon.
+    """
+    span = max(cfg.total_steps - 1, 1)
+    frac = env_t + t
+    frac /= span
+    if t < 0 or t + env_t[-1] > span:
+        np.clip(frac, 0.0, 1.0, out=frac)
+    frac *= cfg.eps_min - cfg.eps_max
+    frac += cfg.eps_max
+    return frac
+
+
+def reward_table(cfg: QLearningConfig):
+    """:func:`step_reward` without dual allocations, at ``2 completed + terminal``."""
+    completed = np.arange(cfg.n_tasks + 1).repeat(2)
+    terminal = np.tile([False, True], cfg.n_tasks + 1)
+    return step_reward(cfg, terminal, np.zeros_like(completed), completed)
+
+
 @dataclass
 class TrainResult:
     """Everything a training run produced.
@@ -227,10 +251,14 @@ def train(cfg: QLearningConfig, progress=None) -> TrainResult:
     relabel = (space.table.T.copy() if not enc.canonical
                else relabel_table(space) if space.m ** space.m * n_act <= 1 << 22 else None)
     finite = sim.finite_costs
+    # The order encoder's fused path: pair-major costs straight from the sim's rows.
+    pair_rows = finite and hasattr(enc, 'encode_pair_rows') and enc.takes_pair_rows(num_envs)
 
     def observe(which=None):
         """Rows and perm ids of all envs (or of the envs ``which``), open bits."""
-        if which is None:
+        if which is None and pair_rows:
+            codes, perm, open_bits = enc.encode_pair_rows(*paper_pair_costs(sim))
+        elif which is None:
             codes, perm = enc.encode_batch_ids(sim.alloc, sim.costs(), sim.done, finite)
             open_bits = enc.open_bits_batch(sim.done)
         else:
@@ -250,81 +278,113 @@ def train(cfg: QLearningConfig, progress=None) -> TrainResult:
     n_step = cfg.n_step
     ring = NStepRing(n_step, num_envs, cfg.gamma) if n_step > 1 else None
     merger = UpdateMerger()
+    # Buffers and tables of the loop (gathers with mode='clip': the indices are valid, and
+    # numpy's default mode is several times slower).
+    draws = np.empty(2 * num_envs)
+    n_choices_f = n_choices.astype(float)
+    real = np.empty((cfg.n_agents, num_envs), dtype=np.int64)
+    reward_of = reward_table(cfg)
+    no_cut = np.zeros(0, dtype=np.int64)
     t = 0
     start = time.perf_counter()
     for it in range(iterations):
         batch = min(num_envs, cfg.total_steps - t)
-        explore = rng.random(num_envs) < epsilon_at(cfg, env_t + (t + 1))
-        pick = (rng.random(num_envs) * n_choices.take(open_bits)).astype(np.int64)
-        pick += open_bits * n_act
-        # The exploring envs' pick, else the greedy action (a select by arithmetic).
-        action = flat_choices.take(pick)
-        action -= greedy
-        action *= explore
-        action += greedy
+        # Both uniform draws in one call: the same stream as two calls of num_envs.
+        rng.random(out=draws)
+        # The exploring envs' pick (the others' draws go unused), else the greedy action.
+        explore = np.flatnonzero(draws[:num_envs] < epsilon_row(cfg, env_t, t))
+        explore_open = open_bits.take(explore, mode='clip')
+        pick = draws[num_envs:].take(explore, mode='clip')
+        pick *= n_choices_f.take(explore_open, mode='clip')
+        pick = pick.astype(np.int64)
+        explore_open *= n_act
+        pick += explore_open
+        action = greedy.copy()
+        action[explore] = flat_choices.take(pick, mode='clip')
         if relabel is None:
             alloc = space.table[action]
             real = np.where(alloc >= 0, np.take_along_axis(
                 perms_of_ids(perm, cfg.n_tasks), np.clip(alloc, 0, None), 1), -1).T
         else:
             # The real allocation, agent-major: one lookup per agent by (perm id, action).
-            real = np.empty((cfg.n_agents, num_envs), dtype=np.int64)
-            by_perm = perm * n_act + action if enc.canonical else action
+            by_perm = action
+            if enc.canonical:
+                by_perm = perm * n_act
+                by_perm += action
             for i in range(cfg.n_agents):
-                relabel[i].take(by_perm, out=real[i])
+                relabel[i].take(by_perm, out=real[i], mode='clip')
         res = sim.step(real.T)
-        reward = step_reward(cfg, res.terminal, res.dual, res.completed)
-        ended = res.terminal | (sim.steps >= cfg.max_episode_steps)
-        any_ended = ended.any()
-        if any_ended:
+        terminal = res.terminal
+        if res.dual.any():
+            reward = step_reward(cfg, terminal, res.dual, res.completed)
+        else:
+            # No dual allocation (the masks forbid them): one lookup.
+            reward_at = res.completed << 1
+            reward_at += terminal
+            reward = reward_of.take(reward_at, mode='clip')
+        capped = sim.steps >= cfg.max_episode_steps
+        cut = np.flatnonzero(capped & ~terminal) if capped.any() else no_cut
+        ended = terminal | capped if cut.size else terminal
+        ended_at = np.flatnonzero(ended)
+        if ended_at.size:
             # Episodes cut by the step cap bootstrap from their last state: look it up before
             # the reset; then one observation serves every env (fresh episodes included).
-            cut = np.flatnonzero(ended & ~res.terminal)
             cut_v = table.value[observe(cut)[0]] if cut.size else None
-            fin = np.flatnonzero(res.terminal[:batch])
-            ep_steps.append(sim.steps[fin].copy())
+            fin = (ended_at if batch == num_envs and not cut.size
+                   else np.flatnonzero(terminal[:batch]))
+            fin_steps = sim.steps[fin]
+            ep_steps.append(fin_steps)
             # Every env steps once per iteration: the episode began `steps` iterations ago.
-            ep_end.append(t + batch - sim.steps[fin] * num_envs)
-            truncated += int((ended & ~res.terminal)[:batch].sum())
+            ep_end.append(t + batch - fin_steps * num_envs)
+            truncated += int(np.count_nonzero(cut < batch))
             sim.reset(ended)
         next_rows, next_perm, next_open = observe()
         # One lookup serves both the bootstrap V(s') and the next greedy action (which thus
         # sees Q before this batch's update: the usual one-batch lag of parallel actors).
-        next_v = table.value[next_rows]
-        next_greedy = table.best[next_rows]
-        if any_ended and cut.size:
+        next_v = table.value.take(next_rows, mode='clip')
+        next_greedy = table.best.take(next_rows, mode='clip')
+        if cut.size:
             next_v[cut] = cut_v
         if n_step == 1:
             upd_key = (rows * n_act + action)[:batch]
-            upd_target = (reward + cfg.gamma * zero_where(res.terminal, next_v))[:batch]
+            upd_target = (reward + cfg.gamma * zero_where(terminal, next_v))[:batch]
         else:
-            upd_key, _, upd_target = ring.push(rows * n_act + action, None, reward,
-                                               res.terminal, ended, next_v, batch)
+            key = rows * n_act
+            key += action
+            upd_key, _, upd_target = ring.push(key, None, reward, terminal, ended, next_v,
+                                               batch, None if cut.size else ended_at)
         # Duplicate (s, a): mean target applied as cnt updates (order-independent).
         uniq, cnt, mean_target = merger.merge(upd_key, upd_target, table.size * n_act)
         q_flat, n_flat = table.q.reshape(-1), table.n.reshape(-1)
-        old = q_flat[uniq]
+        old = q_flat.take(uniq, mode='clip')
         # (1 - alpha)^cnt. Per visit: pow (slow) only where cnt > 1 (x^1 is x, and numpy's
         # pow of two arrays gives a value the same bits wherever it sits: tested); a scalar
         # base takes another pow loop (other bits), so the global schedule's stays as it was.
         if visits_schedule:
-            decay = 1.0 - cfg.alpha_d / (cfg.alpha_d + n_flat[uniq])
+            visits = n_flat.take(uniq, mode='clip')
+            decay = cfg.alpha_d / (cfg.alpha_d + visits)
+            np.subtract(1.0, decay, out=decay)
             multi = np.flatnonzero(cnt > 1)
             decay[multi] = decay[multi] ** cnt[multi]
+            visits += cnt.astype(np.int32)
+            n_flat[uniq] = visits
         else:
             decay = (1.0 - cfg.alpha_d / (cfg.alpha_d + t + 1)) ** cnt
-        new = old + (1.0 - decay) * (mean_target - old)
+            n_flat[uniq] += cnt.astype(np.int32)
+        new = mean_target - old
+        new *= 1.0 - decay
+        new += old
         q_flat[uniq] = new
-        n_flat[uniq] += cnt.astype(np.int32)
         changed = uniq // n_act
-        table.refresh(changed.take(merger.unique(changed, table.size)[0]))
-        bellman[it] = np.abs(new - old).max() if new.size else 0.0
+        table.refresh(changed.take(merger.unique(changed, table.size)[0], mode='clip'))
+        if new.size:
+            old -= new
+            bellman[it] = np.abs(old, out=old).max()
         t += batch
         bellman_t[it] = t
-        if any_ended:
+        if ended_at.size:
             # Fresh episodes start from the updated table.
-            which = np.flatnonzero(ended)
-            next_greedy[which] = table.best[next_rows[which]]
+            next_greedy[ended_at] = table.best[next_rows[ended_at]]
         rows, perm, open_bits, greedy = next_rows, next_perm, next_open, next_greedy
         if progress is not None:
             progress(batch)

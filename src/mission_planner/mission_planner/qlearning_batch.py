@@ -28,56 +28,70 @@ class NStepRing:
         self.discount = (gamma ** np.arange(n + 1, dtype=np.int64)).tolist()
         self.slot = 0
 
-    def push(self, rows, action, reward, terminal, ended, next_v, batch):
+    def push(self, rows, action, reward, terminal, ended, next_v, batch, terminal_at=None):
         """Add this step; return ``(rows, actions, targets)`` of the entries now due.
 
         An entry is due when it holds n rewards or its episode just ended (terminal: no
         bootstrap; cut by the step cap: bootstrap). Entries come out slot by slot, envs in
         order within a slot. With ``action`` None, ``rows`` may be any per-env key (the
-        trainer's row-action keys) and the actions returned are None.
+        trainer's row-action keys) and the actions returned are None. ``terminal_at``, the
+        indices of ``terminal`` if known, saves a pass.
         """
         n, k, age, discount = self.n, self.slot, self.age, self.discount
+        scaled = np.empty(reward.shape)
         for s in range(n):
             # Older entries gain this reward at their discount (slot k is about to be reused:
             # its entries were all due last batch).
             if s != k and age[s]:
-                self.ret[s] += discount[age[s]] * reward
+                self.ret[s] += np.multiply(reward, discount[age[s]], out=scaled)
                 age[s] += 1
         self.rows[k], self.ret[k], age[k] = rows, reward, 1
         if action is not None:
             self.act[k] = action
         self.valid[k] = True
         self.slot = (k + 1) % n
-        boot = zero_where(terminal, next_v)
+        boot = zero_where(terminal if terminal_at is None else terminal_at, next_v)
+        any_ended = ended.any()
         out_rows, out_act, out_target = [], [], []
         for s in range(n):
-            if not age[s]:
-                continue
             full = age[s] >= n
+            # A young slot has nothing due unless an episode ended (slot k always goes in:
+            # the outputs are never empty lists).
+            if not age[s] or not (full or any_ended or s == k):
+                continue
             due = self.valid[s] if full else self.valid[s] & ended
             idx = np.flatnonzero(due[:batch])
-            out_rows.append(self.rows[s].take(idx))
+            out_rows.append(self.rows[s].take(idx, mode='clip'))
             if action is not None:
-                out_act.append(self.act[s].take(idx))
-            target = boot.take(idx)
-            target *= discount[age[s]]
-            out_target.append(self.ret[s].take(idx) + target)
+                out_act.append(self.act[s].take(idx, mode='clip'))
             if full:
+                # Nearly every env is due: ret + gamma^age V over the whole row, then one
+                # gather (the same sums).
+                target = np.multiply(boot, discount[age[s]], out=scaled)
+                target += self.ret[s]
+                target = target.take(idx, mode='clip')
                 self.valid[s, :batch] = False
+            else:
+                target = boot.take(idx, mode='clip')
+                target *= discount[age[s]]
+                target += self.ret[s].take(idx, mode='clip')
+            out_target.append(target)
         # Entries of an ended episode never carry over into the next one (this also retires
         # the due entries of the younger slots).
-        self.valid &= ~ended
+        if any_ended:
+            self.valid &= ~ended
         return (np.concatenate(out_rows), np.concatenate(out_act) if out_act else None,
                 np.concatenate(out_target))
 
 
 def zero_where(cond, values):
-    """``np.where(cond, 0.0, values)`` for finite ``values``, by a product (faster).
+    """``np.where(cond, 0.0, values)`` for finite ``values`` (faster; ``cond`` may be indices).
 
-    Adding 0.0 turns the ``-0.0`` of negative values times 0 into ``0.0``: the same bits.
+    The values as ``values * ~cond + 0.0`` gave them: adding 0.0 turns ``-0.0`` into ``0.0``
+    (the same bits).
     """
-    out = values * ~cond
-    out += 0.0
+    out = values + 0.0
+    out[cond] = 0.0
     return out
 
 
@@ -115,7 +129,7 @@ class UpdateMerger:
             self._stamp = np.zeros(max(key_space, 2 * self._stamp.size), dtype=np.int32)
         pos = np.arange(key.size, dtype=np.int32)
         self._stamp[key] = pos
-        rep = self._stamp.take(key)
+        rep = self._stamp.take(key, mode='clip')
         return np.flatnonzero(rep == pos), rep
 
     def merge(self, key, target, key_space):
@@ -123,7 +137,7 @@ class UpdateMerger:
         first, rep = self.unique(key, key_space)
         slot = np.empty(key.size, dtype=np.int64)
         slot[first] = np.arange(first.size)
-        which = slot.take(rep)
+        which = slot.take(rep, mode='clip')
         cnt = np.bincount(which, minlength=first.size)
         total = np.bincount(which, weights=target, minlength=first.size)
-        return key.take(first), cnt, total / cnt
+        return key.take(first, mode='clip'), cnt, total / cnt

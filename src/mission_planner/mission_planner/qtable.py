@@ -107,8 +107,10 @@ class QTable:
     def _find(self, codes) -> np.ndarray:
         """Rows of ``codes``, -1 for codes not in the table."""
         slot = self._slots(codes)
-        key = self._hash_keys.take(slot)
-        rows = self._hash_rows.take(slot)
+        # mode='clip': the indices are in range by construction, and numpy's default mode
+        # is about twice as slow.
+        key = self._hash_keys.take(slot, mode='clip')
+        rows = self._hash_rows.take(slot, mode='clip')
         hit = key == codes
         if hit.all():
             return rows
@@ -152,13 +154,14 @@ class QTable:
         if self._scratch.shape[0] < count:
             self._scratch = np.empty((2 * count, width))
             self._scratch_pen = np.empty((2 * count, width))
-        masked = np.take(self.q, rows, 0, out=self._scratch[:count])
-        masked += np.take(self.penalty, self._open.take(rows), 0,
-                          out=self._scratch_pen[:count])
+        masked = np.take(self.q, rows, 0, out=self._scratch[:count], mode='clip')
+        masked += np.take(self.penalty, self._open.take(rows, mode='clip'), 0,
+                          out=self._scratch_pen[:count], mode='clip')
         best = masked.argmax(-1)
         self.best[rows] = best
         # The max is the entry at the argmax: a gather instead of a second reduction.
-        self.value[rows] = masked.reshape(-1).take(best + np.arange(0, count * width, width))
+        self.value[rows] = masked.reshape(-1).take(best + np.arange(0, count * width, width),
+                                                   mode='clip')
 
     def state_keys(self) -> np.ndarray:
         return self._keys[:self.size]

@@ -3,9 +3,9 @@
 
 """Tables and the heatmap of a :func:`~.scale.run_grid` report.
 
-The heatmap shows, per cell, (best learned policy, else the default) / best peer. Until a
-learned fleet policy exists (no policy of the report outside :data:`~.peers.PEER_NAMES`) it
-shows best peer / greedy, and its title says so.
+The heatmap shows, per cell, best learned policy (``fleet``, or a policy outside
+:data:`~.peers.PEER_NAMES`) / best peer. A report without one shows best peer / greedy, and its
+title says so.
 """
 
 from pathlib import Path
@@ -56,7 +56,8 @@ def detail_table(report) -> str:
 
 def heatmap_values(report):
     """``(ratio (agents, tasks), numerator label, denominator label)`` of the heatmap."""
-    learned = [p for p in report['policies'] if p not in PEER_NAMES]
+    # The fleet layer is a peer by name (the planner's policy parameter) but learned.
+    learned = [p for p in report['policies'] if p not in PEER_NAMES or p == 'fleet']
     agents, tasks = report['agents'], report['tasks']
     ratio = np.full((len(agents), len(tasks)), np.nan)
     for cell in report['cells']:

@@ -287,17 +287,14 @@ class BatchSim:
         pts *= self.world_size
         rows = self._coords.reshape(-1, self.num_envs)
         rows[:, idx] = pts.transpose(2, 1, 0).reshape(len(rows), -1)
-        # The rest is cleared by products over the whole batch (cheaper than scatters; every
-        # value here is finite).
-        stay = ~which
-        self._done &= stay
+        # The rest is cleared by scatters on the reset envs (a few % of the batch per step:
+        # cheaper than products over the whole batch).
+        self._done[:, idx] = False
         if not self._paper:
-            self._dwell *= stay
-        self._alloc += 1
-        self._alloc *= stay
-        self._alloc -= 1
-        self.t *= stay
-        self.steps *= stay
+            self._dwell[:, idx] = 0.0
+        self._alloc[:, idx] = -1
+        self.t[idx] = 0.0
+        self.steps[idx] = 0
 
     @property
     def finite_costs(self) -> bool:

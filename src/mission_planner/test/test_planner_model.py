@@ -118,9 +118,10 @@ def test_the_core_reports_a_live_forecast():
     core, _ = core_on_task()
     before = float(core.stats(0.0)['predicted_remaining_s'])
     # Nominal: robot1 2.55 m to task 2, robot2 0.71 m to task 1 and then 2.83 m to task 0,
-    # which it reaches before robot1 would (2.55 + 2 m).
+    # which it reaches before robot1 would (2.55 + 2 m); the second leg starts at a decision,
+    # half a decision period (0.5 s) later on average.
     robot2 = np.hypot(0.5, 0.5) + np.hypot(*(TASKS[1] - TASKS[0]))
-    assert before == pytest.approx(robot2 / SPEED, abs=0.01)
+    assert before == pytest.approx(robot2 / SPEED + 0.25, abs=0.01)
     t = drive(core, 0, (0.5, 0.5), (3.0, 1.0), 0.5 * SPEED, 0.0, 1.2)
     stats = core.stats(t)
     assert float(stats['predicted_remaining_s']) > before - 1.2  # slower than modelled

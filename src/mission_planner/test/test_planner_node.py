@@ -12,6 +12,7 @@ import math
 from pathlib import Path
 import time
 
+from geometry_msgs.msg import PoseStamped
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
@@ -82,6 +83,19 @@ def test_goal_pose_is_sent_on_change_and_resent_without_progress(stack, executor
         spin_for(executor, 0.05)
     assert len(fake.goals['robot1']) <= n1 + 1
     assert planner.core.counters['goals_resent'] >= 2
+
+
+def test_a_robot_subscribing_late_gets_its_goal_when_it_matches(stack, executor, make_node):
+    # goal_pose is volatile: without the resend on a new match, a robot whose subscription
+    # comes after the goal was sent waits for the goal retry (here far beyond the test).
+    planner, fake = stack(goal_retry_s=1000.0)
+    assert spin_until(executor, lambda: fake.goals['robot1'], 3.0)
+    late = []
+    robot = make_node('late_robot')
+    robot.create_subscription(PoseStamped, 'robot1/goal_pose', late.append, qos.RELIABLE)
+    assert spin_until(executor, lambda: late, 3.0), 'the late subscriber got no goal'
+    assert (late[0].pose.position.x, late[0].pose.position.y) == (1.0, 1.0)
+    assert planner.core.counters['goals_resent'] == 0
 
 
 def test_an_agent_that_drops_out_loses_its_task_and_rejoins_event_driven(stack, executor,

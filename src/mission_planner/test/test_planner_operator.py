@@ -48,6 +48,27 @@ def test_a_pinned_agent_is_held_on_its_task_by_every_policy(name):
     assert 2 not in core.decide(0.4).alloc.tolist()
 
 
+def test_a_pin_released_before_its_task_shows_done_holds_until_the_status_comes():
+    # robot1 pinned to task 2 (the far one); greedy alone would send it to task 0.
+    core = ready_core(hold_s=0.5)
+    core.set_operator(operator(pins={0: 2}))
+    assert core.decide(0.0).alloc[0] == 2
+    # The server ended the pin (task 2 done) but its status is not here yet: still on 2.
+    core.set_operator(operator())
+    assert core.decide(0.1).alloc[0] == 2
+    core.set_status((0, 0, 2))
+    assert 2 not in core.decide(0.2).alloc.tolist()
+
+
+def test_a_released_pin_whose_task_stays_open_ends_after_hold_s():
+    core = ready_core(hold_s=0.5)
+    core.set_operator(operator(pins={0: 2}))
+    assert core.decide(0.0).alloc[0] == 2
+    core.set_operator(operator())  # the operator's own release: no status follows
+    assert core.decide(0.1).alloc[0] == 2
+    assert core.decide(0.7).alloc.tolist() == [0, 1]
+
+
 @pytest.mark.parametrize('name', PEER_NAMES)
 def test_a_forbidden_pair_is_never_allocated_even_with_costs_without_inf(name):
     core = core_with(name)

@@ -60,14 +60,14 @@ def test_fallback_greedy_runs_greedy_and_says_so(stack, executor, tmp_path):
     assert fake.last_diag['_level'] == b'\x01'
 
 
-def test_a_task_count_no_policy_covers_is_decided_by_auction_ls(stack, executor,
+def test_a_task_count_no_policy_covers_is_decided_by_the_fleet_layer(stack, executor,
                                                                 policy_path):
     tasks = np.array([[0.5 + 0.4 * k, 2.0] for k in range(7)])
     planner, fake = stack(tasks=tasks, policy='learned')
     assert spin_until(executor, lambda: fake.last_diag.get('decided_by') == str(
-        DecidedBy.AUCTION_LS_NO_POLICY), 3.0), fake.last_diag
+        DecidedBy.FLEET_NO_POLICY), 3.0), fake.last_diag
     assert not planner.failed and fake.last_alloc is not None
-    assert fake.last_diag['policy'].startswith('auction_ls (no policy covers 2 agents x 7')
+    assert fake.last_diag['policy'].startswith('fleet (no Q-table policy covers 2 agents x 7')
     stack.stop(planner)
     stack.stop(fake)
     # A policy file for another task count: the message names the file.

@@ -36,21 +36,20 @@ def test_the_shipped_policy_decides_a_shipped_count():
     assert found.loaded == f'shipped policy {SHIPPED.name}'
 
 
-def test_a_count_no_policy_covers_is_decided_by_auction_ls_or_greedy_with_fallback():
+def test_a_count_no_policy_covers_is_decided_by_the_fleet_layer_or_greedy_with_fallback():
     found = resolve_policy(2, 7)
     counts = shipped_counts(2, DEFAULT_ENCODING)
-    uncovered = (f'no policy covers 2 agents x 7 tasks (shipped {DEFAULT_ENCODING} policies '
-                 f'for 2 agents: {counts} tasks)')
+    uncovered = (f'no Q-table policy covers 2 agents x 7 tasks (shipped {DEFAULT_ENCODING} '
+                 f'policies for 2 agents: {counts} tasks)')
     assert found.problem is None and not found.fatal
-    assert found.policy.name == 'auction_ls' and found.policy.uses_scene
-    assert found.decided_by == DecidedBy.AUCTION_LS_NO_POLICY
-    assert found.description == (f'auction_ls ({uncovered}; set policy_file to use a learned '
-                                 'policy)')
+    assert found.policy.name == 'fleet' and found.policy.uses_scene
+    assert found.decided_by == DecidedBy.FLEET_NO_POLICY
+    assert found.description == f'fleet ({uncovered}; set policy_file to use one)'
     # fallback:=greedy still means greedy, never fatal.
     greedy = resolve_policy(2, 7, fallback='greedy')
     assert not greedy.fatal and greedy.policy is None
     assert greedy.decided_by == DecidedBy.GREEDY_NO_POLICY
-    assert greedy.problem == f'{uncovered}; set policy_file to use a learned policy'
+    assert greedy.problem == f'{uncovered}; set policy_file to use one'
     assert greedy.description == f'greedy ({greedy.problem})'
 
 
@@ -97,9 +96,9 @@ def test_a_corrupt_shipped_policy_is_a_problem_naming_it(tmp_path, monkeypatch):
 def test_a_fleet_without_shipped_policies_says_so_in_words():
     found = resolve_policy(3, 2)
     assert shipped_counts(3, DEFAULT_ENCODING) == 'none'
-    assert found.description == (f'auction_ls (no policy covers 3 agents x 2 tasks (no '
+    assert found.description == (f'fleet (no Q-table policy covers 3 agents x 2 tasks (no '
                                  f'{DEFAULT_ENCODING} policy is shipped for 3 agents); set '
-                                 'policy_file to use a learned policy)')
+                                 'policy_file to use one)')
     assert 'none tasks' not in found.description
 
 

@@ -8,7 +8,8 @@ a seeded random mission), their progress, status and completion live on a
 :class:`~task_server.task_board.TaskBoard`, messages are converted by
 :mod:`mission_common.messages`, and every change is kept in :mod:`task_server.store` (SQLite) so
 a restarted server resumes the mission. Time is seconds since the mission start, on the node
-clock.
+clock; the start (stored, so a restart keeps it) and the tasks' time windows are published on
+the latched ``tasks/windows`` (:mod:`mission_common.task_windows`).
 
 Topics: see docs/design.md; ``--help`` lists them. Odometry from an agent that is not in
 ``agents`` cannot arrive: there is one subscription per listed agent and nothing else is
@@ -45,6 +46,7 @@ from mission_common.node_main import help_text, run_node
 from mission_common.node_params import configure, guard_updates
 from mission_common.operator_state import Command
 from mission_common.pose_sources import pose_sources, subscribe_poses
+from mission_common.task_windows import windows_msg
 from mission_common.topics import (
     ALLOCATIONS,
     AMCL_POSE,
@@ -55,6 +57,7 @@ from mission_common.topics import (
     TASK_COSTS,
     TASK_POSES,
     TASK_STATUS,
+    TASK_WINDOWS,
 )
 from task_server.operator_topics import COMMAND_TOPICS, OperatorTopics
 from task_server.store import MissionStore, StoreError, TaskRecord
@@ -66,7 +69,7 @@ from task_server.task_server_params import (  # noqa: F401 (build_mission: used 
 )
 
 DIAGNOSTICS_PERIOD = 1.0
-PUBLISHES = (TASK_POSES, TASK_COSTS, TASK_STATUS, OPERATOR_STATE, DIAGNOSTICS)
+PUBLISHES = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_WINDOWS, OPERATOR_STATE, DIAGNOSTICS)
 SUBSCRIBES = (ODOM, AMCL_POSE, ALLOCATIONS, TASK_ADD, *(topic for topic, _ in COMMAND_TOPICS))
 SUMMARY = """
 Task server: publishes the tasks, the agents x tasks cost matrix and the task
@@ -143,6 +146,7 @@ class TaskServer(Node):
             + (f', resumed mission started {now - self._t0:.1f} s ago' if resumed else '')
             + (f' with {len(commands)} operator commands' if commands else ''))
         self._publish_poses()
+        self._publish_windows()
         self._publish_status()
         self._publish_costs(force=True)
         self._operator.publish()
@@ -237,6 +241,12 @@ class TaskServer(Node):
     def _publish_poses(self):
         self._pubs[TASK_POSES].publish(messages.pose_array_msg(
             self._board.arrays.xy, self._cfg.frame_id, self._stamp()))
+
+    def _publish_windows(self):
+        # The deadlines the planner warns about, in mission time from the stored start.
+        arrays = self._board.arrays
+        self._pubs[TASK_WINDOWS].publish(windows_msg(self._t0, arrays.window_open,
+                                                     arrays.window_close))
 
     def _publish_status(self):
         self._pubs[TASK_STATUS].publish(messages.status_msg(self._board.status))
@@ -344,6 +354,7 @@ class TaskServer(Node):
         self._board.add(task, 'added')
         self.get_logger().info(f'task {j} added at ({xy[0]:.2f}, {xy[1]:.2f})')
         self._publish_poses()
+        self._publish_windows()
         self._publish_status()
         self._publish_costs(force=True)
 

@@ -1,0 +1,58 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
+"""``tasks/windows`` <-> the mission's time windows and start, with validation.
+
+``std_msgs/Float64MultiArray``: ``layout.data_offset`` 1, ``data[0]`` the **mission start**
+(seconds on the task server's ROS clock: the time it started the mission, kept in its database,
+so a restarted server publishes the same start), then ``[window_open, window_close]`` per task,
+seconds from the mission start (``window_close`` inf = no deadline); ``layout.dim`` ``tasks``
+(size m, stride 2m) and ``window`` (size 2, stride 2). A subscriber's mission time is its ROS
+clock minus the start (one clock on one machine; NTP across machines, as for ``tf``).
+Invalid input raises :class:`~mission_common.messages.RejectedInput` (``wrong_layout``,
+``wrong_size``, ``non_finite_start``, ``bad_window``).
+"""
+
+import math
+
+import numpy as np
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from mission_common.messages import RejectedInput
+
+
+def windows_msg(start: float, window_open, window_close) -> Float64MultiArray:
+    """Return the ``tasks/windows`` message of the mission started at ``start``."""
+    window_open = np.asarray(window_open, dtype=float)
+    window_close = np.asarray(window_close, dtype=float)
+    m = len(window_open)
+    msg = Float64MultiArray()
+    msg.layout.data_offset = 1
+    msg.layout.dim = [MultiArrayDimension(label='tasks', size=m, stride=2 * m),
+                      MultiArrayDimension(label='window', size=2, stride=2)]
+    msg.data = [float(start)] + np.stack([window_open, window_close], axis=1).ravel().tolist()
+    return msg
+
+
+def windows_from_msg(msg: Float64MultiArray, n_tasks=None) -> tuple:
+    """Return ``(start, window_open (m,), window_close (m,))``; RejectedInput when invalid."""
+    dims = msg.layout.dim
+    if (msg.layout.data_offset != 1 or len(dims) != 2 or dims[0].label != 'tasks'
+            or dims[1].label != 'window' or dims[1].size != 2):
+        raise RejectedInput('wrong_layout', 'expected data_offset 1, dims labelled tasks, '
+                                            'window (size 2)')
+    m = dims[0].size
+    if len(msg.data) != 1 + 2 * m or (n_tasks is not None and m != n_tasks):
+        raise RejectedInput('wrong_size', f'{len(msg.data)} values for {m} tasks')
+    data = np.asarray(msg.data, dtype=float)
+    start = float(data[0])
+    if not math.isfinite(start):
+        raise RejectedInput('non_finite_start', f'mission start {start}')
+    windows = data[1:].reshape(m, 2)
+    window_open, window_close = windows[:, 0].copy(), windows[:, 1].copy()
+    bad = (~np.isfinite(window_open) | (window_open < 0) | np.isnan(window_close)
+           | (window_close < window_open))
+    if bad.any():
+        j = int(np.flatnonzero(bad)[0])
+        raise RejectedInput('bad_window', f'task {j}: [{window_open[j]}, {window_close[j]}]')
+    return start, window_open, window_close

@@ -1,0 +1,116 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
+"""The planner's guided learning, core side (no ROS) and over topics."""
+
+import numpy as np
+import pytest
+from std_msgs.msg import Empty, String
+
+from mission_common import qos
+from mission_common.operator_state import OperatorState, state_message
+from mission_common.testing import spin_until
+from mission_planner.guided_learning import default_policy_dir, GuidedLearning
+from mission_planner.policy_file import load_policy, read_meta, shipped_policy_path
+from mission_planner.policy_protocol import DecidedBy
+from planner_helpers import AGENTS, ready_core
+from planner_stack import stack_factory
+
+stack = pytest.fixture(stack_factory, name='stack')
+
+
+@pytest.fixture(scope='module')
+def shipped():
+    return load_policy(shipped_policy_path(2, 3, 'order'))
+
+
+def pinned(pins=(), forbidden=()):
+    state = OperatorState(2)
+    state.pins, state.forbidden = dict(pins), set(forbidden)
+    return state
+
+
+def learned_core(shipped, tmp_path, **kwargs):
+    core = ready_core()
+    core.set_policy(3, shipped, DecidedBy.LEARNED)
+    guided = GuidedLearning(core, 4.0, str(tmp_path), **kwargs)
+    guided.adopt(3, shipped)
+    return core, guided
+
+
+def test_default_directory_is_under_ros_home():
+    assert str(default_policy_dir({'ROS_HOME': '/srv/ros'})) == \
+        '/srv/ros/mission_planner/policies'
+    assert default_policy_dir({}).parts[-3:] == ('.ros', 'mission_planner', 'policies')
+
+
+def test_a_new_pin_against_the_planner_adapts_costs_and_q(shipped, tmp_path):
+    core, guided = learned_core(shipped, tmp_path)
+    first = core.decide(0.0)
+    assert first.alloc.tolist() == [0, 1] and first.decided_by == DecidedBy.LEARNED
+    base = core.last.inputs.costs.copy()
+    lines = guided.on_operator(pinned(pins={1: 2}))
+    assert len(lines) == 1 and 'override robot2 -> task 2' in lines[0]
+    assert guided.adapter.overrides == 1 and guided.adapter.q_updates == 1
+    core.set_operator(pinned(pins={1: 2}))
+    d = core.decide(0.5)
+    assert d.alloc.tolist() == [0, 2]
+    assert d.policy is not shipped and not np.array_equal(d.policy.q, shipped.q)
+    # robot2 now pays for the north-east region (task 1), nobody else for anything.
+    extra = d.inputs.costs - base
+    assert extra[1, 1] == pytest.approx(0.25) and np.count_nonzero(extra.round(9)) == 1
+    # A new pin of a pinned agent: its old task was the operator's choice, not the planner's.
+    weights = {f: w.copy() for f, w in guided.adapter.preference.weights.items()}
+    assert guided.on_operator(pinned(pins={1: 1}))
+    assert guided.adapter.overrides == 2
+    assert {f: w.tolist() for f, w in guided.adapter.preference.weights.items()} == \
+        {f: w.tolist() for f, w in weights.items()}
+    # The same state again is no new override; a forbid is a lesson.
+    core.set_operator(pinned(pins={1: 1}))
+    assert guided.on_operator(pinned(pins={1: 1})) == []
+    assert guided.on_operator(pinned(pins={1: 1}, forbidden={(0, 2)}))
+    assert guided.adapter.forbids == 1 and guided.adapter.overrides == 2
+
+
+def test_saves_write_new_versions_and_shutdown_only_after_learning(shipped, tmp_path):
+    core, guided = learned_core(shipped, tmp_path)
+    core.decide(0.0)
+    assert guided.save('shutdown') == ([], '')          # nothing learned
+    guided.on_operator(pinned(pins={1: 2}))
+    paths, line = guided.save('shutdown')
+    assert [p.name for p in paths] == ['order_2x3.guided-1.npz'] and 'saved' in line
+    assert guided.save('shutdown') == ([], '')          # nothing new since
+    paths, _ = guided.save('request')
+    assert [p.name for p in paths] == ['order_2x3.guided-2.npz']
+    meta = read_meta(paths[0])
+    assert meta['guided']['overrides'] == 1 and meta['guided']['q_updates'] == 1
+    stats = guided.stats()
+    assert stats['guided_saves'] == 2 and stats['guided_save_requests'] == 1
+    assert stats['guided_preference'] == 'robot2@region:1,1=0.25'
+
+
+def test_guided_learning_off_learns_nothing(shipped, tmp_path):
+    core, guided = learned_core(shipped, tmp_path, enabled=False)
+    core.decide(0.0)
+    assert guided.on_operator(pinned(pins={1: 2})) == []
+    assert guided.adapter.overrides == 0
+
+
+def test_a_pin_over_topics_adapts_and_a_save_request_writes_a_file(stack, executor, tmp_path):
+    planner, fake = stack(policy='learned', guided_policy_dir=str(tmp_path))
+    assert spin_until(executor, lambda: fake.last_alloc == [0, 1], 3.0)
+    learning = planner._guided.learning
+    pub = fake.create_publisher(String, 'operator/state', qos.LATCHED)
+    pub.publish(String(data=state_message(pinned(pins={1: 2}), AGENTS)))
+    assert spin_until(executor, lambda: learning.adapter.overrides == 1, 2.0)
+    assert learning.adapter.q_updates == 1
+    assert learning.adapter.preference.effective()['region:1,1'].tolist() == [0.0, 0.25]
+    assert spin_until(executor, lambda: fake.last_alloc == [0, 2], 2.0)
+    save = fake.create_publisher(Empty, 'operator/save_policy', qos.RELIABLE)
+    assert spin_until(executor, lambda: save.get_subscription_count() > 0, 2.0)
+    save.publish(Empty())
+    written = tmp_path / 'order_2x3.guided-1.npz'
+    assert spin_until(executor, written.exists, 3.0), list(tmp_path.iterdir())
+    assert read_meta(written)['guided']['overrides'] == 1
+    adapted = load_policy(written)
+    assert not np.array_equal(adapted.q, load_policy(shipped_policy_path(2, 3, 'order')).q)
