@@ -111,14 +111,20 @@ def get_parameters(executor, node, service, names, timeout=START_TIMEOUT):
         node.destroy_client(client)
 
 
-def test_the_mission_completes_with_every_node_in_its_own_process(
-        processes, make_node, executor, tmp_path):
-    probe = make_node('multiprocess_probe')
+def record_status_and_allocations(probe):
+    """Return the lists ``probe`` appends every task status and allocation to (latched)."""
     status, allocs = [], []
     probe.create_subscription(UInt8MultiArray, '/tasks/status',
                               lambda m: status.append(list(bytes(m.data))), qos.LATCHED)
     probe.create_subscription(Int32MultiArray, '/allocations',
                               lambda m: allocs.append(list(m.data)), qos.LATCHED)
+    return status, allocs
+
+
+def test_the_mission_completes_with_every_node_in_its_own_process(
+        processes, make_node, executor, tmp_path):
+    probe = make_node('multiprocess_probe')
+    status, allocs = record_status_and_allocations(probe)
     # A params file of the user's, after mission.yaml, and -p values after both.
     user_params = tmp_path / 'user.yaml'
     user_params.write_text('/**/planner:\n  ros__parameters:\n    livelock_steps: 33\n'
@@ -171,11 +177,7 @@ def test_six_agents_and_twelve_tasks_each_in_its_own_process(
         text = text.replace(old, new)
     params.write_text(text)
     probe = make_node('fleet_probe')
-    status, allocs = [], []
-    probe.create_subscription(UInt8MultiArray, '/tasks/status',
-                              lambda m: status.append(list(bytes(m.data))), qos.LATCHED)
-    probe.create_subscription(Int32MultiArray, '/allocations',
-                              lambda m: allocs.append(list(m.data)), qos.LATCHED)
+    status, allocs = record_status_and_allocations(probe)
     for name, argv in process_commands(params, [*FAST, '-p', 'odom_timeout:=2.0']).items():
         processes.start(name, argv)
     assert len(processes.procs) == len(FLEET) + 2

@@ -23,6 +23,7 @@ file (from the planner's ``/diagnostics``): exit 0 when written, 1 otherwise.
 """
 
 import argparse
+from contextlib import contextmanager
 import json
 
 import rclpy
@@ -160,11 +161,11 @@ class _GuidedProbe:
 
 def save_policy(timeout: float = 5.0, out=print) -> int:
     """Ask the planner to write its adapted policy; print the file; return the exit code."""
-    context = Context()
-    rclpy.init(context=context)
-    node = Node('mission_operator', context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
+    with _operator_node() as (node, executor):
+        return _save_policy(node, executor, timeout, out)
+
+
+def _save_policy(node, executor, timeout, out) -> int:
     try:
         probe = _GuidedProbe(node)
         if not _spin_until(executor, lambda: probe.values is not None, timeout):
@@ -185,6 +186,18 @@ def save_policy(timeout: float = 5.0, out=print) -> int:
     except OperatorError as exc:
         out(f'error: {exc}')
         return 1
+
+
+@contextmanager
+def _operator_node():
+    """Yield ``(node, executor)`` of a private context, shut down afterwards."""
+    context = Context()
+    rclpy.init(context=context)
+    node = Node('mission_operator', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        yield node, executor
     finally:
         executor.shutdown()
         node.destroy_node()
@@ -193,11 +206,11 @@ def save_policy(timeout: float = 5.0, out=print) -> int:
 
 def send(command: str, args, timeout: float = 5.0, out=print) -> int:
     """Send one command (or, for ``state``, print the state); return the exit code."""
-    context = Context()
-    rclpy.init(context=context)
-    node = Node('mission_operator', context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
+    with _operator_node() as (node, executor):
+        return _send(node, executor, command, args, timeout, out)
+
+
+def _send(node, executor, command, args, timeout, out) -> int:
     try:
         probe = _StateProbe(node)
         if not _spin_until(executor, lambda: probe.text is not None, timeout):
@@ -235,7 +248,3 @@ def send(command: str, args, timeout: float = 5.0, out=print) -> int:
     except (OperatorError, ValueError) as exc:
         out(f'error: {exc}')
         return 1
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
