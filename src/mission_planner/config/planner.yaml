@@ -38,8 +38,9 @@
     # seconds after which an amcl_pose agent without a new pose is stale; 0 = never (AMCL publishes
     # only when the robot moves)
     amcl_pose_timeout: 0.0
-    # decide at once on 'urgent' input changes (an agent's availability, the task count), on 'all'
-    # reduced-state changes (also task done, cost levels), or 'none'
+    # decide at once on 'urgent' input changes (an agent's availability, the task count; a task
+    # done for a route planner), on 'all' reduced-state changes (also task done, cost levels), or
+    # 'none'
     event_decisions: urgent
     # decisions without task progress before greedy takes over (0 = no watchdog)
     livelock_steps: 20

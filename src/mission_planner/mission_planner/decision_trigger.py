@@ -9,12 +9,15 @@ changed the reduced state enough to decide at once, as selected by ``events``:
 
 - ``urgent`` (default): an agent's availability changed (it dropped out, or its odometry
   resumed: the odometry message that brings it back decides) or the task count changed (a task
-  was added). Everything else is decided on the regular decision grid, as the policy was
-  trained: the simulator decides once per step, from the state at the end of the step. Deciding
-  at every cost-level crossing of the continuous motion shows the policy states the simulator
-  skips (missions run longer than simulated with the learned policy), and reallocating the
-  moment a task is done skips the rest of the step the simulator spends on it (missions run
-  shorter than simulated); ``bench/bench_ros.py`` measures both against the simulator.
+  was added); for a route planner (a policy that plans with the scene: the peers, the fleet
+  layer) also a task done, since its plan holds the agent's next task and waiting for the
+  regular decision only idles the agent. Everything else is decided on the regular decision
+  grid, as the learned policy was trained: the simulator decides once per step, from the
+  state at the end of the step. Deciding at every cost-level crossing of the continuous motion
+  shows the policy states the simulator skips (missions run longer than simulated with the
+  learned policy), and reallocating the moment a task is done skips the rest of the step the
+  simulator spends on it (missions run shorter than simulated); ``bench/bench_ros.py``
+  measures both against the simulator.
 - ``all``: also any other change of the reduced state of the current allocation (the policy's
   encoding of ``(alloc, costs, done)``; for policies without an encoding, the allocation they
   would pick), including task completions and cost levels moved by odometry.
@@ -72,6 +75,7 @@ class DecisionTrigger:
         #: ``(policy, inputs)`` the last decision left, signed when the next input asks.
         self._left = None
         self._urgent_key = None
+        self._done_key = None
         self._changed_at = -math.inf
 
     def forget(self) -> None:
@@ -79,14 +83,16 @@ class DecisionTrigger:
         self._signature = None
         self._left = None
 
-    def is_urgent(self, n_tasks: int, available) -> bool:
-        """Whether availability or the task count changed since the last decision.
+    def is_urgent(self, n_tasks: int, available, done: bytes | None = None) -> bool:
+        """Whether availability, the task count (or ``done``) changed since the last decision.
 
         :param available: ``(n,)`` bool array, or its ``tobytes()`` (asked on every message:
             :meth:`~mission_planner.fleet_odometry.FleetOdometry.available_key`).
+        :param done: the finished tasks as ``tobytes()``, for a route planner; None: not asked.
         """
         key = available if isinstance(available, bytes) else available.tobytes()
-        return (n_tasks, key) != self._urgent_key
+        return (n_tasks, key) != self._urgent_key or (done is not None
+                                                       and done != self._done_key)
 
     def holding(self, now: float, hold_s: float) -> bool:
         """Whether the last allocation change is less than ``hold_s`` old."""
@@ -107,6 +113,7 @@ class DecisionTrigger:
         if changed:
             self._changed_at = now
         self._urgent_key = (len(left.done), left.available.tobytes())
+        self._done_key = left.done.tobytes()
         # Signed when the next input asks for it (after the allocation is out), not here.
         self._signature = None
         self._left = (policy, left)

@@ -272,11 +272,12 @@ class PlannerCore:
         if s.events == 'none':  # (what may_decide says) before the work of every message
             return None
         # This runs on every odometry message: the availability as bytes, without numpy.
+        policy, label = self._policies.select(self.n_tasks, self.watchdog_active)
+        done = self.snapshot.done.tobytes() if getattr(policy, 'uses_scene', False) else None
         urgent = self._trigger.is_urgent(self.n_tasks,
-                                         self._odometry.available_key(now, s.odom_timeout))
+                                         self._odometry.available_key(now, s.odom_timeout), done)
         if not self._trigger.may_decide(now, urgent, events=s.events, hold_s=s.hold_s):
             return None
-        policy, label = self._policies.select(self.n_tasks, self.watchdog_active)
         inputs = self._inputs(now, policy)
         if not urgent and not self._trigger.state_changed(policy, inputs):
             return None

@@ -61,7 +61,8 @@ class PlannerParams:
     amcl_pose_timeout: float = amcl_pose_timeout_param()
     event_decisions: str = param(
         'urgent', "decide at once on 'urgent' input changes (an agent's availability, the task "
-        "count), on 'all' reduced-state changes (also task done, cost levels), or 'none'")
+        "count; a task done for a route planner), on 'all' reduced-state changes (also task "
+        "done, cost levels), or 'none'")
     livelock_steps: int = param(
         20, 'decisions without task progress before greedy takes over (0 = no watchdog)')
     max_input_rate: float = param(

@@ -10,7 +10,7 @@ import numpy as np
 from mission_planner.decision_trigger import DecisionTrigger, state_signature
 from mission_planner.peers import make_peer
 from mission_planner.policies import GreedyPolicy
-from mission_planner.policy_protocol import Scene
+from mission_planner.policy_protocol import DecidedBy, Scene
 from mission_planner.snapshot import PolicyInputs
 from planner_helpers import distance_costs, ready_core, Stub, TASKS
 
@@ -43,6 +43,21 @@ def test_urgent_events_decide_at_once_and_the_rest_waits_for_the_regular_decisio
     assert core.poll(0.7) is not None and core.n_tasks == 4
     none = ready_core(events='none')
     assert none.poll(0.0) is None and none.decide(0.0) is not None
+
+
+def test_a_task_done_decides_at_once_for_a_route_planner_only():
+    # A route planner's plan holds the agent's next task: waiting for the grid idles it.
+    for name, at_once in (('auction_ls', True), ('fleet', True), ('greedy', False)):
+        core = ready_core()
+        if name != 'greedy':
+            core.set_policy(3, make_peer(name), DecidedBy(name))
+        assert core.poll(0.0) is not None
+        assert core.poll(0.01) is None  # nothing changed
+        core.set_status([2, 0, 0])
+        d = core.poll(0.02)
+        assert (d is not None) == at_once, name
+        if at_once:
+            assert 0 not in d.alloc.tolist() and core.poll(0.03) is None, name
 
 
 def test_events_all_decides_on_odometry_that_changes_the_state_without_cascading():
