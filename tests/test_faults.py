@@ -60,6 +60,11 @@ class Timeline:
     def since(self, t):
         return [(at, v) for at, v in zip(self.times, self.values) if at >= t]
 
+    def at(self, t):
+        """Return the last value that arrived by ``t`` (None before the first)."""
+        return next((v for at, v in zip(reversed(self.times), reversed(self.values))
+                     if at <= t), None)
+
 
 class Stack:
     """Task server, agents and planner in their own processes, watched by ``probe``.
@@ -389,11 +394,16 @@ def planner_restart(stack: Stack) -> FaultResult:
     stack.start('planner')
     t_restart = time.monotonic()
     # Back: the restarted planner has the tasks (latched) and every agent's odometry (new
-    # subscriptions of a new process: DDS discovery takes a second or two here).
+    # subscriptions of a new process: DDS discovery takes a second or two here). An allocation
+    # of it that leaves no open task and no agent free says so too, and can come before its
+    # first /diagnostics (once a second) or the end of a short mission.
     def back():
-        return next((at for at, v in stack.planner_diag.since(t_restart)
+        said = next((at for at, v in stack.planner_diag.since(t_restart)
                      if int(v.get('tasks', -1)) == stack.n_tasks
                      and int(v.get('agents_available', 0)) == len(AGENTS)), None)
+        decided = next((at for at, a in stack.alloc.since(t_restart) if sum(
+            j >= 0 for j in a) >= min(len(a), len(_open_tasks(stack.status.at(at))))), None)
+        return min((t for t in (said, decided) if t is not None), default=None)
 
     stack.wait(lambda: back() is not None or stack.done(), START_TIMEOUT,
                'the restarted planner with tasks and odometry')
