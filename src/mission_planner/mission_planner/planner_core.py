@@ -368,17 +368,21 @@ class PlannerCore:
     def forecast(self, now: float, ready_in=None):
         """Return the observer's :class:`~mission_planner.model_correction.Forecast` (or None).
 
-        A route planner's plan orders its agents' tasks; a later leg waits half a decision
-        period; ``ready_in``: seconds until each task's window opens (None: all open).
+        A route planner's plan orders its agents' tasks, and its next leg starts on arrival (a
+        task done decides at once); any other policy's later leg waits half a decision period
+        on average; ``ready_in``: seconds until each task's window opens (None: all open).
         """
         snap, s = self.snapshot, self.settings
         if snap is None:
             return None
         allowed = np.isfinite(self._inputs(now).costs)
-        routes = getattr(self.last.policy, 'plan', None) if self.last is not None else None
+        policy = self.last.policy if self.last is not None else None
+        routes = getattr(policy, 'plan', None)
+        on_arrival = getattr(policy, 'uses_scene', False) and s.events != 'none'
         return self.model.forecast(self.odom_xy, snap.xy, self.alloc, snap.done,
                                    self.available(now), allowed, routes=routes,
-                                   leg_overhead=0.5 * s.step / s.speed, ready_in=ready_in)
+                                   leg_overhead=0.0 if on_arrival else 0.5 * s.step / s.speed,
+                                   ready_in=ready_in)
 
     def stats(self, now: float) -> dict:
         """Plain values for ``/diagnostics`` and the mission summary."""
