@@ -4,10 +4,11 @@ One process per run of :func:`ros_mission` (``mission_main.running_stack``: task
 agent node per robot, the planner): the agents are outside robots to the planner (goal_pose in,
 odom out; it knows nothing else of them), with true speeds 3:1 around the planner's
 ``agent_speed`` (1.48 m/s), cycled over the fleet (1.5, 0.5, 1.5 x), set per namespace in a
-params file. A probe node beside them reads the planner's ``/diagnostics``: the
-``predicted_completion_s`` of the first status with at least half the tasks done is the
-forecast at half-way, compared with the mission's actual time (first decision to the last task
-done, :class:`~mission_planner.mission_main.MissionResult` ``seconds``: the same origin).
+params file (or other true speeds, and detour zones: every agent's ``detour_zones``). A probe
+node beside them reads the planner's ``/diagnostics``: the ``predicted_completion_s`` of the
+first status with at least half the tasks done is the forecast at half-way, compared with the
+mission's actual time (first decision to the last task done,
+:class:`~mission_planner.mission_main.MissionResult` ``seconds``: the same origin).
 """
 
 from dataclasses import dataclass
@@ -27,6 +28,8 @@ from mission_planner.mission_main import find_config, mission_result, running_st
 #: True speed over the modelled one, cycled over the fleet (3:1 apart).
 TRUE_SPEEDS = (1.5, 0.5)
 MODELLED_SPEED = 1.48
+#: The mission file's world side (m): detour zones are given in unit-square units.
+WORLD_SIZE = 4.0
 
 
 @dataclass
@@ -57,13 +60,21 @@ class HalfWayProbe(Node):
                 self.half_forecast = float(values.get('predicted_completion_s', 'nan'))
 
 
-def speeds_file(n_agents: int) -> str:
-    """Write the agents' true speeds (per namespace) to a params file; return its path."""
+def speeds_file(n_agents: int, speeds=TRUE_SPEEDS, zones=()) -> str:
+    """Write the agents' true speeds and detour zones (per namespace) to a params file.
+
+    :param zones: :class:`~mission_planner.mismatch.DetourZone` s in unit-square units.
+    :returns: the file's path.
+    """
     lines = []
+    flat = [v for z in zones for v in (z.x0 * WORLD_SIZE, z.y0 * WORLD_SIZE, z.x1 * WORLD_SIZE,
+                                       z.y1 * WORLD_SIZE, z.factor)]
     for i in range(n_agents):
-        factor = TRUE_SPEEDS[i % len(TRUE_SPEEDS)]
+        factor = speeds[i % len(speeds)]
         lines += [f'/robot{i + 1}/agent:', '  ros__parameters:',
                   f'    speed: {factor * MODELLED_SPEED}']
+        if flat:
+            lines.append(f'    detour_zones: [{", ".join(str(float(v)) for v in flat)}]')
     with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
         f.write('\n'.join(lines) + '\n')
     return f.name
@@ -92,13 +103,16 @@ def ros_mission(seed: int, correction: bool, n_agents: int, n_tasks: int, policy
 
 
 def ros_rows(missions: int, seed: int, n_agents: int = 2, n_tasks: int = 3,
-             policy: str = 'learned', log=print) -> dict:
+             policy: str = 'learned', log=print, speeds=TRUE_SPEEDS, zones=()) -> dict:
     """Run ``missions`` seeded missions, correction off and on (interleaved); print a summary.
 
     :returns: ``{'off': seconds, 'on': seconds, 'forecast_error': (on arm) relative error of
         the forecast at half-way}``, arrays over the missions (nan: incomplete, no forecast).
     """
-    speeds = speeds_file(n_agents)
+    world = f'speeds {":".join(f"{v:g}" for v in speeds)}' + (
+        f', zones {";".join(f"{z.x0:g},{z.y0:g},{z.x1:g},{z.y1:g},{z.factor:g}" for z in zones)}'
+        if zones else '')
+    speeds = speeds_file(n_agents, speeds, zones)
     seconds = {'off': np.full(missions, math.nan), 'on': np.full(missions, math.nan)}
     forecast_error = np.full(missions, math.nan)
     for k in range(missions):
@@ -117,7 +131,7 @@ def ros_rows(missions: int, seed: int, n_agents: int = 2, n_tasks: int = 3,
     gain, gain_half = -100 * diff[ok].mean() / off[ok].mean(), 100 * half / off[ok].mean()
     error = forecast_error[np.isfinite(forecast_error)]
     print(f'ROS, {missions} missions (seeds {seed}..{seed + missions - 1}), {policy} '
-          f'{n_agents}x{n_tasks}, speeds 3:1: off {np.nanmean(off):.2f} s, on '
+          f'{n_agents}x{n_tasks}, {world}: off {np.nanmean(off):.2f} s, on '
           f'{np.nanmean(on):.2f} s, on - off {diff[ok].mean():+.2f} +- {half:.2f} s '
           f'({gain:+.1f}% +- {gain_half:.1f}% shorter, 95%), incomplete {int((~ok).sum())}; '
           f'forecast at half-way: signed {100 * error.mean():+.1f}%, mean abs '

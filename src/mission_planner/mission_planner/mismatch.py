@@ -21,7 +21,7 @@ and the same random motion (paired). One decision step is
 step lengths set before it. Pure: numpy only.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 
 import numpy as np
@@ -76,6 +76,43 @@ def zone_factor(xy, zones) -> np.ndarray:
     return factor
 
 
+def zone_scale(from_xy, to_xy, zones, points: int = 32) -> np.ndarray:
+    """Per segment, its true travel time over its zone-free time: ``(len(from), len(to))``.
+
+    The mean of ``1 / factor`` over ``points`` evenly spaced points of the straight segment
+    (an agent drives straight through a zone, ``factor`` x as fast).
+    """
+    a = np.asarray(from_xy, dtype=float).reshape(-1, 2)
+    b = np.asarray(to_xy, dtype=float).reshape(-1, 2)
+    frac = (np.arange(points) + 0.5) / points
+    pts = a[:, None, None, :] + (b[None, :, None, :] - a[:, None, None, :]) * frac[:, None]
+    return (1.0 / zone_factor(pts, zones)).mean(-1)
+
+
+class OracleCorrection:
+    """The correction from the true world (what a perfect observer could learn): the oracle arm.
+
+    Like :meth:`~mission_planner.model_correction.ModelCorrection.correct`, from the true speeds
+    and zones: costs times the true time scale per pair, and a route planner's scene the true
+    step per agent and the true zone factor of every leg (``start_factor``, ``between_factor``).
+    """
+
+    def __init__(self, spec, n_agents: int):
+        self.speeds = spec.speeds(n_agents)
+        self.zones = spec.zones
+
+    def correct(self, inputs: PolicyInputs, agent_xy, task_xy) -> PolicyInputs:
+        start = zone_scale(agent_xy, task_xy, self.zones)
+        costs = inputs.costs * (start / self.speeds[:, None]) if inputs.costs.size \
+            else inputs.costs
+        scene = inputs.scene
+        if scene is not None:
+            scene = replace(scene, step=np.asarray(scene.step, dtype=float) * self.speeds,
+                            start_factor=start,
+                            between_factor=zone_scale(task_xy, task_xy, self.zones))
+        return replace(inputs, costs=costs, scene=scene)
+
+
 @dataclass(frozen=True)
 class MismatchSpec:
     """What differs between the model and the simulated world.
@@ -96,10 +133,17 @@ class MismatchSpec:
         return np.array([self.true_speed[i % len(self.true_speed)] for i in range(n_agents)])
 
 
-def run_episode(policy, mission, rng, spec: MismatchSpec, correction: bool,
+def run_episode(policy, mission, rng, spec: MismatchSpec, correction,
                 max_steps: int = MISMATCH_MAX_STEPS, forecasts: list | None = None,
-                leg_overhead: float = 0.5) -> tuple[int, ModelCorrection]:
+                leg_overhead: float = 0.5,
+                model: ModelCorrection | None = None) -> tuple[int, ModelCorrection]:
     """Run one mismatched episode; return its steps and the observer it trained.
+
+    :param model: the observer to go on training (an earlier episode's: one planner, one world,
+        missions in sequence); None: a new one.
+
+    :param correction: True: the observer's correction; False: none; ``'oracle'``: the
+        :class:`OracleCorrection` (the observer still learns, unused).
 
     :param forecasts: when given, ``(t, predicted completion time)`` is appended at the first
         decision with at least half the tasks done (the observer's
@@ -112,8 +156,12 @@ def run_episode(policy, mission, rng, spec: MismatchSpec, correction: bool,
     n = len(mission.agents)
     modelled = mission.agent_speeds() * sim.dt
     true_step = modelled * spec.speeds(n)
-    model = ModelCorrection(n, mission.world_size, float(modelled.mean()) / sim.dt,
-                            spec.observer)
+    if model is None:
+        model = ModelCorrection(n, mission.world_size, float(modelled.mean()) / sim.dt,
+                                spec.observer)
+    for i in range(n):
+        model.reset(i)
+    oracle = OracleCorrection(spec, n) if correction == 'oracle' else None
     tasks = sim.tasks
     radius = tasks.radius
     while not sim.finished and sim.steps < max_steps:
@@ -122,7 +170,9 @@ def run_episode(policy, mission, rng, spec: MismatchSpec, correction: bool,
         inputs = PolicyInputs(alloc, costs, done, np.ones(n, dtype=bool),
                               Scene(xy.copy(), task_xy, modelled.copy(), radius,
                                     tasks.dwell - sim.dwell_done[0], sim.dt))
-        if correction:
+        if oracle is not None:
+            inputs = oracle.correct(inputs, xy, task_xy)
+        elif correction:
             inputs = model.correct(inputs, xy, task_xy)
         action = np.asarray(inputs.ask(policy), dtype=np.int64).reshape(n)
         if forecasts is not None and 2 * done.sum() >= len(done) and not done.all():
@@ -148,27 +198,37 @@ def run_episode(policy, mission, rng, spec: MismatchSpec, correction: bool,
 
 def run_paired(policy_factory, n_agents: int, n_tasks: int, episodes: int, seed: int,
                spec: MismatchSpec, *, max_steps: int = MISMATCH_MAX_STEPS,
-               name: str = '') -> dict:
+               name: str = '', arms=('off', 'on'), warm: bool = False) -> dict:
     """Run every episode with the correction off and on (a fresh policy each run).
 
+    :param arms: which of ``'off'``, ``'on'`` and ``'oracle'`` (:class:`OracleCorrection`) run.
+    :param warm: the on arm's observer goes on from one episode to the next (what a running
+        planner does: it keeps its observer across missions in one world), else each episode
+        starts a new one.
     :returns: ``{'off': PolicyResult, 'on': PolicyResult, 'speed_factor': (E, n),
         'forecast_error': (E,)}``: what the observer estimated by the end of each episode and
         its forecast's error at half-way, ``(predicted - actual completion) / actual completion``
         (both of the on arm; nan where the episode had no half-way decision).
     """
-    steps = {arm: np.zeros(episodes, dtype=np.int64) for arm in ('off', 'on')}
+    steps = {arm: np.zeros(episodes, dtype=np.int64) for arm in arms}
+    kind = {'off': False, 'on': True, 'oracle': 'oracle'}
+    carried = None
     factors = np.full((episodes, n_agents), math.nan)
     forecast_error = np.full(episodes, math.nan)
     for e in range(episodes):
         mission = episode_mission(seed, e, n_agents, n_tasks)
-        for arm in ('off', 'on'):
+        for arm in arms:
             half = []
             taken, model = run_episode(policy_factory(), mission, wander_rng(seed, e), spec,
-                                       arm == 'on', max_steps, half)
+                                       kind[arm], max_steps, half,
+                                       model=carried if arm == 'on' else None)
+            if warm and arm == 'on':
+                carried = model
             steps[arm][e] = taken
-        factors[e] = model.observer.speed_factor
-        if half:
-            forecast_error[e] = (half[0][1] - taken) / taken
+            if arm == 'on' or 'on' not in arms:
+                factors[e] = model.observer.speed_factor
+                if half:
+                    forecast_error[e] = (half[0][1] - taken) / taken
     out = {arm: PolicyResult(f'{name} correction {arm}', s, s >= max_steps)
            for arm, s in steps.items()}
     out['speed_factor'] = factors
@@ -176,9 +236,9 @@ def run_paired(policy_factory, n_agents: int, n_tasks: int, episodes: int, seed:
     return out
 
 
-def summary(runs: dict) -> dict:
-    """Mean steps off / on, the paired difference (on - off) and its 95% half width, gain %."""
-    off, on = runs['off'], runs['on']
+def summary(runs: dict, arm: str = 'on') -> dict:
+    """Mean steps off / ``arm``, the paired difference (arm - off), its 95% half width, gain %."""
+    off, on = runs['off'], runs[arm]
     diff = on.steps.astype(float) - off.steps
     half = 1.96 * diff.std(ddof=1) / math.sqrt(diff.size) if diff.size > 1 else math.nan
     return {'off': off.mean, 'on': on.mean, 'diff': float(diff.mean()), 'ci95': float(half),

@@ -13,7 +13,8 @@
 - **correction** (:meth:`ModelCorrection.correct`): the policy's costs are scaled by the
   observer's time scale per pair (distance -> time-equivalent distance at the nominal speed);
   ``inf`` (forbidden) and 0 (finished) stay as they are. A route planner's scene gets one step
-  per agent, ``step * f[i]`` (the region factors reach it through the costs only).
+  per agent, ``step * f[i]``, and the region factors' share of every leg's time (the scene's
+  ``start_factor`` and ``between_factor``: a route planner plans from the scene's geometry).
 - **prediction** (:meth:`ModelCorrection.forecast`): the time to finish the mission, simple and
   documented: each available agent first finishes its current task (corrected travel time),
   then, for a route planner, the rest of its route in the plan's order; the open tasks left
@@ -63,6 +64,8 @@ class ModelCorrection:
         self.observer = ProgressObserver(n_agents, world_size, speed, params)
         self._goal = [None] * n_agents
         self._rows = {}   # agent -> (key, time-scale row): the cache of time_scale
+        # (fit version, tasks, rounded region factors, (m, m) region scale of task-task legs)
+        self._between_cache = None
 
     def configure(self, speed: float, params: ObserverParams) -> None:
         """Adopt a new nominal speed and gains (the grid and region prior stay as built)."""
@@ -89,16 +92,48 @@ class ModelCorrection:
         self._goal[i] = None
 
     def correct(self, inputs: PolicyInputs, agent_xy, task_xy) -> PolicyInputs:
-        """Return ``inputs`` with corrected costs (and per-agent scene steps)."""
+        """Return ``inputs`` with corrected costs (and a route planner's scene corrected).
+
+        The scene gets the per-agent step ``step * f[i]`` and the region factors' share of
+        every leg's time: ``start_factor`` (agent to task) and ``between_factor`` (task to
+        task), ``1 / s(segment)``, once the observer has any sample.
+        """
         costs = inputs.costs
+        scale = self.time_scale(agent_xy, task_xy) if costs.size else None
         if costs.size:
-            costs = costs * self.time_scale(agent_xy, task_xy)
+            costs = costs * scale
         scene = inputs.scene
-        factors = None if scene is None else self.observer.speed_factor
-        if scene is not None and (factors != 1.0).any():
+        if scene is None:
+            return replace(inputs, costs=costs)
+        factors = self.observer.speed_factor
+        if (factors != 1.0).any():
             step = np.broadcast_to(np.asarray(scene.step, dtype=float), (len(inputs.alloc),))
             scene = replace(scene, step=step * factors)
+        if self.observer.version and scale is not None:
+            # time_scale is 1 / (f[i] * s): its rows times f[i] are the regions' share.
+            scene = replace(scene, start_factor=scale * factors[:len(scale), None],
+                            between_factor=self._between(task_xy))
         return replace(inputs, costs=costs, scene=scene)
+
+    def _between(self, task_xy) -> np.ndarray:
+        """Return the region scale of every task-to-task segment, cached.
+
+        Every sample moves every region's factor a little: the cache keys on the tasks and the
+        region log factors rounded to 0.01 (1%), so the ``(m, m)`` table is computed again only
+        when a region's factor changed by about 1% (it is the costliest part of a decision's
+        inputs at 30 tasks).
+        """
+        obs, cached = self.observer, self._between_cache
+        tasks = np.asarray(task_xy, dtype=float).tobytes()
+        if cached is not None and cached[0] == obs.version and cached[1] == tasks:
+            return cached[3]   # no new sample: the common case, every odometry message
+        regions = np.round(obs.log_s, 2).tobytes()
+        if cached is None or cached[1] != tasks or cached[2] != regions:
+            table = obs.region_scale(task_xy, task_xy)
+        else:
+            table = cached[3]
+        self._between_cache = (obs.version, tasks, regions, table)
+        return table
 
     def time_scale(self, agent_xy, task_xy) -> np.ndarray:
         """Return the observer's ``(n, m)`` time scale, cached per agent row.

@@ -181,18 +181,32 @@ class ProgressObserver:
         (not seen yet) gets its speed factor alone. ``agents``: the agent of each row of
         ``agent_xy`` (default: row ``i`` is agent ``i``).
         """
-        a = np.asarray(agent_xy, dtype=float).reshape(-1, 2)
-        b = np.asarray(task_xy, dtype=float).reshape(-1, 2)
+        inv_s = self.region_scale(agent_xy, task_xy, points)
+        f = self.speed_factor[:len(inv_s)] if agents is None else self.speed_factor[agents]
+        return inv_s / f[:, None]
+
+    def region_scale(self, from_xy, to_xy, points: int = 8) -> np.ndarray:
+        """Per segment, ``1 / s(segment)``: the region factors' share of the time scale.
+
+        ``(len(from_xy), len(to_xy))``; a start point that is not finite gets 1.
+        """
+        a = np.asarray(from_xy, dtype=float).reshape(-1, 2)
+        b = np.asarray(to_xy, dtype=float).reshape(-1, 2)
         seen = np.isfinite(a).all(-1)
         a = np.where(seen[:, None], a, 0.0)
         frac = (np.arange(points) + 0.5) / points
-        pts = a[:, None, None, :] + (b[None, :, None, :] - a[:, None, None, :]) * frac[:, None]
         g = self.params.grid
-        cell = np.clip((pts / self.world_size * g).astype(np.int64), 0, g - 1)
-        inv_s = np.exp(-self.log_s)[cell[..., 0], cell[..., 1]].mean(-1)   # 1 / harmonic mean
+        per_unit = g / self.world_size
+
+        def cells(start, end):   # (len(a), len(b), points) cell index along one axis
+            along = start[:, None, None] + (end[None, :, None] - start[:, None, None]) * frac
+            return np.minimum(np.maximum((along * per_unit).astype(np.int64), 0), g - 1)
+
+        # One flat gather per point (a third of the time of a 2-D one with np.clip).
+        flat = cells(a[:, 0], b[:, 0]) * g + cells(a[:, 1], b[:, 1])
+        inv_s = np.exp(-self.log_s).reshape(-1).take(flat).mean(-1)   # 1 / harmonic mean
         inv_s[~seen] = 1.0
-        f = self.speed_factor[:len(a)] if agents is None else self.speed_factor[agents]
-        return inv_s / f[:, None]
+        return inv_s
 
     def corrected_costs(self, costs, agent_xy, task_xy) -> np.ndarray:
         """Return ``costs`` scaled from nominal distance to time-equivalent distance."""

@@ -65,6 +65,10 @@ class Scene:
     :ivar radius: optional ``(m,)`` completion radius of each task (None: 0).
     :ivar dwell_left: optional ``(m,)`` seconds of dwell still to do at each task (None: 0).
     :ivar dt: seconds per decision step (the unit of ``dwell_left``).
+    :ivar start_factor: optional ``(n, m)`` multiplier of the distance from agent ``i`` to task
+        ``j`` (a slow region on the way: the observer's model correction); None: 1.
+    :ivar between_factor: optional ``(m, m)`` multiplier of the distance from task ``l`` to task
+        ``j``, every agent alike (None: 1).
     """
 
     agent_xy: np.ndarray
@@ -73,6 +77,8 @@ class Scene:
     radius: object = None
     dwell_left: object = None
     dt: float = 1.0
+    start_factor: object = None
+    between_factor: object = None
 
 
 def decide_with_scene(policy, alloc, costs, done, available=None, scene=None) -> np.ndarray:
