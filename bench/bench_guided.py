@@ -1,7 +1,9 @@
 """Human-guided reward benchmark: a simulated operator with a hidden preference teaches the policy.
 
 For each hidden preference (``north``: robot2 is never sent to the north half; ``type``: robot1
-does the type-A tasks, each task type A or B at random) a simulated operator
+does the type-A tasks, each task type A or B at random; ``corner``: robot2 is never sent to the
+north-east quarter, the cheap one: its exact optimum is 6% above the unconstrained optimum,
+where the other two cost 21% and 26%) a simulated operator
 (:mod:`mission_planner.guided_operator`) watches repeated 2 x 3 missions of the simulator run by
 the shipped learned policy and overrides it with a pin whenever its allocation breaks the
 preference; every override teaches the planner's
@@ -14,8 +16,9 @@ pairs), and the exact optimum without and with the preference (what the preferen
 costs).
 
 Seeds 9101 (operator missions and the operator's generator) and 9102 (evaluation) are used by
-nothing else (the policies were trained with seed 0, the tests use 4241/4242). Run (about a
-minute on a shared core)::
+nothing else (the policies were trained with seed 0, the tests use 4241/4242; ``corner`` was
+picked among cheap candidates by its exact optimum on seed 9201, and first run on 9201/9202).
+Run (about a minute on a shared core)::
 
     .venv/bin/python bench/bench_guided.py --out out/guided.png
 """
@@ -47,7 +50,8 @@ from mission_planner.policy_file import DEFAULT_ENCODING, load_policy, shipped_p
 
 matplotlib.use('Agg')
 PREFERENCES = {'north': HiddenPreference('north', agent=1),
-               'type': HiddenPreference('type', agent=0)}
+               'type': HiddenPreference('type', agent=0),
+               'corner': HiddenPreference('corner', agent=1)}
 
 
 def optimum(preference, n, m, episodes, seed, constrained):
@@ -114,7 +118,7 @@ def run(kind, args):
 
 def plot(results, path):
     fig, (ax_a, ax_s) = plt.subplots(1, 2, figsize=(11, 4))
-    for res, color in zip(results, ('tab:blue', 'tab:orange')):
+    for res, color in zip(results, ('tab:blue', 'tab:orange', 'tab:green', 'tab:red')):
         pts = res['points']
         x = [p['overrides'] for p in pts]
         ax_a.step(x, [p['agreement'] for p in pts], where='post', color=color, marker='o',
@@ -135,7 +139,7 @@ def plot(results, path):
     ax_s.set(xlabel='overrides learned from', ylabel='mean mission steps',
              title='Mission steps (same missions)')
     ax_a.legend(fontsize=7, loc='lower right')
-    ax_s.legend(fontsize=7, loc='upper left')
+    ax_s.legend(fontsize=7, loc='upper left', bbox_to_anchor=(1.01, 1.0))   # off the curves
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110, bbox_inches='tight')

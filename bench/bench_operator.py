@@ -34,6 +34,7 @@ Run (about 15 s a mission on the 2 shared cores)::
 import argparse
 import json
 import math
+import os
 from pathlib import Path
 import sys
 import tempfile
@@ -60,9 +61,18 @@ PERIOD = faults.DECISION_PERIOD
 #: An allocation received this long after a command's answer must obey it (s): the planner
 #: gets ``operator/state`` when this process does and decides at its next input.
 GRACE_S = PERIOD
+# With Fast DDS's shared-memory transport the outside robots' odometry (published here) at
+# times stopped reaching the planner for about 2 s from the task server's SIGKILL, and the
+# planner rightly masked both robots out; never with UDP only. The bench measures the
+# operator, not the transport's recovery from a killed peer (children inherit the variable).
+os.environ.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
 #: How long a command waits for its answer on ``operator/state`` (s).
 ANSWER_TIMEOUT = 5.0
 CHECKS = ('forbid', 'assign', 'cancel', 'restart', 'complete')
+#: The probe gets the planner's allocation and the task server's status from two publishers, in
+#: no guaranteed order: an allocation this long before the status saying ``j`` is done may
+#: have been decided on that status (s).
+ORDER_SLACK_S = 0.1
 
 
 class OutsideRobot(Node):
@@ -166,6 +176,7 @@ def run_mission(stack, link, robots_of, log=print) -> dict:
                faults.START_TIMEOUT, 'robot1 on an open task')
     k = alloc.last[0]
     forbid_ok, reason, t_forbid = link.send(stack, 'forbid', 0, k)
+    wall_forbid = time.time()
     stack.wait(lambda: alloc.last[0] != k, ANSWER_TIMEOUT, f'robot1 off task {k}')
     # Preferably a task nobody is on (robot1 could finish its own before the pin reaches the
     # planner), else one robot1 is on, else robot2's own.
@@ -175,15 +186,20 @@ def run_mission(stack, link, robots_of, log=print) -> dict:
     task_xy = stack.mission.task_arrays().xy
     j = max(choice, key=lambda t: np.hypot(*(task_xy[t] - robots[1].xy)))
     assign_ok, assign_reason, t_assign = link.send(stack, 'assign', 1, j)
+    on_already = alloc.last[1] == j   # the planner chose it itself before the pin reached it
     log(f'    forbid [0, {k}] {reason or "accepted"}, assign [1, {j}] '
         f'{assign_reason or "accepted"} at status {status.last}')
     stack.wait(lambda: _first(alloc, t_assign, lambda a: a[1] == j) is not None,
                4 * PERIOD + ANSWER_TIMEOUT, f'robot2 on task {j}')
-    t_on = _first(alloc, t_assign, lambda a: a[1] == j)[0]
+    t_on = t_assign if on_already else _first(alloc, t_assign, lambda a: a[1] == j)[0]
     rest = [t for t in _open(status.last) if t not in (j, k)] or \
         [t for t in _open(status.last) if t != j]
     c = alloc.last[0] if alloc.last[0] in rest else rest[0]
     cancel_ok, cancel_reason, t_cancel = link.send(stack, 'cancel', c)
+    others = [t for t in _open(status.last) if t != j]
+    if not cancel_ok and status.last[c] >= DONE and others:   # c was done as the command went
+        c = others[0]
+        cancel_ok, cancel_reason, t_cancel = link.send(stack, 'cancel', c)
     stack.kill('task_server')
     at_kill = stack.records()
     wall_restart = time.time()
@@ -204,11 +220,15 @@ def run_mission(stack, link, robots_of, log=print) -> dict:
     checks = {}
     late = [a for _, a in alloc.since(t_forbid + GRACE_S)]
     on_k = [a for a in late if a[0] == k]
-    checks['forbid'] = (forbid_ok and not on_k and records[k].completed_by != AGENTS[0],
+    # robot1 may reach k before the forbid reaches the planner (a start next to it): only a
+    # completion later than GRACE_S after the answer breaks the forbid.
+    done_by_1 = records[k].completed_by == AGENTS[0] and (
+        records[k].completed_at is None or t0 + records[k].completed_at > wall_forbid + GRACE_S)
+    checks['forbid'] = (forbid_ok and not on_k and not done_by_1,
                         f'{len(on_k)} of {len(late)} allocations on it',
                         {'allocations': len(late), 'on k': len(on_k)})
     j_done = _first(status, t_on, lambda s: s[j] == DONE)
-    until = j_done[0] if j_done else math.inf
+    until = j_done[0] - ORDER_SLACK_S if j_done else math.inf
     off = [(round(at - t_restart, 2), a) for at, a in alloc.since(t_on)
            if at < until and a[1] != j]
     latency = t_on - t_assign

@@ -33,7 +33,7 @@ from mission_planner.simulator import DEFAULT_MAX_STEPS, MissionSim
 from mission_planner.snapshot import PolicyInputs
 
 #: The hidden preferences the benchmark knows.
-PREFERENCE_KINDS = ('north', 'type')
+PREFERENCE_KINDS = ('north', 'type', 'corner')
 
 
 @dataclass(frozen=True)
@@ -42,6 +42,8 @@ class HiddenPreference:
 
     ``north``: agent ``agent`` is never sent to the north half of the world (``y > world / 2``).
     ``type``: only agent ``agent`` does the tasks tagged ``tag`` (type-A tasks).
+    ``corner``: agent ``agent`` is never sent to the north-east quarter (``x > world / 2`` and
+    ``y > world / 2``; the region cell ``1,1`` of the adapter's 2 x 2 partition).
     """
 
     kind: str
@@ -56,12 +58,17 @@ class HiddenPreference:
         """Whether the preference lets ``agent`` do ``task``."""
         if self.kind == 'north':
             return agent != self.agent or float(task_xy[task][1]) <= world_size / 2.0
+        if self.kind == 'corner':
+            x, y = (float(v) for v in task_xy[task][:2])
+            return agent != self.agent or not (x > world_size / 2.0 and y > world_size / 2.0)
         return tags is None or tags[task] != self.tag or agent == self.agent
 
     def describe(self, names=None) -> str:
         who = names[self.agent] if names else f'agent {self.agent}'
         if self.kind == 'north':
             return f'{who} is never sent to the north half'
+        if self.kind == 'corner':
+            return f'{who} is never sent to the north-east quarter'
         return f'{who} does the type-{self.tag} tasks'
 
 

@@ -40,6 +40,28 @@ def test_the_preferences_say_what_they_allow():
         HiddenPreference('south', agent=0)
 
 
+def test_the_corner_preference_rules_out_the_north_east_quarter_only():
+    corner = HiddenPreference('corner', agent=1)
+    # Task 0 south-east, 1 north-east, 2 north-west; 3 on the centre lines (not in the quarter).
+    xy = np.array([[0.9, 0.1], [0.8, 0.9], [0.1, 0.8], [0.5, 0.9]])
+    assert not corner.allows(1, 1, xy, 1.0) and corner.allows(0, 1, xy, 1.0)
+    assert all(corner.allows(1, j, xy, 1.0) for j in (0, 2, 3))
+    assert not corner.allows(1, 1, xy * 4.0, 4.0) and corner.allows(1, 2, xy * 4.0, 4.0)
+    said = 'is never sent to the north-east quarter'
+    assert corner.describe(['robot1', 'robot2']) == f'robot2 {said}'
+    assert corner.describe() == f'agent 1 {said}'
+    # robot2 on the north-east task 1: the operator gives it to robot1; robot2 on the
+    # north-west task 2 (ruled out by ``north``, not by ``corner``) is left alone.
+    op = SimulatedOperator(corner, np.random.default_rng(0))
+    costs = np.array([[0.4, 0.8, 0.7, 0.5], [0.6, 0.2, 0.5, 0.3]])
+    assert op.override([0, 1], costs, np.zeros(4, dtype=bool), xy, 1.0, {}) == (0, 1)
+    assert op.override([0, 2], costs, np.zeros(4, dtype=bool), xy, 1.0, {}) is None
+    assert SimulatedOperator(NORTH, np.random.default_rng(0)).override(
+        [0, 2], costs, np.zeros(4, dtype=bool), xy, 1.0, {}) == (0, 2)
+    # robot1 pinned elsewhere: robot2 goes to its nearest allowed task (3, on the centre line).
+    assert op.override([0, 1], costs, np.zeros(4, dtype=bool), xy, 1.0, {0: 0}) == (1, 3)
+
+
 def test_the_operator_overrides_only_what_breaks_its_preference():
     op = SimulatedOperator(NORTH, np.random.default_rng(0))
     assert op.override([1, 0], COSTS, OPEN, TASK_XY, 1.0, {}) is None
@@ -68,6 +90,23 @@ def test_an_operator_mission_overrides_and_teaches_the_adapter(shipped):
     weights = adapter.preference.effective()
     north = [f for f in weights if f.endswith(',1')]
     assert north and all(weights[f][1] > 0 and weights[f][0] == 0 for f in north)
+
+
+def test_the_adapter_learns_the_corner_as_its_north_east_region(shipped):
+    corner = HiddenPreference('corner', agent=1)
+    adapter = GuidedAdapter(2)
+    policy = adapter.adopt(shipped)
+    for e in range(30):
+        mission = random_mission(np.random.default_rng([78, e, 0]), 2, 3)
+        op = SimulatedOperator(corner, np.random.default_rng([78, e, 3]))
+        rec, policy = run_mission(policy, mission, np.random.default_rng([78, e, 1]), corner,
+                                  adapter=adapter, operator=op, learn=True)
+        assert not rec.livelock
+    assert adapter.overrides > 0
+    weights = adapter.preference.effective()
+    # Only robot2's weight of the north-east cell is learned: the other cells stay free.
+    assert weights['region:1,1'][1] > 0 and weights['region:1,1'][0] == 0
+    assert all(w[1] == 0 for f, w in weights.items() if f != 'region:1,1')
 
 
 def test_agreement_rises_to_ninety_percent_within_fifty_overrides(shipped):
