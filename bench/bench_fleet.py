@@ -4,15 +4,17 @@ Run (from the repository root)::
 
     PYTHONPATH=src/mission_common:src/mission_planner python bench/bench_fleet.py \
         [--agents 2,3,5,8,10] [--tasks 8,16,30] [--episodes 100] [--seed 2026] [--edits 32] \
-        [--budget-ms MS] [--guidance FILE] [--json FILE]
+        [--budget-ms MS|none|planner] [--guidance FILE] [--json FILE]
 
 Per cell (paired episodes of :func:`mission_planner.scale.run_cell`, seed 2026: never used in
 training, which runs seeds 100000 and up): mean steps of ``auction_ls``, of ``fleet`` (the
 shipped operator table, or ``--guidance``) and of ``fleet_random`` (the same layer and budget,
 operators drawn uniformly), the paired differences with their 95% CI, and decision time p50 /
-p99 (thread CPU time). ``worse`` marks a cell whose CI of ``fleet - auction_ls`` lies above 0,
-``better`` one whose CI lies below 0. ``--random-edits K`` gives ``fleet_random`` another edit
-budget (e.g. one that matches the learned layer's mean decision time).
+p99 (thread CPU time). The learned and random layers keep to the planner's decision budget of
+the cell (:func:`mission_planner.decision_budget.fleet_budget_s`) unless ``--budget-ms`` says
+otherwise; ``auction_ls`` has none. ``worse`` marks a cell whose CI of ``fleet - auction_ls``
+lies above 0, ``better`` one whose CI lies below 0. ``--random-edits K`` gives ``fleet_random``
+another edit cap (e.g. one that matches the learned layer's mean decision time).
 """
 
 import argparse
@@ -23,6 +25,7 @@ import time
 
 import numpy as np
 
+from mission_planner.decision_budget import fleet_budget_s
 from mission_planner.fleet_guidance import (
     DEFAULT_EDITS,
     FleetPolicy,
@@ -47,7 +50,9 @@ def main(argv=None) -> int:
     parser.add_argument('--episodes', type=int, default=100)
     parser.add_argument('--seed', type=int, default=2026)
     parser.add_argument('--edits', type=int, default=DEFAULT_EDITS)
-    parser.add_argument('--budget-ms', type=float, default=None)
+    parser.add_argument('--budget-ms', default='planner',
+                        help="ms per decision, 'none', or 'planner' (default: the planner's "
+                             'budget of the cell, mission_planner.decision_budget)')
     parser.add_argument('--guidance', default=None, help='operator table (default: shipped)')
     parser.add_argument('--random-edits', type=int, default=None,
                         help='edits per decision of fleet_random (default: --edits)')
@@ -56,7 +61,9 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     path = args.guidance or shipped_guidance_path()
     table = load_guidance(path)[0]
-    budget = None if args.budget_ms is None else args.budget_ms / 1e3
+    budget = {'planner': fleet_budget_s, 'none': None}.get(args.budget_ms)
+    if args.budget_ms not in ('planner', 'none'):
+        budget = float(args.budget_ms) / 1e3
     makers = {'fleet': lambda: FleetPolicy(table, edits=args.edits, budget_s=budget),
               'fleet_random': lambda: FleetPolicy(None, edits=args.random_edits or args.edits,
                                                   budget_s=budget)}

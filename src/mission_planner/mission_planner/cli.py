@@ -245,7 +245,7 @@ def cmd_scale(args) -> int:
     from mission_planner.scale import run_grid, ScaleConfig
     from mission_planner.scale_report import detail_table, plot_heatmap, summary_table
 
-    policies = tuple(args.policies or FAST_PEER_NAMES)
+    policies = tuple(args.policies or (*FAST_PEER_NAMES, 'fleet'))
     # 'fleet' (learned, on top of auction_ls) is a column of its own, never the best peer.
     allowed = (*FAST_PEER_NAMES, 'fleet')
     unknown = sorted(set(policies) - set(allowed))
@@ -387,7 +387,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--policies', nargs='+', default=None,
                    help='peers to run: greedy hungarian auction auction_ls, and fleet '
-                        '(default: the four peers)')
+                        '(default: all five)')
     p.add_argument('--optimal-episodes', type=int, default=100,
                    help='episodes of the exact optimum in cells with m > 8 (all episodes for '
                         'm <= 8; 0: no optimum)')

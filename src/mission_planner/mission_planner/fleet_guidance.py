@@ -5,11 +5,13 @@
 
 :class:`FleetPolicy` is ``auction_ls`` (the auction, local search and the commit rule of
 :class:`~.peers_auction.AuctionPolicy`) plus, at every decision, a short large-neighbourhood
-search on the plan the commit rule chose: up to ``edits`` proposals (and at most ``budget_s``
-seconds), each made by one operator of :mod:`~.fleet_operators`, and taken only if it is
-strictly better by :func:`~.peers_routes.plan_key` (makespan, then routes at it, then total).
-Its plan is therefore never worse than the one ``auction_ls`` would follow from the same
-state, and what it took is remembered: the commit rule carries it to the next decision.
+search on the plan the commit rule chose: up to ``edits`` proposals, each made by one operator
+of :mod:`~.fleet_operators`, and taken only if it is strictly better by
+:func:`~.peers_routes.plan_key` (makespan, then routes at it, then total). Without a time budget
+its plan is therefore never worse than the one ``auction_ls`` would follow from the same state;
+within one (``budget_s``, :mod:`~.decision_budget`: the planner's default) it does what fits,
+continuation first, and what it took is remembered: the commit rule carries it to the next
+decision.
 
 Which operator to try is a tabular Q-learning policy over a reduced state of the plan that
 grows with neither the fleet nor the world (:func:`plan_state`: bins of the makespan's lead
@@ -29,13 +31,18 @@ JSON metadata and a checksum, read with ``allow_pickle=False``), shipped as
 
 import hashlib
 import json
+import math
 from pathlib import Path
-import random
-import time
 
 import numpy as np
 
-from mission_planner.fleet_operators import OPERATOR_NAMES, OPERATORS
+from mission_planner.decision_budget import (
+    BUDGET_CLOCK,
+    DecisionBudget,
+    fleet_budget_s,
+    moving_average,
+)
+from mission_planner.fleet_operators import OPERATOR_NAMES, OPERATORS, pick
 from mission_planner.peers_auction import AuctionPolicy
 from mission_planner.peers_local_search import improve
 from mission_planner.peers_routes import plan_key
@@ -55,9 +62,8 @@ N_OPERATORS = len(OPERATORS)
 #: Lead, load and stall bins, and the operator that failed last (N_OPERATORS: none failed).
 _SIZES = (len(LEAD_EDGES) + 1, len(LOAD_EDGES) + 1, len(STALL_EDGES) + 1, N_OPERATORS + 1)
 N_STATES = int(np.prod(_SIZES))
-#: Edits per decision (at most; the table may stop sooner) and seconds per decision (None: no cap).
+#: Edits per decision (at most; the table may stop sooner).
 DEFAULT_EDITS = 32
-DEFAULT_BUDGET_S = None
 
 
 def _bin(value, edges) -> int:
@@ -103,7 +109,7 @@ def greedy_operator(row, rng) -> int:
     if top < 0:
         return -1
     best = [a for a in range(N_OPERATORS) if row[a] == top]
-    return best[0] if len(best) == 1 else rng.choice(best)
+    return best[0] if len(best) == 1 else pick(rng, best)
 
 
 class GuidanceLearner:
@@ -118,12 +124,12 @@ class GuidanceLearner:
         self.q = np.zeros((N_STATES, N_OPERATORS)) if table is None else np.array(table, float)
         self.visits = np.zeros((N_STATES, N_OPERATORS), dtype=np.int64)
         self.alpha, self.gamma, self.epsilon = alpha, gamma, epsilon
-        self.rng = random.Random(seed)
+        self.rng = np.random.default_rng(seed)
         self.updates = 0
 
     def choose(self, state: int) -> int:
         if self.rng.random() < self.epsilon:
-            return self.rng.randrange(N_OPERATORS)
+            return int(self.rng.integers(N_OPERATORS))
         return greedy_operator(self.q[state], self.rng)
 
     def update(self, state, action, reward, next_state, terminal) -> None:
@@ -136,34 +142,40 @@ class GuidanceLearner:
         self.updates += 1
 
 
-def search_plan(problem, routes, times, choose, rng, *, edits=DEFAULT_EDITS, budget_s=None,
-                learner=None, polish=True, stall=0):
+def search_plan(problem, routes, times, choose, rng, *, edits=DEFAULT_EDITS, budget=None,
+                edit_seconds=None, learner=None, polish=True, stall=0):
     """Improve ``(routes, times)`` by guided edits.
 
     :param choose: ``state -> operator index``, or -1 to stop.
     :param stall: edits already tried on this plan without improvement (earlier decisions).
+    :param budget: a :class:`DecisionBudget` (None: none): the search ends before an edit the
+        rest of it does not afford, or a local-search round past it.
+    :param edit_seconds: ``(N_OPERATORS,)`` what each edit took lately (updated in place: a
+        moving average, NaN before its first use; needed with ``budget``).
     :returns: ``(routes, times, edits taken, edits tried, edits tried since the last
         improvement)``.
     :param learner: a :class:`GuidanceLearner` to update after every edit (training).
     :param polish: run the local search of ``auction_ls`` on every plan taken.
     """
-    if problem.n_tasks < 2 or sum(problem.planning) < 2:
+    in_time = None if budget is None else budget.in_time
+    out_of_time = budget is not None and not budget.in_time()
+    if problem.n_tasks < 2 or sum(problem.planning) < 2 or out_of_time:
         return routes, times, 0, 0, stall
-    deadline = None if budget_s is None else time.perf_counter() + budget_s
     key = plan_key(times)
     taken = tried = 0
     state = plan_state(problem, times, stall)
     for k in range(edits):
         action = choose(state)
-        if action < 0:
+        if action < 0 or budget is not None and not budget.affords(edit_seconds[action]):
             break
         tried += 1
+        began = BUDGET_CLOCK()
         proposal = OPERATORS[action](problem, routes, times, rng)
         reward, failed = 0.0, action
         if proposal is not None:
             new_routes, new_times = proposal
             if polish and plan_key(new_times) < key:
-                improve(problem, new_routes, new_times)
+                improve(problem, new_routes, new_times, in_time=in_time)
             new_key = plan_key(new_times)
             reward = edit_reward(key, new_key)
             if new_key < key:
@@ -171,8 +183,10 @@ def search_plan(problem, routes, times, choose, rng, *, edits=DEFAULT_EDITS, bud
                 stall, taken, failed = 0, taken + 1, -1
         if failed >= 0:
             stall += 1
+        if edit_seconds is not None:
+            edit_seconds[action] = moving_average(edit_seconds[action], BUDGET_CLOCK() - began)
         next_state = plan_state(problem, times, stall, failed)
-        last = k + 1 == edits or (deadline is not None and time.perf_counter() >= deadline)
+        last = k + 1 == edits or (budget is not None and not budget.in_time())
         if learner is not None:
             learner.update(state, action, reward, next_state, last)
         state = next_state
@@ -185,13 +199,18 @@ class FleetPolicy(AuctionPolicy):
     """``auction_ls`` plus learned (or random) plan edits on the chosen plan (see module).
 
     :param table: ``(N_STATES, N_OPERATORS)`` Q table; None: operators drawn uniformly.
-    :param edits: proposals per decision; :param budget_s: seconds per decision (None: no cap).
+    :param edits: proposals per decision.
+    :param budget_s: seconds per decision, or ``(n_agents, n_tasks) -> seconds`` (None: no cap;
+        :func:`make_fleet_policy`: :func:`~.decision_budget.fleet_budget_s`). The continuation
+        of the kept plan is always made; a fresh plan or an edit starts only when what it took
+        lately still fits (:meth:`~.decision_budget.DecisionBudget.affords`), a local-search
+        round only before the deadline; the next decision goes on from the plan.
     :param learner: a :class:`GuidanceLearner` choosing (epsilon-greedy) and learning instead.
     :param seed: of the operators' random choices (reseeded by :meth:`reset`: reproducible).
     """
 
-    def __init__(self, table=None, *, edits=DEFAULT_EDITS, budget_s=DEFAULT_BUDGET_S,
-                 learner=None, seed=0, name=None):
+    def __init__(self, table=None, *, edits=DEFAULT_EDITS, budget_s=None, learner=None, seed=0,
+                 name=None):
         self.table = None if table is None else np.asarray(table, float)
         self.edits, self.budget_s, self.learner, self.seed = edits, budget_s, learner, seed
         self.taken = self.tried = 0
@@ -200,14 +219,33 @@ class FleetPolicy(AuctionPolicy):
 
     def reset(self) -> None:
         super().reset()
-        self.rng = random.Random(self.seed)
+        self.rng = np.random.default_rng(self.seed)
         self._stall = 0
+        self._budget = None
+        self.edit_seconds = np.full(N_OPERATORS, np.nan)
+        self.fresh_seconds = math.nan
+
+    def decide(self, alloc, costs, done, available=None, scene=None) -> np.ndarray:
+        n, m = np.shape(costs)
+        budget = self.budget_s(n, m) if callable(self.budget_s) else self.budget_s
+        self._budget = None if budget is None else DecisionBudget(budget)
+        self.in_time = None if budget is None else self._budget.in_time
+        return super().decide(alloc, costs, done, available, scene)
+
+    def _may_replan(self) -> bool:
+        return self._budget is None or self._budget.affords(self.fresh_seconds)
+
+    def _fresh_plan(self, problem, order):
+        began = BUDGET_CLOCK()
+        plan = super()._fresh_plan(problem, order)
+        self.fresh_seconds = moving_average(self.fresh_seconds, BUDGET_CLOCK() - began)
+        return plan
 
     def _choose(self, state: int) -> int:
         if self.learner is not None:
             return self.learner.choose(state)
         if self.table is None:
-            return self.rng.randrange(N_OPERATORS)
+            return int(self.rng.integers(N_OPERATORS))
         return greedy_operator(self.table[state], self.rng)
 
     def _offer(self, problem, routes, times):
@@ -215,7 +253,8 @@ class FleetPolicy(AuctionPolicy):
         stall = 0 if self.replanned else self._stall
         routes, times, taken, tried, self._stall = search_plan(
             problem, routes, times, self._choose, self.rng, edits=self.edits,
-            budget_s=self.budget_s, learner=self.learner, stall=stall)
+            budget=self._budget, edit_seconds=self.edit_seconds, learner=self.learner,
+            stall=stall)
         self.taken += taken
         self.tried += tried
         return routes, times
@@ -265,7 +304,12 @@ def shipped_guidance_path():
 
 
 def make_fleet_policy(**kwargs) -> FleetPolicy:
-    """Build the ``fleet`` peer: the shipped table (random operators if it is missing)."""
+    """Build the ``fleet`` peer: the shipped table (random operators if it is missing).
+
+    Its decisions keep to :func:`~.decision_budget.fleet_budget_s` unless ``budget_s`` says
+    otherwise.
+    """
     path = shipped_guidance_path()
     table = load_guidance(path)[0] if path is not None else None
+    kwargs.setdefault('budget_s', fleet_budget_s)
     return FleetPolicy(table, name='fleet', **kwargs)

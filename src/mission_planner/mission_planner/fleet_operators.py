@@ -4,10 +4,10 @@
 """Plan edits for the learned fleet layer: ruin-and-recreate, cross-exchange, segment moves.
 
 Each operator takes a plan ``(routes, times)`` of a :class:`~.peers_routes.RouteProblem` (local
-task indices) and a :class:`random.Random`, and returns a **new** plan ``(routes, times)`` (the
-input is never changed), or None when it has nothing to propose. The routes an operator changed
-are 2-opted (:func:`~.peers_local_search.two_opt`) before they are returned; whether the
-proposal is taken is the caller's business (:mod:`~.fleet_guidance`: only if its
+task indices) and a :class:`numpy.random.Generator`, and returns a **new** plan ``(routes,
+times)`` (the input is never changed), or None when it has nothing to propose. The routes an
+operator changed are 2-opted (:func:`~.peers_local_search.two_opt`) before they are returned;
+whether the proposal is taken is the caller's business (:mod:`~.fleet_guidance`: only if its
 :func:`~.peers_routes.plan_key` is strictly smaller).
 
 The edits start from a route at the makespan (a critical route), because only a change there
@@ -36,12 +36,17 @@ def _agents(problem):
     return [i for i, ok in enumerate(problem.planning) if ok]
 
 
+def pick(rng, options):
+    """Return one of the sequence ``options``, uniformly (``rng``: a numpy Generator)."""
+    return options[int(rng.integers(len(options)))]
+
+
 def _pick_critical(problem, routes, times, rng):
     agents = _agents(problem)
     if len(agents) < 2:
         return agents, None
     critical = [i for i in critical_routes(times, agents) if routes[i]]
-    return agents, (rng.choice(critical) if critical else None)
+    return agents, (pick(rng, critical) if critical else None)
 
 
 def _near_routes(problem, routes, a, agents):
@@ -91,7 +96,7 @@ def ruin_tail(problem, routes, times, rng, order='regret'):
     if a is None:
         return None
     route = routes[a]
-    size = min(len(route), rng.randint(1, 3))
+    size = min(len(route), int(rng.integers(1, 4)))
     victims = set(route[-size:])
     between = problem.between[a]
     owner = {t: i for i in agents for t in routes[i]}
@@ -107,11 +112,11 @@ def ruin_near(problem, routes, times, rng, order='regret'):
     agents, a = _pick_critical(problem, routes, times, rng)
     if a is None:
         return None
-    seed = rng.choice(routes[a])
+    seed = pick(rng, routes[a])
     row = problem.between[a][seed]
     pool = [t for i in agents for t in routes[i] if t != seed]
     pool.sort(key=lambda u: row[u])
-    victims = [seed] + pool[:rng.randint(2, 5)]
+    victims = [seed] + pool[:int(rng.integers(2, 6))]
     return _ruin(problem, routes, times, victims, order)
 
 
@@ -126,31 +131,78 @@ def ruin_pair(problem, routes, times, rng):
     if a is None:
         return None
     near = _near_routes(problem, routes, a, agents)[:2]
-    b = rng.choice(near)
+    b = pick(rng, near)
     return _ruin(problem, routes, times, routes[a] + routes[b], 'regret')
 
 
+def _prefix_times(problem, i, route) -> list:
+    """``out[p]``: steps for agent ``i`` to do ``route[:p]`` (``p`` in ``0..len(route)``)."""
+    out, total, start, between = [0.0], 0.0, problem.start[i], problem.between[i]
+    for p, t in enumerate(route):
+        total += start[t] if p == 0 else between[route[p - 1]][t]
+        out.append(total)
+    return out
+
+
+def _suffix_legs(problem, i, route) -> list:
+    """``out[q]``: steps for agent ``i`` along ``route[q:]`` from its first task (no approach)."""
+    out, between = [0.0] * (len(route) + 1), problem.between[i]
+    for q in range(len(route) - 2, -1, -1):
+        out[q] = out[q + 1] + between[route[q]][route[q + 1]]
+    return out
+
+
+def _allowed_suffix(start, route) -> list:
+    """``out[q]``: whether the agent of ``start`` may do every task of ``route[q:]``."""
+    out = [True] * (len(route) + 1)
+    for q in range(len(route) - 1, -1, -1):
+        out[q] = out[q + 1] and start[route[q]] != INF
+    return out
+
+
+def _joined(start, between, last, prefix, tail, q, suffix):
+    """Return the steps of a head taking ``prefix`` steps, ending at ``last``, + ``tail[q:]``.
+
+    ``last`` -1: the head is empty (the tail starts from the agent); ``suffix``: the tail's legs.
+    """
+    if q == len(tail):
+        return prefix
+    link = start[tail[q]] if last < 0 else between[last][tail[q]]
+    return prefix + link + suffix[q]
+
+
 def cross_exchange(problem, routes, times, rng):
-    """Swap the tails of a critical route and a near route at the best pair of cut points."""
+    """Swap the tails of a critical route and a near route at the best pair of cut points.
+
+    Every pair of cuts is judged from prefix times and suffix legs of both routes for both
+    agents (legs are whole steps: the sums are exact), so the search is quadratic in the
+    route length.
+    """
     agents, a = _pick_critical(problem, routes, times, rng)
     if a is None:
         return None
-    b = rng.choice(_near_routes(problem, routes, a, agents)[:2])
+    b = pick(rng, _near_routes(problem, routes, a, agents)[:2])
     ra, rb = routes[a], routes[b]
     start_a, start_b = problem.start[a], problem.start[b]
+    between_a, between_b = problem.between[a], problem.between[b]
+    pre_a, pre_b = _prefix_times(problem, a, ra), _prefix_times(problem, b, rb)
+    tail_a, tail_b = _suffix_legs(problem, a, rb), _suffix_legs(problem, b, ra)
+    b_may, a_may = _allowed_suffix(start_b, ra), _allowed_suffix(start_a, rb)
     best_key, best = None, None
     others = [times[i] for i in agents if i not in (a, b)]
     for p in range(len(ra)):
-        if any(start_b[t] == INF for t in ra[p:]):
+        if not b_may[p]:
             continue
+        last_a = ra[p - 1] if p else -1
         for q in range(len(rb) + 1):
-            if p == 0 and q == 0 or any(start_a[u] == INF for u in rb[q:]):
+            if p == 0 and q == 0 or not a_may[q]:
                 continue
-            new_a, new_b = ra[:p] + rb[q:], rb[:q] + ra[p:]
-            key = plan_key(others + [route_time(problem, a, new_a),
-                                     route_time(problem, b, new_b)])
+            time_a = _joined(start_a, between_a, last_a, pre_a[p], rb, q, tail_a)
+            time_b = _joined(start_b, between_b, rb[q - 1] if q else -1, pre_b[q], ra, p,
+                             tail_b)
+            key = plan_key(others + [time_a, time_b])
             if best_key is None or key < best_key:
-                best_key, best = key, (new_a, new_b)
+                best_key, best = key, (ra[:p] + rb[q:], rb[:q] + ra[p:])
     if best is None:
         return None
     routes, times = _copy(routes, times)
@@ -168,7 +220,7 @@ def ruin_three(problem, routes, times, rng):
     victims = list(routes[a])
     for b in _near_routes(problem, routes, a, agents)[:2]:
         victims += routes[b]
-    return _ruin(problem, routes, times, victims, rng.choice(('regret', 'cheapest')))
+    return _ruin(problem, routes, times, victims, pick(rng, ('regret', 'cheapest')))
 
 
 #: The operators, in the order of the guidance table's actions.

@@ -17,7 +17,6 @@ operator choice and updates go through one shared :class:`~.fleet_guidance.Guida
 
 import argparse
 from dataclasses import asdict, dataclass
-import random
 import sys
 import time
 
@@ -76,15 +75,15 @@ def _run_round(learner, n, m, episodes, seed, edits):
 def train_guidance(config: FleetTrainingConfig, progress=None):
     """Learn the operator table; return ``(q, training metadata)``."""
     start = time.perf_counter()
-    shapes = random.Random(config.seed)
+    shapes = np.random.default_rng(config.seed)
     learner = GuidanceLearner(alpha=config.alpha, gamma=config.gamma,
                               epsilon=config.epsilon, seed=config.seed)
     taken = episodes = 0
     for r in range(config.rounds):
         frac = r / max(config.rounds - 1, 1)
         learner.epsilon = config.epsilon + frac * (config.epsilon_end - config.epsilon)
-        n = shapes.randint(*config.agents)
-        m = shapes.randint(max(config.tasks[0], n), config.tasks[1])
+        n = int(shapes.integers(config.agents[0], config.agents[1] + 1))
+        m = int(shapes.integers(max(config.tasks[0], n), config.tasks[1] + 1))
         _, took = _run_round(learner, n, m, config.episodes, config.seed_base + r,
                              config.edits)
         taken += took

@@ -92,9 +92,35 @@ class AuctionPolicy:
         """Return the plan to follow, given the chosen one (a subclass may offer a better)."""
         return routes, times
 
+    #: ``() -> bool`` of a planner with a time budget (None: none): may the decision go on?
+    in_time = None
+
+    def _may_replan(self) -> bool:
+        """Whether the decision may make another fresh plan (always: no time budget)."""
+        return True
+
+    def _fresh_plan(self, problem, order):
+        """Make a fresh plan by the auction of ``order``, polished: ``(routes, times)``."""
+        plan = auction_plan(problem, order)
+        self._polish(problem, *plan)
+        return plan
+
+    def _continuation(self, problem):
+        """Return the remembered plan's continuation ``(routes, times)``, or None."""
+        if self.plan is None or not same_tasks(self._task_xy, problem.task_xy):
+            return None
+        kept = to_local(problem, self.plan)
+        if kept is None:
+            return None
+        routes, free = kept
+        times = route_times(problem, routes)
+        regret_insert(problem, routes, times, free)
+        self._polish(problem, routes, times)
+        return routes, times
+
     def _polish(self, problem, routes, times):
         if self.local_search:
-            improve(problem, routes, times, self.max_rounds)
+            improve(problem, routes, times, self.max_rounds, in_time=self.in_time)
 
     def decide(self, alloc, costs, done, available=None, scene=None) -> np.ndarray:
         self.decisions += 1
@@ -104,29 +130,28 @@ class AuctionPolicy:
             self.last = NO_TRACE
             return hungarian_allocation(costs, done, available)
         problem = route_problem(costs, done, available, scene)
-        routes, times = auction_plan(problem)
-        self._polish(problem, routes, times)
-        compared = [(routes, times)]
-        if self.local_search:
-            # A second start, the cheapest-first auction: local search ends in another
-            # optimum often enough to pay for it (about 1% fewer steps at m >= 8).
-            other, other_times = auction_plan(problem, 'cheapest')
-            self._polish(problem, other, other_times)
-            compared.append((other, other_times))
-            if plan_key(other_times) < plan_key(times):
-                routes, times = other, other_times
-        self.replanned = True
-        if self.commit and self.plan is not None and same_tasks(self._task_xy, problem.task_xy):
-            kept = to_local(problem, self.plan)
-            if kept is not None:
-                kept_routes, free = kept
-                kept_times = route_times(problem, kept_routes)
-                regret_insert(problem, kept_routes, kept_times, free)
-                self._polish(problem, kept_routes, kept_times)
-                compared.append((kept_routes, kept_times))
-                if not plan_key(times) < plan_key(kept_times):
-                    routes, times = kept_routes, kept_times
-                    self.replanned = False
+        # The candidates in order of preference on equal keys: the kept continuation, the
+        # regret auction, the cheapest-first one (a plan replaces the one before only when
+        # strictly better). The continuation goes first: it is the cheapest to make and the
+        # one a planner out of time (:meth:`_may_replan`) follows.
+        kept = self._continuation(problem) if self.commit else None
+        routes = times = None
+        self.replanned = kept is None
+        if kept is not None:
+            routes, times = kept
+        # auction_ls's second start, cheapest-first: local search ends in another optimum
+        # often enough to pay for it (about 1% fewer steps at m >= 8).
+        starts = ('regret', 'cheapest') if self.local_search else ('regret',)
+        fresh = []
+        for order in starts:
+            if routes is not None and not self._may_replan():
+                break
+            plan = self._fresh_plan(problem, order)
+            fresh.append(plan)
+            if routes is None or plan_key(plan[1]) < plan_key(times):
+                routes, times = plan
+                self.replanned = True
+        compared = fresh + ([kept] if kept is not None else [])
         routes, times = self._offer(problem, routes, times)
         self.replans += self.replanned
         self.plan = to_global(problem, routes)

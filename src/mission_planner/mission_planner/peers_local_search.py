@@ -75,13 +75,19 @@ def _others(times, agents, a):
     return out
 
 
-def improve(problem, routes, times, max_rounds=None, use_two_opt=True) -> int:
-    """Improve the plan ``(routes, times)`` in place; return the number of moves made."""
+def improve(problem, routes, times, max_rounds=None, use_two_opt=True, in_time=None) -> int:
+    """Improve the plan ``(routes, times)`` in place; return the number of moves made.
+
+    :param in_time: ``() -> bool``, asked before every round: False ends the search (a time
+        budget; every move taken so far is kept, so the plan is only ever better).
+    """
     agents = [i for i, ok in enumerate(problem.planning) if ok]
     if not agents:
         return 0
     if use_two_opt:
         for i in agents:
+            if in_time is not None and not in_time():
+                return 0
             times[i] = two_opt(problem, i, routes[i], times[i])
     start, between = problem.start, problem.between
     max_rounds = 2 * problem.n_tasks + 8 if max_rounds is None else max_rounds
@@ -89,6 +95,8 @@ def improve(problem, routes, times, max_rounds=None, use_two_opt=True) -> int:
     # Cheapest insertions into each route, kept until that route changes.
     inserts = {i: {} for i in agents}
     for _ in range(max_rounds):
+        if in_time is not None and not in_time():
+            break
         span = max(times)
         if span <= 0:
             break

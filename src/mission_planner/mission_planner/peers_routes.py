@@ -85,20 +85,29 @@ def route_problem(costs, done, available, scene) -> RouteProblem:
     open_tasks = np.flatnonzero(~np.asarray(done, dtype=bool))
     agent_xy = np.asarray(scene.agent_xy, dtype=float).reshape(n, 2)
     task_xy = np.asarray(scene.task_xy, dtype=float).reshape(m, 2)
-    step = np.broadcast_to(np.asarray(scene.step, dtype=float), (n,))
+    step = np.asarray(scene.step, dtype=float)
+    shared_step = step.ndim == 0 or not n or bool(np.all(step == step.flat[0]))
     radius = 0.0 if scene.radius is None else np.asarray(scene.radius, float)[open_tasks]
     dwell = 0.0 if scene.dwell_left is None else np.asarray(scene.dwell_left, float)[open_tasks]
     points = np.concatenate([agent_xy, task_xy[open_tasks]])
-    dist = np.sqrt(((points[:, None, :] - points[None, n:, :]) ** 2).sum(-1))   # (n + k, k)
+    # hypot of coordinate differences: a third of the time of the squared-sum form.
+    dist = np.hypot(points[:, 0, None] - points[None, n:, 0],
+                    points[:, 1, None] - points[None, n:, 1])   # (n + k, k)
+    symmetric = True
+    if scene.start_factor is not None or scene.between_factor is not None:
+        # The part of a leg travelled (to the task's radius) takes factor x as long.
+        factor, symmetric = _leg_factor(scene, n, open_tasks)
+        dist = dist * factor if not np.any(radius) else radius + (dist - radius) * factor
     allowed = np.isfinite(costs[:, open_tasks])
     if available is not None:
         allowed &= np.asarray(available, dtype=bool)[:, None]
-    if n and np.all(step == step[0]):
-        legs = leg_steps(dist, step[0], radius, dwell, scene.dt)
+    if shared_step:
+        legs = leg_steps(dist, float(step.flat[0]) if n else 1.0, radius, dwell, scene.dt)
         start = np.where(allowed, legs[:n], np.inf)
         between = np.broadcast_to(legs[n:], (n,) + legs[n:].shape)
         shared = legs[n:].tolist()
-        into = shared if not np.any(radius) and not np.any(dwell) else legs[n:].T.tolist()
+        symmetric = symmetric and not np.any(radius) and not np.any(dwell)
+        into = shared if symmetric else legs[n:].T.tolist()
         between_l, into_l = [shared] * n, [into] * n
     else:
         start = np.stack([np.where(allowed[i], leg_steps(dist[i], step[i], radius, dwell,
@@ -109,6 +118,27 @@ def route_problem(costs, done, available, scene) -> RouteProblem:
         into_l = between.transpose(0, 2, 1).tolist()
     return RouteProblem(open_tasks.tolist(), start.reshape(n, -1).tolist(), between_l, into_l,
                         allowed.any(1).tolist(), task_xy, start.reshape(n, -1), between)
+
+
+def _leg_factor(scene, n, open_tasks) -> tuple[np.ndarray, bool]:
+    """Return the ``(n + k, k)`` multipliers of the legs' distances (agents', then tasks' rows).
+
+    From the scene's ``start_factor`` ``(n, m)`` and ``between_factor`` ``(m, m)`` (None: 1);
+    also whether the task-task factors are symmetric (the legs' table then is its transpose).
+    """
+    k = open_tasks.size
+    factor = np.ones((n + k, k))
+    if scene.start_factor is not None:
+        start = np.asarray(scene.start_factor, dtype=float).reshape(n, -1)
+        factor[:n] = start if start.shape[1] == k else start.take(open_tasks, 1)
+    symmetric = True
+    if scene.between_factor is not None:
+        between = np.asarray(scene.between_factor, dtype=float)
+        if len(between) != k:
+            between = between.take(open_tasks, 0).take(open_tasks, 1)
+        factor[n:] = between
+        symmetric = bool(np.array_equal(between, between.T))
+    return factor, symmetric
 
 
 def route_time(problem, i, route) -> float:

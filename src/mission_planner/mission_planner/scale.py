@@ -23,6 +23,7 @@ import time
 
 import numpy as np
 
+from mission_planner.decision_budget import decision_bar_s
 from mission_planner.evaluation import episode_mission, PolicyResult, run_paired_batch
 from mission_planner.peers import FAST_PEER_NAMES, make_peer
 from mission_planner.peers_optimal import fits
@@ -101,29 +102,42 @@ def _ci95(steps) -> float:
     return float(1.96 * steps.std(ddof=1) / math.sqrt(steps.size)) if steps.size > 1 else math.nan
 
 
+def _p99_ms(run) -> float:
+    seconds = run.decision_seconds if run.decision_seconds.size else np.zeros(1)
+    return float(1e3 * np.percentile(seconds, 99))
+
+
 def cell_report(runs: dict, peers=FAST_PEER_NAMES) -> dict:
     """Compute the statistics of one cell from its runs ``{policy: CellRun}``.
 
-    The best peer is the one of ``peers`` with the fewest mean steps; ``optimal`` (when run)
-    covers the first ``k`` episodes and every policy's gap to it is taken on those.
+    The best peer is the one of ``peers`` with the fewest mean steps; the best fitting peer the
+    one of those whose decision time p99 is within the cell's decision bar
+    (:func:`~.decision_budget.decision_bar_s`; None if none is); ``optimal`` (when run) covers
+    the first ``k`` episodes and every policy's gap to it is taken on those.
     """
     first = next(iter(runs.values()))
+    bar_ms = 1e3 * decision_bar_s(first.tasks)
     candidates = [p for p in peers if p in runs]
+    fitting = [p for p in candidates if _p99_ms(runs[p]) <= bar_ms]
     best = min(candidates, key=lambda p: runs[p].steps.mean()) if candidates else None
+    best_fitting = min(fitting, key=lambda p: runs[p].steps.mean()) if fitting else None
     greedy = runs.get('greedy')
     optimal = runs.get('optimal')
-    cell = {'agents': first.agents, 'tasks': first.tasks, 'best_peer': best, 'policies': {}}
+    cell = {'agents': first.agents, 'tasks': first.tasks, 'best_peer': best,
+            'best_fitting_peer': best_fitting, 'decision_bar_ms': bar_ms, 'policies': {}}
     for name, run in runs.items():
         s = run.steps
         ms = 1e3 * run.decision_seconds if run.decision_seconds.size else np.zeros(1)
+        p99 = _p99_ms(run)
         row = {'episodes': int(s.size), 'mean': float(s.mean()), 'ci95': _ci95(s),
                'livelocks': int(run.livelock.sum()), 'dual_allocations': run.dual,
                'decision_ms_p50': float(np.percentile(ms, 50)),
-               'decision_ms_p99': float(np.percentile(ms, 99)),
+               'decision_ms_p99': p99, 'fits_bar': p99 <= bar_ms,
                'decisions': int(run.decision_seconds.size),
                'wall_seconds': round(run.wall_seconds, 3),
                'cpu_seconds': round(run.cpu_seconds, 3)}
-        for label, ref in (('greedy', greedy), ('best_peer', runs.get(best))):
+        for label, ref in (('greedy', greedy), ('best_peer', runs.get(best)),
+                           ('best_fitting_peer', runs.get(best_fitting))):
             if ref is not None and name != 'optimal':
                 diff, half = _paired(s, ref.steps)
                 row[f'minus_{label}'], row[f'minus_{label}_ci95'] = diff, half
@@ -172,7 +186,7 @@ class ScaleConfig:
                     count = self.episodes if m <= 8 else min(self.episodes,
                                                              self.optimal_episodes)
                     units.append(('optimal', n, m, count))
-        weight = {'auction_ls': 6.0, 'auction': 2.0, 'optimal': 4.0}
+        weight = {'fleet': 7.0, 'auction_ls': 6.0, 'auction': 2.0, 'optimal': 4.0}
         return sorted(units, key=lambda u: -weight.get(u[0], 0.3) * u[3] * u[2] ** 1.5
                       * (8.0 if u[0] == 'optimal' and u[2] > 8 else 1.0))
 

@@ -8,6 +8,7 @@ The heatmap shows, per cell, best learned policy (``fleet``, or a policy outside
 title says so.
 """
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +20,8 @@ def summary_table(report) -> str:
     """One line per cell: every policy's mean steps, the best peer and its gain over greedy."""
     names = list(report['policies'])
     head = f"{'cell':>6} " + ' '.join(f'{p:>10}' for p in names) + \
-        f" {'best peer':>10} {'vs greedy':>9} {'vs opt':>7} {'ll':>3}"
+        f" {'best peer':>10} {'vs greedy':>9} {'vs opt':>7} {'ll':>3} {'bar ms':>6} " \
+        f"{'best fitting':>12}"
     lines = [head]
     for cell in report['cells']:
         pol = cell['policies']
@@ -32,14 +34,16 @@ def summary_table(report) -> str:
         lines.append(f"{cell['agents']:>2}x{cell['tasks']:<3} {cols} {best or '-':>10} "
                      + (f'{100 * gain:>+8.1f}%' if gain is not None else f"{'-':>9}")
                      + (f' {100 * gap:>+6.1f}%' if gap is not None else f" {'-':>7}")
-                     + f' {ll:>3}')
+                     + f" {ll:>3} {cell.get('decision_bar_ms', math.nan):>6.1f} "
+                     + f"{cell.get('best_fitting_peer') or '-':>12}")
     return '\n'.join(lines)
 
 
 def detail_table(report) -> str:
     """One line per cell and policy: CI, paired differences, live-locks, decision times."""
     lines = [f"{'cell':>6} {'policy':>10} {'steps':>7} {'ci95':>6} {'-greedy':>8} {'ci':>6} "
-             f"{'-best':>7} {'ci':>6} {'vs opt':>7} {'ll':>3} {'p50 ms':>7} {'p99 ms':>7}"]
+             f"{'-best':>7} {'ci':>6} {'-fitting':>8} {'ci':>6} {'vs opt':>7} {'ll':>3} "
+             f"{'p50 ms':>7} {'p99 ms':>7} fits"]
     for cell in report['cells']:
         for name, r in cell['policies'].items():
             def num(key, fmt):
@@ -49,8 +53,11 @@ def detail_table(report) -> str:
                 f"{cell['agents']:>2}x{cell['tasks']:<3} {name:>10} {r['mean']:>7.3f} "
                 f"{r['ci95']:>6.3f} {num('minus_greedy', '+.3f'):>8} "
                 f"{num('minus_greedy_ci95', '.3f'):>6} {num('minus_best_peer', '+.3f'):>7} "
-                f"{num('minus_best_peer_ci95', '.3f'):>6} {gap:>7} {r['livelocks']:>3} "
-                f"{r['decision_ms_p50']:>7.3f} {r['decision_ms_p99']:>7.3f}")
+                f"{num('minus_best_peer_ci95', '.3f'):>6} "
+                f"{num('minus_best_fitting_peer', '+.3f'):>8} "
+                f"{num('minus_best_fitting_peer_ci95', '.3f'):>6} {gap:>7} {r['livelocks']:>3} "
+                f"{r['decision_ms_p50']:>7.3f} {r['decision_ms_p99']:>7.3f} "
+                f"{'yes' if r.get('fits_bar') else 'no'}")
     return '\n'.join(lines)
 
 

@@ -3,7 +3,6 @@
 
 """The learned fleet layer: plan edits, never worse than auction_ls, the policy file, training."""
 
-import random
 
 import numpy as np
 import pytest
@@ -61,7 +60,7 @@ def test_every_operator_proposes_a_valid_plan_and_leaves_its_input_alone(op):
         problem, routes, times = _first_plan(rng, int(rng.integers(2, 7)),
                                              int(rng.integers(2, 14)))
         before = ([list(r) for r in routes], list(times))
-        out = op(problem, routes, times, random.Random(case))
+        out = op(problem, routes, times, np.random.default_rng(case))
         assert (routes, times) == before
         if out is not None:
             proposed += 1
@@ -77,7 +76,7 @@ def test_search_takes_only_strictly_better_plans():
                                              p_unavailable=0.0)
         key = plan_key(times)
         new_routes, new_times, taken, tried, _ = search_plan(
-            problem, routes, times, lambda s: 3, random.Random(case), edits=12)
+            problem, routes, times, lambda s: 3, np.random.default_rng(case), edits=12)
         _check_plan(problem, new_routes, new_times)
         assert plan_key(new_times) <= key
         assert (plan_key(new_times) < key) == (taken > 0) and tried == 12
@@ -174,7 +173,7 @@ def test_the_trained_table_stops_searching_where_random_selection_keeps_trying()
     # What the learning buys (bench/bench_fleet.py: the same steps as random selection at a
     # fraction of the decision time): on plans already searched, the table's values fall below
     # the value of stopping, where uniform selection spends its whole budget.
-    learned, uniform = make_fleet_policy(edits=16), FleetPolicy(None, edits=16)
+    learned, uniform = make_fleet_policy(edits=16, budget_s=None), FleetPolicy(None, edits=16)
     for episode in range(4):
         for policy in (learned, uniform):
             mission, rng = paper_episode(8, episode, 5, 16)

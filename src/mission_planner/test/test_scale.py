@@ -10,7 +10,7 @@ import numpy as np
 from mission_planner.cli import main
 from mission_planner.evaluation import run_sequential
 from mission_planner.peers import make_peer
-from mission_planner.scale import cell_report, run_cell, run_grid, ScaleConfig
+from mission_planner.scale import cell_report, CellRun, run_cell, run_grid, ScaleConfig
 from mission_planner.scale_report import heatmap_values, summary_table
 
 CELL_KEYS = {'agents', 'tasks', 'best_peer', 'policies'}
@@ -61,16 +61,18 @@ def test_scale_cli_writes_the_json_and_the_heatmap(tmp_path, capsys):
     data = json.loads(report.read_text())
     assert {'seed', 'episodes', 'max_steps', 'agents', 'tasks', 'policies', 'cells',
             'wall_seconds', 'optimal_episodes'} <= set(data)
-    assert data['policies'] == ['greedy', 'hungarian', 'auction', 'auction_ls', 'optimal']
+    assert data['policies'] == ['greedy', 'hungarian', 'auction', 'auction_ls', 'fleet',
+                                'optimal']
     assert [(c['agents'], c['tasks']) for c in data['cells']] == [(2, 2), (2, 5), (3, 2),
                                                                   (3, 5)]
     for cell in data['cells']:
         assert CELL_KEYS <= set(cell) and 'optimal' in cell
-        for name in ('greedy', 'hungarian', 'auction', 'auction_ls'):
+        for name in ('greedy', 'hungarian', 'auction', 'auction_ls', 'fleet'):
             assert ROW_KEYS <= set(cell['policies'][name])
             assert cell['policies'][name]['livelocks'] == 0
     ratio, num, den = heatmap_values(data)
-    assert (num, den) == ('best peer', 'greedy') and (ratio <= 1.0).all()
+    # The learned fleet layer against the best peer: never above it by more than noise.
+    assert (num, den) == ('best learned', 'best peer') and (ratio <= 1.05).all()
     out = capsys.readouterr().out
     assert summary_table(data).splitlines()[0] in out and 'auction_ls' in out
 
@@ -79,3 +81,23 @@ def test_scale_cli_rejects_an_unknown_policy(capsys):
     assert main(['scale', '--agents', '2', '--tasks', '2', '--episodes', '2', '--policies',
                  'greedy', 'oracle', '--quiet']) == 2
     assert 'oracle' in capsys.readouterr().err
+
+
+def _timed_run(name, steps, decision_ms):
+    steps = np.asarray(steps)
+    return CellRun(name, 5, 10, steps, np.zeros(steps.size, bool),
+                   np.full(20, decision_ms / 1e3))
+
+
+def test_the_best_fitting_peer_is_the_best_one_within_the_decision_bar():
+    # 5 x 10: the bar is 2 ms; auction_ls is best but too slow, auction best among the rest.
+    runs = {'greedy': _timed_run('greedy', [6, 6, 7], 0.1),
+            'auction': _timed_run('auction', [5, 5, 6], 1.5),
+            'auction_ls': _timed_run('auction_ls', [4, 5, 5], 3.0)}
+    cell = cell_report(runs)
+    assert cell['decision_bar_ms'] == 2.0
+    assert cell['best_peer'] == 'auction_ls' and cell['best_fitting_peer'] == 'auction'
+    rows = cell['policies']
+    assert not rows['auction_ls']['fits_bar'] and rows['auction']['fits_bar']
+    assert rows['auction_ls']['minus_best_fitting_peer'] < 0.0
+    assert rows['greedy']['minus_best_fitting_peer'] > 0.0
