@@ -75,17 +75,23 @@ def test_the_operator_overrides_only_what_breaks_its_preference():
     assert never.override([0, 1], COSTS, OPEN, TASK_XY, 1.0, {}) is None
 
 
-def test_an_operator_mission_overrides_and_teaches_the_adapter(shipped):
+def _teach(shipped, preference, seed, missions=30):
+    """Run ``missions`` operator missions teaching a fresh adapter; ``(adapter, overrides)``."""
     adapter = GuidedAdapter(2)
     policy = adapter.adopt(shipped)
     total = 0
-    for e in range(30):
-        mission = random_mission(np.random.default_rng([77, e, 0]), 2, 3)
-        op = SimulatedOperator(NORTH, np.random.default_rng([77, e, 3]))
-        rec, policy = run_mission(policy, mission, np.random.default_rng([77, e, 1]), NORTH,
-                                  adapter=adapter, operator=op, learn=True)
+    for e in range(missions):
+        mission = random_mission(np.random.default_rng([seed, e, 0]), 2, 3)
+        op = SimulatedOperator(preference, np.random.default_rng([seed, e, 3]))
+        rec, policy = run_mission(policy, mission, np.random.default_rng([seed, e, 1]),
+                                  preference, adapter=adapter, operator=op, learn=True)
         assert not rec.livelock
         total += rec.overrides
+    return adapter, total
+
+
+def test_an_operator_mission_overrides_and_teaches_the_adapter(shipped):
+    adapter, total = _teach(shipped, NORTH, 77)
     assert total == adapter.overrides > 0
     weights = adapter.preference.effective()
     north = [f for f in weights if f.endswith(',1')]
@@ -93,16 +99,8 @@ def test_an_operator_mission_overrides_and_teaches_the_adapter(shipped):
 
 
 def test_the_adapter_learns_the_corner_as_its_north_east_region(shipped):
-    corner = HiddenPreference('corner', agent=1)
-    adapter = GuidedAdapter(2)
-    policy = adapter.adopt(shipped)
-    for e in range(30):
-        mission = random_mission(np.random.default_rng([78, e, 0]), 2, 3)
-        op = SimulatedOperator(corner, np.random.default_rng([78, e, 3]))
-        rec, policy = run_mission(policy, mission, np.random.default_rng([78, e, 1]), corner,
-                                  adapter=adapter, operator=op, learn=True)
-        assert not rec.livelock
-    assert adapter.overrides > 0
+    adapter, total = _teach(shipped, HiddenPreference('corner', agent=1), 78)
+    assert total == adapter.overrides > 0
     weights = adapter.preference.effective()
     # Only robot2's weight of the north-east cell is learned: the other cells stay free.
     assert weights['region:1,1'][1] > 0 and weights['region:1,1'][0] == 0
