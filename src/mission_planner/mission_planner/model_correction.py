@@ -199,7 +199,7 @@ class ModelCorrection:
             for j in (int(j) for j in route):
                 if i < len(ok) and 0 <= j < m and open_tasks[j] and allowed[i, j]:
                     finish(i, j, free_at[i] + leg_overhead
-                           + self._travel(pos[i:i + 1], task_xy[j:j + 1])[0, 0])
+                           + self._travel(pos[i:i + 1], task_xy[j:j + 1], agents=[i])[0, 0])
         while open_tasks.any():
             reach = np.maximum(free_at[:, None] + leg_overhead + self._travel(pos, task_xy),
                                ready[None, :])
@@ -213,9 +213,14 @@ class ModelCorrection:
             return Forecast(math.nan, eta)
         return Forecast(float(reached.max()) if reached.size else 0.0, eta)
 
-    def _travel(self, from_xy, task_xy) -> np.ndarray:
+    def _travel(self, from_xy, task_xy, agents=None) -> np.ndarray:
+        """Return the corrected seconds from each row of ``from_xy`` to each task.
+
+        :param agents: the agent of each row (None: row ``i`` is agent ``i``).
+        """
         d = np.hypot(*(from_xy[:, None, :] - task_xy[None, :, :]).transpose(2, 0, 1))
-        return d / self.observer.speed * self.observer.time_scale(from_xy, task_xy)
+        scale = self.observer.time_scale(from_xy, task_xy, agents=agents)
+        return d / self.observer.speed * scale
 
     def stats(self, agent_names) -> dict:
         """Per agent the estimated speed factor and the last prediction error (for diagnostics).

@@ -67,6 +67,17 @@ def test_the_forecast_follows_a_route_planners_plan():
     np.testing.assert_allclose(f.task_eta, [1.0, 2.0, 3.0])
 
 
+def test_a_plans_later_legs_go_at_their_own_agents_speed():
+    # robot2 is twice as slow as modelled: its second task (1 m on from its first) takes 2 s.
+    model = ModelCorrection(2, 4.0, 1.0)
+    model.observer._theta[1] = math.log(0.5)
+    agent_xy = np.array([[0.0, 0.0], [0.0, 2.0]])
+    task_xy = np.array([[1.0, 0.0], [1.0, 2.0], [2.0, 2.0]])
+    f = model.forecast(agent_xy, task_xy, np.array([0, 1]), np.zeros(3, bool), np.ones(2, bool),
+                       np.ones((2, 3), bool), routes=[[0], [1, 2]])
+    np.testing.assert_allclose(f.task_eta, [1.0, 2.0, 4.0])
+
+
 def core_with_windows(deadline: float, now: float = 0.0):
     core = ready_core()
     core.set_policy(3, Stub([2, 1]), DecidedBy.PEER)
