@@ -70,8 +70,9 @@ def main(argv=None) -> int:
     if args.no_random:
         del makers['fleet_random']
     print(f'{args.episodes} paired episodes per cell, seed {args.seed}, {args.edits} edits '
-          f'per decision (random: {args.random_edits or args.edits}), budget {args.budget_ms} '
-          f'ms, table {path}')
+          f'per decision (random: {args.random_edits or args.edits}), budget '
+          f"{'the planner' if args.budget_ms == 'planner' else args.budget_ms}"
+          f"{' ms' if args.budget_ms not in ('planner', 'none') else ''}, table {path}")
     print(f'{"cell":>6} {"auction_ls":>10} {"fleet":>7} {"random":>7} {"fleet-als":>15} '
           f'{"fleet-random":>15} {"p50/p99 als":>12} {"p50/p99 fleet":>14} {"p99 rnd":>7}  '
           'verdict')

@@ -16,7 +16,8 @@ CLI's ``--policies``:
 * ``ortools`` (only where the optional ``ortools`` package is installed): min-max routing by
   OR-Tools, warm-started from ``auction_ls`` (:mod:`~.peers_ortools`);
 * ``fleet``: ``auction_ls`` plus learned plan edits (:mod:`~.fleet_guidance`, the shipped
-  operator table): never a worse plan than ``auction_ls`` from the same state.
+  operator table), within the decision budget of :mod:`~.decision_budget` (without one,
+  never a worse plan than ``auction_ls`` from the same state).
 
 The route planners (``uses_scene``) need the decision's
 :class:`~.policy_protocol.Scene`; pass it with :func:`~.policy_protocol.decide_with_scene`.
