@@ -37,10 +37,7 @@ import fault_scenarios as scenarios
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
 from nav_msgs.msg import Odometry
 import numpy as np
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
+from ros_probe import ProbeSession
 from std_msgs.msg import (
     Float32MultiArray,
     Int32MultiArray,
@@ -338,11 +335,8 @@ def main(argv=None):
     def log(line):
         print(line, flush=True)
 
-    context = Context()
-    rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
-    probe = Node('bench_faults', context=context)
-    executor.add_node(probe)
+    session = ProbeSession('bench_faults')
+    executor, probe = session.executor, session.probe
     status = 0
     try:
         with tempfile.TemporaryDirectory(prefix='bench_faults_') as workdir:
@@ -383,10 +377,7 @@ def main(argv=None):
                     f'{"complete" if complete else "NOT complete"}')
                 status |= crashes != 0 or not complete or total < 10_000
     finally:
-        executor.remove_node(probe)
-        probe.destroy_node()
-        executor.shutdown()
-        rclpy.try_shutdown(context=context)
+        session.close()
     return int(status)
 
 

@@ -44,10 +44,8 @@ import traceback
 import bench_env  # noqa: F401 (first: source-tree packages, local DDS)
 from builtin_interfaces.msg import Time
 import numpy as np
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from ros_probe import ProbeSession
 
 from mission_common import messages, topics
 from mission_planner.operator_cli import build_message, COMMANDS, reported
@@ -284,11 +282,8 @@ def main(argv=None):
     def log(line):
         print(line, flush=True)
 
-    context = Context()
-    rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
-    probe = Node('bench_operator', context=context)
-    executor.add_node(probe)
+    session = ProbeSession('bench_operator')
+    context, executor, probe = session.context, session.executor, session.probe
     results = {name: [] for name in CHECKS}
     totals = {name: {} for name in CHECKS}
     try:
@@ -330,10 +325,7 @@ def main(argv=None):
                             else total + value
                     log(f'  {name:<9} {"ok" if ok else "FAILED"}: {detail}')
     finally:
-        executor.remove_node(probe)
-        probe.destroy_node()
-        executor.shutdown()
-        rclpy.try_shutdown(context=context)
+        session.close()
     log(f'\n{"check":<10} {"missions":>8} {"passed":>7}  result  counts over the missions '
         f'({args.tasks} tasks, policy {args.policy}, decision period {PERIOD} s)')
     failed = False

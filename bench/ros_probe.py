@@ -25,6 +25,7 @@ from nav_msgs.msg import Odometry
 import numpy as np
 import rclpy
 from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import Float32MultiArray, Int32MultiArray, UInt8MultiArray
 
@@ -141,6 +142,26 @@ def start_process(args, log_path, src=None):
     out = open(log_path, 'w')
     return subprocess.Popen(args, env=env, stdin=subprocess.DEVNULL, stdout=out,
                             stderr=subprocess.STDOUT), out
+
+
+class ProbeSession:
+    """A private context, its SingleThreadedExecutor and a probe node on it (the fault benches').
+
+    :meth:`close` destroys the probe and shuts the executor and the context down.
+    """
+
+    def __init__(self, name: str):
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.probe = Node(name, context=self.context)
+        self.executor.add_node(self.probe)
+
+    def close(self) -> None:
+        self.executor.remove_node(self.probe)
+        self.probe.destroy_node()
+        self.executor.shutdown()
+        rclpy.try_shutdown(context=self.context)
 
 
 class Session:

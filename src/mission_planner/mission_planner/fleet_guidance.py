@@ -229,8 +229,11 @@ class FleetPolicy(AuctionPolicy):
         n, m = np.shape(costs)
         budget = self.budget_s(n, m) if callable(self.budget_s) else self.budget_s
         self._budget = None if budget is None else DecisionBudget(budget)
-        self.in_time = None if budget is None else self._budget.in_time
         return super().decide(alloc, costs, done, available, scene)
+
+    @property
+    def in_time(self):
+        return None if self._budget is None else self._budget.in_time
 
     def _may_replan(self) -> bool:
         return self._budget is None or self._budget.affords(self.fresh_seconds)

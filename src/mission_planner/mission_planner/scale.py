@@ -117,8 +117,9 @@ def cell_report(runs: dict, peers=FAST_PEER_NAMES) -> dict:
     """
     first = next(iter(runs.values()))
     bar_ms = 1e3 * decision_bar_s(first.tasks)
+    p99 = {name: _p99_ms(run) for name, run in runs.items()}
     candidates = [p for p in peers if p in runs]
-    fitting = [p for p in candidates if _p99_ms(runs[p]) <= bar_ms]
+    fitting = [p for p in candidates if p99[p] <= bar_ms]
     best = min(candidates, key=lambda p: runs[p].steps.mean()) if candidates else None
     best_fitting = min(fitting, key=lambda p: runs[p].steps.mean()) if fitting else None
     greedy = runs.get('greedy')
@@ -128,11 +129,10 @@ def cell_report(runs: dict, peers=FAST_PEER_NAMES) -> dict:
     for name, run in runs.items():
         s = run.steps
         ms = 1e3 * run.decision_seconds if run.decision_seconds.size else np.zeros(1)
-        p99 = _p99_ms(run)
         row = {'episodes': int(s.size), 'mean': float(s.mean()), 'ci95': _ci95(s),
                'livelocks': int(run.livelock.sum()), 'dual_allocations': run.dual,
                'decision_ms_p50': float(np.percentile(ms, 50)),
-               'decision_ms_p99': p99, 'fits_bar': p99 <= bar_ms,
+               'decision_ms_p99': p99[name], 'fits_bar': p99[name] <= bar_ms,
                'decisions': int(run.decision_seconds.size),
                'wall_seconds': round(run.wall_seconds, 3),
                'cpu_seconds': round(run.cpu_seconds, 3)}
