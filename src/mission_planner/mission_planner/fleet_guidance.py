@@ -64,6 +64,12 @@ _SIZES = (len(LEAD_EDGES) + 1, len(LOAD_EDGES) + 1, len(STALL_EDGES) + 1, N_OPER
 N_STATES = int(np.prod(_SIZES))
 #: Edits per decision (at most; the table may stop sooner).
 DEFAULT_EDITS = 32
+#: What an edit not measured yet is taken to cost, as a share of what a fresh plan took (a
+#: ruin and recreate re-plans part of a plan). Unknown, an edit could start only before
+#: :data:`~.decision_budget.REPLAN_SHARE` of the budget, which an episode's first decisions
+#: (the most tasks, the most to gain) spend on the plans: at 30 tasks fleet then tried 0.7 edits
+#: a decision instead of 1.4-1.7 (seed 3031, 5 and 8 x 30: 0.06-0.08 steps more).
+UNMEASURED_EDIT_SHARE = 0.5
 
 
 def _bin(value, edges) -> int:
@@ -143,7 +149,7 @@ class GuidanceLearner:
 
 
 def search_plan(problem, routes, times, choose, rng, *, edits=DEFAULT_EDITS, budget=None,
-                edit_seconds=None, learner=None, polish=True, stall=0):
+                edit_seconds=None, learner=None, polish=True, stall=0, unmeasured_s=math.nan):
     """Improve ``(routes, times)`` by guided edits.
 
     :param choose: ``state -> operator index``, or -1 to stop.
@@ -152,6 +158,8 @@ def search_plan(problem, routes, times, choose, rng, *, edits=DEFAULT_EDITS, bud
         rest of it does not afford, or a local-search round past it.
     :param edit_seconds: ``(N_OPERATORS,)`` what each edit took lately (updated in place: a
         moving average, NaN before its first use; needed with ``budget``).
+    :param unmeasured_s: what an edit of NaN ``edit_seconds`` is taken to cost (NaN: unknown,
+        :meth:`~.decision_budget.DecisionBudget.affords`).
     :returns: ``(routes, times, edits taken, edits tried, edits tried since the last
         improvement)``.
     :param learner: a :class:`GuidanceLearner` to update after every edit (training).
@@ -166,8 +174,12 @@ def search_plan(problem, routes, times, choose, rng, *, edits=DEFAULT_EDITS, bud
     state = plan_state(problem, times, stall)
     for k in range(edits):
         action = choose(state)
-        if action < 0 or budget is not None and not budget.affords(edit_seconds[action]):
+        if action < 0:
             break
+        if budget is not None:
+            cost = edit_seconds[action]
+            if not budget.affords(unmeasured_s if math.isnan(cost) else cost):
+                break
         tried += 1
         began = BUDGET_CLOCK()
         proposal = OPERATORS[action](problem, routes, times, rng)
@@ -203,8 +215,9 @@ class FleetPolicy(AuctionPolicy):
     :param budget_s: seconds per decision, or ``(n_agents, n_tasks) -> seconds`` (None: no cap;
         :func:`make_fleet_policy`: :func:`~.decision_budget.fleet_budget_s`). The continuation
         of the kept plan is always made; a fresh plan or an edit starts only when what it took
-        lately still fits (:meth:`~.decision_budget.DecisionBudget.affords`), a local-search
-        round only before the deadline; the next decision goes on from the plan.
+        lately still fits (:meth:`~.decision_budget.DecisionBudget.affords`; an edit not
+        measured yet: :data:`UNMEASURED_EDIT_SHARE` of a fresh plan), a local-search round only
+        before the deadline; the next decision goes on from the plan.
     :param learner: a :class:`GuidanceLearner` choosing (epsilon-greedy) and learning instead.
     :param seed: of the operators' random choices (reseeded by :meth:`reset`: reproducible).
     """
@@ -257,7 +270,7 @@ class FleetPolicy(AuctionPolicy):
         routes, times, taken, tried, self._stall = search_plan(
             problem, routes, times, self._choose, self.rng, edits=self.edits,
             budget=self._budget, edit_seconds=self.edit_seconds, learner=self.learner,
-            stall=stall)
+            stall=stall, unmeasured_s=UNMEASURED_EDIT_SHARE * self.fresh_seconds)
         self.taken += taken
         self.tried += tried
         return routes, times

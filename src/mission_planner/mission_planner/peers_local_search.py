@@ -16,28 +16,40 @@ from mission_planner.peers_routes import best_insertion, INF, route_time
 
 
 def two_opt(problem, i, route, steps) -> float:
-    """Reverse segments of agent ``i``'s route while that shortens it (in place); new time."""
+    """Reverse segments of agent ``i``'s route while that shortens it (in place); new time.
+
+    Legs are whole steps, so the sums below are exact in any order: the change of reversing
+    ``route[p..q]`` is split into a part of ``p`` and one of ``q`` computed once per route.
+    """
     start, between = problem.start[i], problem.between[i]
     while len(route) >= 2:
         size = len(route)
-        fwd, bwd = [0.0], [0.0]
-        for p in range(size - 1):
-            fwd.append(fwd[-1] + between[route[p]][route[p + 1]])
-            bwd.append(bwd[-1] + between[route[p + 1]][route[p]])
+        # out_leg[q]: route[q] -> route[q + 1]; back_leg[q]: the reverse.
+        out_leg = [between[route[q]][route[q + 1]] for q in range(size - 1)]
+        back_leg = [between[route[q + 1]][route[q]] for q in range(size - 1)]
+        # spread[q]: the segment to q reversed minus forward (a prefix sum of the differences).
+        spread, total = [0.0], 0.0
+        for f, b in zip(out_leg, back_leg):
+            total += b - f
+            spread.append(total)
+        # q before the end: spread[q] minus the leg out of q (the leg into q + 1 changes).
+        inner = [s - f for s, f in zip(spread, out_leg)]
         best, move = 0.0, None
         for p in range(size - 1):
             head = start if p == 0 else between[route[p - 1]]
             first = route[p]
-            cut = head[first]
+            # change(p, q) = head[route[q]] + inner[q] + from_first[route[q + 1]] - offset.
+            offset = head[first] + spread[p]
+            bar = best + offset
             from_first = between[first]
-            for q in range(p + 1, size):
-                last = route[q]
-                change = head[last] - cut + (bwd[q] - bwd[p]) - (fwd[q] - fwd[p])
-                if q < size - 1:
-                    after = route[q + 1]
-                    change += from_first[after] - between[last][after]
-                if change < best:
-                    best, move = change, (p, q)
+            for q in range(p + 1, size - 1):
+                change = head[route[q]] + inner[q] + from_first[route[q + 1]]
+                if change < bar:
+                    best, move = change - offset, (p, q)
+                    bar = change
+            change = head[route[size - 1]] + spread[size - 1]
+            if change < bar:
+                best, move = change - offset, (p, size - 1)
         if move is None:
             break
         p, q = move
@@ -58,20 +70,34 @@ def _context(problem, i, route, p):
 
 
 def _others(times, agents, a):
-    """For each agent ``b``: ``(max, count at max)`` of the routes other than ``a`` and ``b``."""
+    """For each agent ``b``: ``(max, count at max)`` of the routes other than ``a`` and ``b``.
+
+    ``b == a``: of the routes other than ``a`` alone; no route left: ``(0.0, 0)``.
+    """
+    # The top two values of the routes other than a, with their counts: b drops at most one.
+    top = second = 0.0
+    count = count_second = 0
+    for i in agents:
+        if i == a:
+            continue
+        t = times[i]
+        if t > top:
+            second, count_second, top, count = top, count, t, 1
+        elif t == top:
+            count += 1
+        elif t > second:
+            second, count_second = t, 1
+        elif t == second:
+            count_second += 1
     out = {}
+    alone = (top, count)
     for b in agents:
-        # b == a: the routes other than a alone.
-        top, count = 0.0, 0
-        for i in agents:
-            if i == a or i == b:
-                continue
-            t = times[i]
-            if t > top:
-                top, count = t, 1
-            elif t == top:
-                count += 1
-        out[b] = (top, count)
+        if b == a or times[b] != top:
+            out[b] = alone
+        elif count > 1:
+            out[b] = (top, count - 1)
+        else:
+            out[b] = (second, count_second)
     return out
 
 
@@ -89,7 +115,7 @@ def improve(problem, routes, times, max_rounds=None, use_two_opt=True, in_time=N
             if in_time is not None and not in_time():
                 return 0
             times[i] = two_opt(problem, i, routes[i], times[i])
-    start, between = problem.start, problem.between
+    start, between, into = problem.start, problem.between, problem.into
     max_rounds = 2 * problem.n_tasks + 8 if max_rounds is None else max_rounds
     moves = 0
     # Cheapest insertions into each route, kept until that route changes.
@@ -103,9 +129,12 @@ def improve(problem, routes, times, max_rounds=None, use_two_opt=True, in_time=N
         total = sum(times)
         critical = [i for i in agents if times[i] == span]
         best, move = (span, len(critical), total), None
+        # A move wins only with a key below ``best``: no route of it may take longer than
+        # ``best[0]`` (the cheap test that skips most swaps before their key is made).
         for a in critical:
             others = _others(times, agents, a)
             route_a = routes[a]
+            start_a = start[a]
             for p, t in enumerate(route_a):
                 head, into_t, out_t, bridge, nxt = _context(problem, a, route_a, p)
                 kept = span - into_t - out_t
@@ -118,20 +147,20 @@ def improve(problem, routes, times, max_rounds=None, use_two_opt=True, in_time=N
                     key = _key(top, count, shorter + added, 0.0, total - span)
                     if key < best:
                         best, move = key, ('move', a, p, a, where)
+                # u in t's place: a's route takes kept + head[u] + into_next[u] steps.
+                into_next = into[a][nxt] if nxt >= 0 else None
                 for b in agents:
                     if b == a:
                         continue
-                    top, count = others[b]
                     t_b = times[b]
-                    rest = total - span - t_b
                     # Relocate t to b (a leg takes a step at least: b must be below the span).
                     if start[b][t] != INF and t_b < span:
+                        top, count = others[b]
                         known = inserts[b].get(t)
                         if known is None:
                             known = inserts[b][t] = best_insertion(problem, b, routes[b], t)
                         added, where = known
-                        new_b = t_b + added
-                        key = _key(top, count, shorter, new_b, rest)
+                        key = _key(top, count, shorter, t_b + added, total - span - t_b)
                         if key < best:
                             best, move = key, ('relocate', a, p, b, where)
                     elif start[b][t] == INF:
@@ -139,20 +168,25 @@ def improve(problem, routes, times, max_rounds=None, use_two_opt=True, in_time=N
                     # Swap t with each task u of b.
                     route_b = routes[b]
                     between_b = between[b]
+                    start_b = start[b]
+                    last_q = len(route_b) - 1
+                    limit = best[0] - kept
                     for q, u in enumerate(route_b):
-                        if start[a][u] == INF:
+                        swap_in = head[u] if into_next is None else head[u] + into_next[u]
+                        if swap_in > limit or start_a[u] == INF:
                             continue
-                        new_a = kept + head[u] + (between[a][u][nxt] if nxt >= 0 else 0.0)
-                        if new_a > span:
-                            continue
-                        head_b = start[b] if q == 0 else between_b[route_b[q - 1]]
+                        head_b = start_b if q == 0 else between_b[route_b[q - 1]]
                         new_b = t_b - head_b[u] + head_b[t]
-                        if q + 1 < len(route_b):
+                        if q < last_q:
                             after = route_b[q + 1]
                             new_b += between_b[t][after] - between_b[u][after]
-                        key = _key(top, count, new_a, new_b, rest)
+                        if new_b > best[0]:
+                            continue
+                        top, count = others[b]
+                        key = _key(top, count, kept + swap_in, new_b, total - span - t_b)
                         if key < best:
                             best, move = key, ('swap', a, p, b, q)
+                            limit = best[0] - kept
         if move is None:
             break
         moves += 1

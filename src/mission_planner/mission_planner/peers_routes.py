@@ -86,9 +86,13 @@ def route_problem(costs, done, available, scene) -> RouteProblem:
     agent_xy = np.asarray(scene.agent_xy, dtype=float).reshape(n, 2)
     task_xy = np.asarray(scene.task_xy, dtype=float).reshape(m, 2)
     step = np.asarray(scene.step, dtype=float)
-    shared_step = step.ndim == 0 or not n or bool(np.all(step == step.flat[0]))
+    shared_step = step.ndim == 0 or not n or bool(step.min() == step.max())
     radius = 0.0 if scene.radius is None else np.asarray(scene.radius, float)[open_tasks]
     dwell = 0.0 if scene.dwell_left is None else np.asarray(scene.dwell_left, float)[open_tasks]
+    # All-zero radii or dwell act as none (the scalar skips their array arithmetic).
+    has_radius = scene.radius is not None and bool(radius.any())
+    radius = radius if has_radius else 0.0
+    dwell = dwell if scene.dwell_left is not None and dwell.any() else 0.0
     points = np.concatenate([agent_xy, task_xy[open_tasks]])
     # hypot of coordinate differences: a third of the time of the squared-sum form.
     dist = np.hypot(points[:, 0, None] - points[None, n:, 0],
@@ -97,7 +101,7 @@ def route_problem(costs, done, available, scene) -> RouteProblem:
     if scene.start_factor is not None or scene.between_factor is not None:
         # The part of a leg travelled (to the task's radius) takes factor x as long.
         factor, symmetric = _leg_factor(scene, n, open_tasks)
-        dist = dist * factor if not np.any(radius) else radius + (dist - radius) * factor
+        dist = dist * factor if not has_radius else radius + (dist - radius) * factor
     allowed = np.isfinite(costs[:, open_tasks])
     if available is not None:
         allowed &= np.asarray(available, dtype=bool)[:, None]
@@ -106,7 +110,7 @@ def route_problem(costs, done, available, scene) -> RouteProblem:
         start = np.where(allowed, legs[:n], np.inf)
         between = np.broadcast_to(legs[n:], (n,) + legs[n:].shape)
         shared = legs[n:].tolist()
-        symmetric = symmetric and not np.any(radius) and not np.any(dwell)
+        symmetric = symmetric and not has_radius and np.isscalar(dwell)
         into = shared if symmetric else legs[n:].T.tolist()
         between_l, into_l = [shared] * n, [into] * n
     else:
@@ -189,16 +193,6 @@ def best_insertion(problem, i, route, c):
     return best, where
 
 
-def _best_edge(problem, i, route, c):
-    """Find :func:`best_insertion` as ``(added steps, node before, node after)``.
-
-    -1 before is the agent's position, -1 after the end of the route.
-    """
-    added, where = best_insertion(problem, i, route, c)
-    return (added, route[where - 1] if where else -1,
-            route[where] if where < len(route) else -1)
-
-
 def regret_insert(problem, routes, times, unassigned, order='regret') -> None:
     """Sequential single-item auction, makespan objective, regret order (in place).
 
@@ -218,85 +212,127 @@ def regret_insert(problem, routes, times, unassigned, order='regret') -> None:
     if not alive or not agents:
         return
     k = problem.n_tasks
-    # edge[i][c] = (added steps, node before, node after) of the cheapest insertion.
-    edge = [[None] * k for _ in range(problem.n_agents)]
+    # Per planning agent (its slot in ``agents``): the cheapest insertion of each task c into
+    # its route, ``added[s][c]`` steps between the nodes ``before[s][c]`` and ``after[s][c]``
+    # (-1: the agent's position, the end of the route). Flat lists: the loops below are the
+    # hot path of every planner, and list indexing is the cheapest access Python has.
+    added, before, after = [], [], []
     for i in agents:
-        row, route, start = edge[i], routes[i], problem.start[i]
+        route = routes[i]
+        if not route:
+            added.append(list(problem.start[i]))
+            before.append([-1] * k)
+            after.append([-1] * k)
+            continue
+        a_i, b_i, f_i = [INF] * k, [-1] * k, [-1] * k
+        size = len(route)
         for c in alive:
-            row[c] = _best_edge(problem, i, route, c) if route else (start[c], -1, -1)
-    # rank[c] = [best agent, best bid, its added steps, second agent, second bid]
-    rank = {}
+            a_i[c], where = best_insertion(problem, i, route, c)
+            b_i[c] = route[where - 1] if where else -1
+            f_i[c] = route[where] if where < size else -1
+        added.append(a_i)
+        before.append(b_i)
+        after.append(f_i)
+    slots = range(len(agents))
+    span = [times[i] for i in agents]
+    by_regret = order == 'regret'
+    # Per task: best slot, best bid, its added steps, second slot, second bid; and its score
+    # as one float: (regret, best bid) or (-best bid, -added), lexicographically (-inf: no
+    # planning agent may do it).
+    best_slot, best_bid, best_added = [-1] * k, [INF] * k, [INF] * k
+    second_slot, second_bid, score = [-1] * k, [INF] * k, [-INF] * k
 
     def rerank(c):
         w = s = -1
         b1 = b2 = wa = INF
-        for i in agents:
-            a = edge[i][c][0]
-            bid = times[i] + a
+        for j in slots:
+            a = added[j][c]
+            bid = span[j] + a
             if bid < b1 or (bid == b1 and a < wa):
-                s, b2, w, b1, wa = w, b1, i, bid, a
+                s, b2, w, b1, wa = w, b1, j, bid, a
             elif bid < b2:
-                s, b2 = i, bid
-        rank[c] = [w, b1, wa, s, b2]
+                s, b2 = j, bid
+        best_slot[c], best_bid[c], best_added[c], second_slot[c], second_bid[c] = \
+            w, b1, wa, s, b2
+
+    def rescore(c):
+        b1 = best_bid[c]
+        if b1 == INF:
+            score[c] = -INF
+        elif by_regret:
+            gap = second_bid[c] - b1
+            score[c] = (gap if gap < _NO_SECOND else _NO_SECOND) * _SCALE + b1
+        else:
+            score[c] = -(b1 * _SCALE + best_added[c])
 
     for c in alive:
         rerank(c)
-    by_regret = order == 'regret'
+        rescore(c)
     while alive:
-        # Scores as one float: (regret, best bid) or (-best bid, -added), lexicographically.
-        choice, top = -1, -INF
-        for c in alive:
-            w, b1, wa, _, b2 = rank[c]
-            if b1 == INF:
-                continue
-            if by_regret:
-                gap = b2 - b1
-                score = (gap if gap < _NO_SECOND else _NO_SECOND) * _SCALE + b1
-            else:
-                score = -(b1 * _SCALE + wa)
-            if score > top:
-                choice, top = c, score
-        if choice < 0:
+        # max() returns the first of the highest: the lower index on equal scores.
+        choice = max(alive, key=score.__getitem__)
+        if score[choice] == -INF:
             return            # what is left no planning agent may do
-        w = rank[choice][0]
+        sw = best_slot[choice]
+        w = agents[sw]
         route = routes[w]
-        added, before, after = edge[w][choice]
-        route.insert(0 if before < 0 else route.index(before) + 1, choice)
-        times[w] += added
-        alive.remove(choice)
-        row, t_w = edge[w], times[w]
+        add_w, before_w, after_w = added[sw], before[sw], after[sw]
+        x, prev, nxt = choice, before_w[choice], after_w[choice]
+        route.insert(0 if prev < 0 else route.index(prev) + 1, x)
+        times[w] += add_w[x]
+        span[sw] = t_w = times[w]
+        alive.remove(x)
         start, between, into = problem.start[w], problem.between[w], problem.into[w]
-        x = choice
-        into_x = start[x] if before < 0 else between[before][x]
-        x_after = between[x][after] if after >= 0 else 0.0
+        into_x = start[x] if prev < 0 else between[prev][x]
+        x_next = between[x][nxt] if nxt >= 0 else 0.0
+        # The two edges that replaced (prev, nxt), prev -> x and x -> nxt, as rows over c:
+        # via prev -> c -> x -> nxt costs from_prev[c] + to_x[c] - into_x, via prev -> x -> c
+        # -> nxt from_x[c] + (to_next[c] - x_next) (to_next 0 at the route's end).
+        from_prev = start if prev < 0 else between[prev]
+        to_x, from_x = into[x], between[x]
+        to_next = into[nxt] if nxt >= 0 else [0.0] * k
         for c in alive:
-            old = row[c]
-            if old[0] == INF:
+            a = add_w[c]
+            if a == INF:
                 continue
-            if old[1] == before and old[2] == after:
-                row[c] = _best_edge(problem, w, route, c)
+            if before_w[c] == prev and after_w[c] == nxt:
+                if nxt < 0 and prev < 0:
+                    # x is the route's only task: its two edges are all there is (what
+                    # best_insertion finds, the earlier on ties); most recomputations are these.
+                    via_before = from_prev[c] + to_x[c] - into_x
+                    via_after = from_x[c]
+                    if via_after < via_before:
+                        a, before_w[c], after_w[c] = via_after, x, -1
+                    else:
+                        a, before_w[c], after_w[c] = via_before, -1, x
+                    add_w[c] = a
+                else:
+                    a, where = best_insertion(problem, w, route, c)
+                    add_w[c] = a
+                    before_w[c] = route[where - 1] if where else -1
+                    after_w[c] = route[where] if where < len(route) else -1
             else:
-                # The two edges that replaced (before, after): before -> x and x -> after.
-                onward, arriving = between[c], into[c]
-                via_before = (start[c] if before < 0 else arriving[before]) + onward[x] - into_x
-                via_after = arriving[x] + (onward[after] - x_after if after >= 0 else 0.0)
-                best = old
-                if via_before < best[0]:
-                    best = (via_before, before, x)
-                if via_after < best[0]:
-                    best = (via_after, x, after)
-                row[c] = best
-            entry = rank[c]
-            if entry[0] == w or entry[3] == w:
+                via_before = from_prev[c] + to_x[c] - into_x
+                via_after = from_x[c] + (to_next[c] - x_next)
+                if via_before < a:
+                    a = add_w[c] = via_before
+                    before_w[c], after_w[c] = prev, x
+                if via_after < a:
+                    a = add_w[c] = via_after
+                    before_w[c], after_w[c] = x, nxt
+            if best_slot[c] == sw or second_slot[c] == sw:
                 rerank(c)
-                continue
-            a = row[c][0]
-            bid = t_w + a
-            if bid < entry[1] or (bid == entry[1] and a < entry[2]):
-                entry[3], entry[4] = entry[0], entry[1]
-                entry[0], entry[1], entry[2] = w, bid, a
-            elif bid < entry[4]:
-                entry[3], entry[4] = w, bid
+            else:
+                bid = t_w + a
+                b1 = best_bid[c]
+                if bid < b1 or (bid == b1 and a < best_added[c]):
+                    second_slot[c], second_bid[c] = best_slot[c], b1
+                    best_slot[c], best_bid[c], best_added[c] = sw, bid, a
+                elif bid < second_bid[c]:
+                    second_slot[c], second_bid[c] = sw, bid
+                else:
+                    continue
+            rescore(c)
 
 
 def auction_plan(problem, order='regret'):

@@ -7,6 +7,7 @@
 import numpy as np
 import pytest
 
+from mission_planner.decision_budget import BUDGET_CLOCK, DecisionBudget
 from mission_planner.fleet_guidance import (
     FleetPolicy,
     GuidanceLearner,
@@ -82,6 +83,23 @@ def test_search_takes_only_strictly_better_plans():
         assert (plan_key(new_times) < key) == (taken > 0) and tried == 12
         improved += taken > 0
     assert improved >= 5, 'the edits never improve the plain auction plan'
+
+
+def test_an_unmeasured_edit_starts_late_in_a_budget_only_with_an_estimate():
+    # Past REPLAN_SHARE of a budget an edit of unknown cost does not start; with an estimate
+    # of its cost that fits the rest, it does (and is measured from then on).
+    problem, routes, times = _first_plan(np.random.default_rng(8), 4, 12, p_done=0.0,
+                                         p_forbidden=0.0, p_unavailable=0.0)
+    tried = {}
+    for estimate in (float('nan'), 0.0):
+        budget = DecisionBudget(3600.0)
+        budget.replan_by = BUDGET_CLOCK() - 1.0
+        seconds = np.full(N_OPERATORS, np.nan)
+        tried[estimate == 0.0] = search_plan(
+            problem, routes, times, lambda s: 3, np.random.default_rng(0), edits=4,
+            budget=budget, edit_seconds=seconds, unmeasured_s=estimate)[3]
+        assert np.isnan(seconds[3]) == (not tried[estimate == 0.0])
+    assert tried == {False: 0, True: 4}
 
 
 def _decide_first(policy, n, m, episode):

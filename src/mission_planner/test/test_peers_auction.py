@@ -3,13 +3,15 @@
 
 """The auction peers: the route model, the commit rule, local search, online tasks."""
 
+import hashlib
 import itertools
+import json
 
 import numpy as np
 import pytest
 
 from mission_planner.peers_auction import AuctionPolicy
-from mission_planner.peers_local_search import improve, two_opt
+from mission_planner.peers_local_search import _others, improve, two_opt
 from mission_planner.peers_routes import (
     auction_plan,
     best_insertion,
@@ -86,6 +88,37 @@ def test_two_opt_finds_the_best_order_of_a_short_route():
         assert steps == route_time(problem, 0, route)
         best = min(route_time(problem, 0, list(p)) for p in itertools.permutations(range(5)))
         assert steps <= best + 2     # 2-opt is a local optimum, close on five tasks
+
+
+def test_others_are_the_top_route_and_its_count_without_a_and_b():
+    rng = np.random.default_rng(6)
+    for _ in range(300):
+        n = int(rng.integers(1, 7))
+        times = rng.integers(0, 4, n).astype(float).tolist()
+        agents = sorted(rng.choice(n, int(rng.integers(1, n + 1)), replace=False).tolist())
+        a = agents[int(rng.integers(len(agents)))]
+        out = _others(times, agents, a)
+        for b in agents:
+            rest = [times[i] for i in agents if i not in (a, b)]
+            top = max(rest, default=0.0)
+            assert out[b] == (top, rest.count(top) if rest else 0)
+
+
+def test_route_core_plans_are_pinned():
+    # The auctions and the local search are tuned for speed: they must still make exactly the
+    # plans they made before (digest of the plans of commit d5966cc).
+    rng = np.random.default_rng(2031)
+    digest = hashlib.sha256()
+    for _ in range(60):
+        n, m = int(rng.integers(2, 9)), int(rng.integers(4, 31))
+        _, costs, done, available, scene = random_decision(rng, n, m)
+        problem = route_problem(costs, done, available, scene)
+        for order in ('regret', 'cheapest'):
+            routes, times = auction_plan(problem, order)
+            digest.update(json.dumps([routes, times]).encode())
+            improve(problem, routes, times)
+            digest.update(json.dumps([routes, times]).encode())
+    assert digest.hexdigest()[:16] == '03f20402b2a9d401'
 
 
 @pytest.mark.parametrize('local_search', [False, True])
