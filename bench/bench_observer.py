@@ -19,8 +19,8 @@ mission forecast (:meth:`~mission_planner.model_correction.ModelCorrection.forec
 planner's plan, half a step more per leg of whole steps) made at the first decision with half
 the tasks done, against the actual completion step (on arm).
 
-The default seed (2027) is not one anything was tuned on (the observer's gains are the lead's
-defaults, unchanged; the zone layouts were explored on seed 2031). ``--ros N`` first runs N
+The default seed (2027) is not one anything was tuned on (the zone layouts and the observer's
+gain 0.01 and region prior 0.5 were chosen on seed 2031). ``--ros N`` first runs N
 seeded missions (``--ros-fleet``, default 2x3, ``--ros-policy``) through the ROS stack
 (:mod:`observer_ros`: agent nodes at 1.5 and 0.5 x the planner's ``agent_speed``) with
 ``model_correction`` off and on, and prints the mean mission seconds, the paired gain with its
@@ -31,6 +31,10 @@ seeded missions (``--ros-fleet``, default 2x3, ``--ros-policy``) through the ROS
     ROS_DOMAIN_ID=48 .venv/bin/python bench/bench_observer.py --ros 20 --seed 3000 --sim 0
     ROS_DOMAIN_ID=48 .venv/bin/python bench/bench_observer.py --ros 30 --seed 4000 --sim 0 \
         --ros-fleet 3x8 --ros-policy auction_ls
+
+``--ros-warm`` gives the on arm's planner a ``model_file`` it keeps from one mission to the
+next (a planner restarted in the same world); ``--ros-speeds 1 --ros-zones 0,0,0.5,0.5,0.4`` is
+the zone-only world.
 """
 
 import argparse
@@ -102,6 +106,9 @@ def main(argv=None) -> int:
                         help='true over modelled speed, cycled over the fleet, ROS rows')
     parser.add_argument('--ros-zones', default='',
                         help="detour zones 'x0,y0,x1,y1,factor;...' (unit square), ROS rows")
+    parser.add_argument('--ros-warm', action='store_true',
+                        help="ROS rows: the on arm's planner keeps its observer across missions "
+                        '(model_file)')
     parser.add_argument('--sim', type=int, default=1, help='0: skip the simulator rows')
     args = parser.parse_args(argv)
     if args.ros:
@@ -110,7 +117,7 @@ def main(argv=None) -> int:
         n_agents, n_tasks = (int(v) for v in args.ros_fleet.split('x'))
         ros_rows(args.ros, args.seed, n_agents, n_tasks, args.ros_policy,
                  speeds=tuple(float(v) for v in args.ros_speeds.split(',')),
-                 zones=parse_zones(args.ros_zones))
+                 zones=parse_zones(args.ros_zones), warm=args.ros_warm)
     if not args.sim:
         return 0
     print(f'seed {args.seed}; zone {ZONE}, zone x0.25 {ZONE_SLOW} (x0,y0,x1,y1,factor, unit '

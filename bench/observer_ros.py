@@ -81,13 +81,18 @@ def speeds_file(n_agents: int, speeds=TRUE_SPEEDS, zones=()) -> str:
 
 
 def ros_mission(seed: int, correction: bool, n_agents: int, n_tasks: int, policy: str,
-                speeds: str, timeout: float = 120.0) -> RosRun:
-    """Run one seeded mission; return what it took and the forecast at half-way."""
+                speeds: str, timeout: float = 120.0, model_file: str = '') -> RosRun:
+    """Run one seeded mission; return what it took and the forecast at half-way.
+
+    :param model_file: the planner's ``model_file`` (the observer's model from earlier runs).
+    """
     agents = ','.join(f'robot{i + 1}' for i in range(n_agents))
     args = ['mission', '--ros-args', '--log-level', 'warn',
             '--params-file', str(find_config('mission.yaml')), '--params-file', speeds,
             '-p', f'seed:={seed}', '-p', f'agents:=[{agents}]', '-p', f'random_tasks:={n_tasks}',
             '-p', f'policy:={policy}', '-p', f'model_correction:={str(correction).lower()}']
+    if model_file:
+        args += ['-p', f'model_file:={model_file}']
     with running_stack(args) as (stack, spinner):
         probe = HalfWayProbe(context=stack.context)
         spinner.add_node(probe)
@@ -103,8 +108,12 @@ def ros_mission(seed: int, correction: bool, n_agents: int, n_tasks: int, policy
 
 
 def ros_rows(missions: int, seed: int, n_agents: int = 2, n_tasks: int = 3,
-             policy: str = 'learned', log=print, speeds=TRUE_SPEEDS, zones=()) -> dict:
+             policy: str = 'learned', log=print, speeds=TRUE_SPEEDS, zones=(),
+             warm: bool = False) -> dict:
     """Run ``missions`` seeded missions, correction off and on (interleaved); print a summary.
+
+    :param warm: the on arm's planner keeps its observer from one mission to the next (its
+        ``model_file``, in a temporary directory): a planner that restarts in the same world.
 
     :returns: ``{'off': seconds, 'on': seconds, 'forecast_error': (on arm) relative error of
         the forecast at half-way}``, arrays over the missions (nan: incomplete, no forecast).
@@ -115,9 +124,12 @@ def ros_rows(missions: int, seed: int, n_agents: int = 2, n_tasks: int = 3,
     speeds = speeds_file(n_agents, speeds, zones)
     seconds = {'off': np.full(missions, math.nan), 'on': np.full(missions, math.nan)}
     forecast_error = np.full(missions, math.nan)
+    model_dir = tempfile.TemporaryDirectory(prefix='observer-model-')
+    model_file = f'{model_dir.name}/observer.json' if warm else ''
     for k in range(missions):
         for arm in ('off', 'on'):
-            run = ros_mission(seed + k, arm == 'on', n_agents, n_tasks, policy, speeds)
+            run = ros_mission(seed + k, arm == 'on', n_agents, n_tasks, policy, speeds,
+                              model_file=model_file if arm == 'on' else '')
             seconds[arm][k] = run.seconds
             if arm == 'on':
                 forecast_error[k] = (run.half_forecast - run.seconds) / run.seconds
@@ -130,8 +142,10 @@ def ros_rows(missions: int, seed: int, n_agents: int = 2, n_tasks: int = 3,
     half = 1.96 * diff[ok].std(ddof=1) / math.sqrt(ok.sum()) if ok.sum() > 1 else math.nan
     gain, gain_half = -100 * diff[ok].mean() / off[ok].mean(), 100 * half / off[ok].mean()
     error = forecast_error[np.isfinite(forecast_error)]
+    model_dir.cleanup()
     print(f'ROS, {missions} missions (seeds {seed}..{seed + missions - 1}), {policy} '
-          f'{n_agents}x{n_tasks}, {world}: off {np.nanmean(off):.2f} s, on '
+          f'{n_agents}x{n_tasks}, {world}{", warm" if warm else ""}: off '
+          f'{np.nanmean(off):.2f} s, on '
           f'{np.nanmean(on):.2f} s, on - off {diff[ok].mean():+.2f} +- {half:.2f} s '
           f'({gain:+.1f}% +- {gain_half:.1f}% shorter, 95%), incomplete {int((~ok).sum())}; '
           f'forecast at half-way: signed {100 * error.mean():+.1f}%, mean abs '

@@ -54,9 +54,9 @@
     # progress factor of each region, learned from odometry (off: it still learns and predicts, the
     # costs stay nominal)
     model_correction: true
-    # the observer's gain K in (0, 1): old progress samples decay by 1 - K per sample (about 1 / K
-    # samples are remembered)
-    model_gain: 0.02
+    # the observer's gain K in (0, 1): an agent's old progress samples decay by 1 - K per new
+    # sample of it (about 1 / K samples per agent are remembered)
+    model_gain: 0.01
     # a progress sample counts at most this factor (> 1) away from the model: bounds what one
     # outlier (a stop, a pose jump) moves the estimate
     model_clip: 3.0
@@ -64,7 +64,11 @@
     # startup)
     model_grid: 4
     # samples' worth of prior pulling each region's factor to 1 (read-only: set at startup)
-    model_region_prior: 2.0
+    model_region_prior: 0.5
+    # the observer's model on disk (JSON): read at start when it exists, written when the mission
+    # completes and at shutdown, so a restarted planner goes on from what it learned of the world
+    # (empty = none) (read-only: set at startup)
+    model_file: ''
     # learn from the operator's overrides (a new pin against the planner's choice, a forbid): a
     # learned per-(agent, region) preference term on every policy's costs and human-reward Q
     # updates of the learned policy (off: neither)

@@ -299,11 +299,11 @@ def cmd_mismatch(args) -> int:
         def factory():
             return policy
     runs = run_paired(factory, args.agents, args.tasks, args.episodes, args.seed, spec,
-                      max_steps=args.max_steps, name=args.policy or 'learned')
+                      max_steps=args.max_steps, name=args.policy or 'learned', warm=args.warm)
     row = summary(runs)
     print(f'{args.episodes} paired episodes, seed {args.seed}, {args.agents}x{args.tasks}, '
           f'policy {args.policy or "shipped learned"}, true speeds {speeds}, '
-          f'{len(spec.zones)} detour zones')
+          f'{len(spec.zones)} detour zones{", warm observer" if args.warm else ""}')
     print(f"correction off {row['off']:.3f} steps, on {row['on']:.3f} steps, on - off "
           f"{row['diff']:+.3f} +- {row['ci95']:.3f} (95%), {row['gain_pct']:+.1f}% fewer steps; "
           f"live-locks off {row['livelocks_off']}, on {row['livelocks_on']}")
@@ -411,6 +411,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--episodes', type=int, default=500)
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--max-steps', type=int, default=200, help='step cap (live-lock)')
+    p.add_argument('--warm', action='store_true',
+                   help="the on arm's observer goes on from one episode to the next (a running "
+                   'planner in one world, or one with model_file)')
     p.add_argument('--json', default=None)
     p.set_defaults(func=cmd_mismatch)
     sub.add_parser('op', help='send an operator command to the running task server '

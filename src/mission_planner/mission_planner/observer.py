@@ -11,14 +11,17 @@ until observed.
 
 Observation: two pose samples of an agent with a goal, at least ``min_dt`` apart, give one
 progress rate (distance closed / time). In log space the model is linear,
-``y = log(rate / speed) = log f[i] + log s[r]``, and the correction is recursive least squares
-with forgetting: each sample enters with weight 1 while the old ones decay by ``1 - gain`` (the
-gain K of Fig. 2: about ``1 / gain`` samples are remembered, so the model follows a robot that
-changes). Robust to outliers: a sample's error against the current model is clipped to
-``+-clip`` before it enters, so one stopped robot or pose jump moves the fit by a bounded amount.
-A ridge term ``region_prior`` pulls every region's factor to 1: a factor every region shares is
-the agent's; a region's own factor is what several agents' samples in it agree on. Factors stay
-in ``[1 / limit, limit]``.
+``y = log(rate / speed) = log f[i] + log s[r]``, and the correction is least squares with
+forgetting: each sample enters with weight 1 while the agent's older ones decay by ``1 - gain``
+(the gain K of Fig. 2: about ``1 / gain`` samples per agent are remembered, so the model follows
+a robot that changes; one robot's samples never age another's, so a region one robot drove
+through stays known while the others drive elsewhere). Robust to outliers: a sample's error
+against the current model is clipped to ``+-clip`` before it enters, so one stopped robot or
+pose jump moves the fit by a bounded amount. A ridge term ``region_prior`` pulls every region's
+factor to 1. The samples fix only the sums ``log f[i] + log s[r]``; the split is set where most
+of the world is as modelled: the visited regions' median factor is 1, so a factor every region
+shares is the agent's, and a region's own factor is where the agents that drove there were
+slower than elsewhere. Factors stay in ``[1 / limit, limit]``.
 
 Corrected costs turn distance into time at the nominal speed: ``J[i, j] / (f[i] * s)``, with
 ``s`` the harmonic mean of the region factors along the straight segment, so every policy
@@ -35,7 +38,7 @@ import numpy as np
 class ObserverParams:
     """The observer's gains and bounds (the planner's ``model_*`` parameters).
 
-    :ivar gain: forgetting per sample, in (0, 1): old samples decay by ``1 - gain``.
+    :ivar gain: forgetting per sample, in (0, 1): the agent's old samples decay by ``1 - gain``.
     :ivar region_prior: ridge weight pulling each region's log factor to 0 (samples' worth).
     :ivar clip: bound on one sample's log error (robustness to outliers).
     :ivar limit: factors stay in ``[1 / limit, limit]``.
@@ -43,8 +46,8 @@ class ObserverParams:
     :ivar min_dt: shortest time (s) one sample spans, so odometry jitter does not count.
     """
 
-    gain: float = 0.02
-    region_prior: float = 2.0
+    gain: float = 0.01
+    region_prior: float = 0.5
     clip: float = math.log(3.0)
     limit: float = 5.0
     grid: int = 4
@@ -70,14 +73,18 @@ class ProgressObserver:
         self.n_agents = n_agents
         self.world_size = float(world_size)
         self.speed = float(speed)
-        size = n_agents + params.grid * params.grid
-        # Normal equations of the weighted fit over [log f..., log s...]; the ridge terms are
-        # added when solving (1e-6 keeps an agent without samples at factor 1).
-        self._gram = np.zeros((size, size))
-        self._rhs = np.zeros(size)
+        regions = params.grid * params.grid
+        # The fit's sufficient statistics per (agent, region): every sample is one agent in one
+        # region, so the normal equations over [log f..., log s...] are built from these when
+        # solving. Each agent forgets only its own samples (a sample of one robot says nothing
+        # new of another's, and a region visited by one robot stays known while others drive
+        # elsewhere).
+        self._weight = np.zeros((n_agents, regions))
+        self._ysum = np.zeros((n_agents, regions))
+        # Ridge terms (1e-6 keeps an agent without samples at factor 1).
         self._ridge = np.concatenate([np.full(n_agents, 1e-6),
-                                      np.full(size - n_agents, params.region_prior)])
-        self._theta = np.zeros(size)
+                                      np.full(regions, params.region_prior)])
+        self._theta = np.zeros(n_agents + regions)
         self._stale = False
         #: Counts the samples that changed the fit (a cache of derived values keys on it).
         self.version = 0
@@ -87,8 +94,24 @@ class ProgressObserver:
 
     def _fit(self) -> np.ndarray:
         if self._stale:
+            n, w = self.n_agents, self._weight
+            gram = np.diag(np.concatenate([w.sum(1), w.sum(0)]) + self._ridge)
+            gram[:n, n:] = w
+            gram[n:, :n] = w.T
+            rhs = np.concatenate([self._ysum.sum(1), self._ysum.sum(0)])
+            theta = np.linalg.solve(gram, rhs)
+            # The samples fix only the sums log f[i] + log s[r]: a shift of every visited
+            # region against every agent that drove fits them alike. Fix it where most of the
+            # world is as modelled, so a detour zone shows as its regions' factor and not as
+            # every agent's speed: the visited regions' median factor is 1 (of an even count
+            # the upper one: a detour slows progress, it does not speed it up).
+            visited, driven = w.sum(0) > 0, w.sum(1) > 0
+            if visited.any():
+                logs = np.sort(theta[n:][visited])
+                shift = float(logs[len(logs) // 2])
+                theta[:n][driven] += shift
+                theta[n:][visited] -= shift
             bound = math.log(self.params.limit)
-            theta = np.linalg.solve(self._gram + np.diag(self._ridge), self._rhs)
             self._theta = np.clip(theta, -bound, bound)
             self._stale = False
         return self._theta
@@ -154,17 +177,34 @@ class ProgressObserver:
                               -self.params.clip, self.params.clip))
         y = theta[i] + theta[k] + error
         keep = 1.0 - self.params.gain
-        self._gram *= keep
-        self._rhs *= keep
-        for p in (i, k):
-            self._rhs[p] += y
-            for q in (i, k):
-                self._gram[p, q] += 1.0
+        r = k - self.n_agents
+        self._weight[i] *= keep
+        self._ysum[i] *= keep
+        self._weight[i, r] += 1.0
+        self._ysum[i, r] += y
         self._stale = True
         self.version += 1
         self.samples[i] += 1
         self.last_error[i] = error
         return error
+
+    def agent_record(self, i: int) -> tuple[np.ndarray, np.ndarray, int]:
+        """Return agent ``i``'s samples: weight and weighted log-rate sum per region, count."""
+        return self._weight[i].copy(), self._ysum[i].copy(), int(self.samples[i])
+
+    def restore_agent(self, i: int, weight, ysum, samples: int) -> None:
+        """Take agent ``i``'s samples from :meth:`agent_record` (a saved model); validated."""
+        weight = np.asarray(weight, dtype=float)
+        ysum = np.asarray(ysum, dtype=float)
+        shape = self._weight[i].shape
+        if weight.shape != shape or ysum.shape != shape:
+            raise ValueError(f'an agent record needs {shape[0]} regions, got {weight.shape}')
+        if not (np.isfinite(weight).all() and np.isfinite(ysum).all() and (weight >= 0).all()):
+            raise ValueError('an agent record must be finite, its weights >= 0')
+        self._weight[i], self._ysum[i] = weight, ysum
+        self.samples[i] = int(samples)
+        self._stale = True
+        self.version += 1
 
     def segment_factor(self, a, b, points: int = 8) -> float:
         """Harmonic mean of the region factors along the segment ``a -> b``."""

@@ -86,6 +86,7 @@ from mission_planner.deadlines import DeadlineMonitor, with_late
 from mission_planner.explanation import explanation_json
 from mission_planner.guided_planner import GuidedPlanner
 from mission_planner.markers import mission_markers
+from mission_planner.model_store import ModelFile
 from mission_planner.planner_core import check_allocation, PlannerCore
 from mission_planner.planner_diagnostics import allocation_report
 from mission_planner.planner_graph import GraphChecks
@@ -137,6 +138,8 @@ class Planner(Node):
                 self.get_logger().warning(f'{exc}; deciding greedy (fallback:=greedy)')
         self.core = PlannerCore(self._names, cfg.core_settings())
         self._guided = GuidedPlanner(self, self.core, cfg, self._guard)  # operator's overrides
+        self._model_file = ModelFile(cfg.model_file, self._names)   # the observer's memory
+        self._model_file.load_or_warn(self.core.model.observer, self.get_logger())
 
         # The task topics' subscriptions, and the graph checks (allocations' own publisher).
         self._graph = GraphChecks(self, self.core, (self._on_poses, self._on_costs,
@@ -173,6 +176,7 @@ class Planner(Node):
     def destroy_node(self):
         if hasattr(self, '_guided'):  # not when the setup failed before it
             self._guided.shutdown()  # the adapted policy, as a new file (never a shipped one)
+            self._model_file.save_or_warn(self.core.model.observer, self.get_logger(), 'shutdown')
         return super().destroy_node()
 
     # -- public state ----------------------------------------------------------------------
@@ -284,6 +288,8 @@ class Planner(Node):
             xy[0], xy[1], self._cfg.frame_id, self.get_clock().now().to_msg()))
 
     def _poll(self, trigger: str) -> None:
+        self._model_file.on_progress(self.core.mission_complete, self.core.model.observer,
+                                     self.get_logger())   # written when a task input completes
         if not self._policy_ready():
             return
         now = self._now()
@@ -418,6 +424,7 @@ class Planner(Node):
             decision_rate=self._cfg.decision_rate, event_latency=self._event_latency,
             failed=self._failed, deadlines=self._deadlines, clock_s=self._clock_s())
         values.update(self._guided.stats())
+        values['model_file'] = self._model_file.state
         level = self._graph.annotate(level, notes, values)
         status = diagnostic_status(f'{self.get_name()}: allocation',
                                    self.get_fully_qualified_name(), values, level=level,

@@ -76,15 +76,19 @@ class PlannerParams:
         'agent and the progress factor of each region, learned from odometry (off: it still '
         'learns and predicts, the costs stay nominal)')
     model_gain: float = param(
-        0.02, "the observer's gain K in (0, 1): old progress samples decay by 1 - K per sample "
-        '(about 1 / K samples are remembered)')
+        0.01, "the observer's gain K in (0, 1): an agent's old progress samples decay by 1 - K "
+        'per new sample of it (about 1 / K samples per agent are remembered)')
     model_clip: float = param(
         3.0, 'a progress sample counts at most this factor (> 1) away from the model: bounds '
         'what one outlier (a stop, a pose jump) moves the estimate')
     model_grid: int = param(
         4, "the observer's regions per side of the world (progress factor each)", read_only=True)
     model_region_prior: float = param(
-        2.0, "samples' worth of prior pulling each region's factor to 1", read_only=True)
+        0.5, "samples' worth of prior pulling each region's factor to 1", read_only=True)
+    model_file: str = param(
+        '', "the observer's model on disk (JSON): read at start when it exists, written when "
+        'the mission completes and at shutdown, so a restarted planner goes on from what it '
+        'learned of the world (empty = none)', read_only=True)
     guided_learning: bool = param(
         True, "learn from the operator's overrides (a new pin against the planner's choice, a "
         "forbid): a learned per-(agent, region) preference term on every policy's costs and "

@@ -71,6 +71,18 @@ def test_the_cli_prints_the_paired_comparison(capsys):
     out = capsys.readouterr().out
     assert 'correction off' in out and 'estimated speed factors' in out
     assert cli.main(['mismatch', '--policy', 'greedy', '--zones', '0,0,1']) == 2
+    assert cli.main(['mismatch', '--policy', 'greedy', '--episodes', '3', '--warm']) == 0
+    assert 'warm observer' in capsys.readouterr().out
+
+
+def test_a_warm_observer_learns_a_zone_as_the_zone_and_a_route_peer_gains():
+    # Every robot drives at the modelled speed; the lower-left quarter is slow. Carried from
+    # mission to mission, the observer puts the slowness in the zone's regions (not in the
+    # robots' speed factors), and the route planner, planning with it, finishes sooner.
+    runs = run_paired(lambda: make_peer('auction_ls'), 3, 6, 40, 41,
+                      MismatchSpec((1.0,), parse_zones('0,0,0.5,0.5,0.4')), warm=True)
+    np.testing.assert_allclose(runs['speed_factor'][-10:], 1.0, atol=0.1)
+    assert summary(runs)['diff'] < 0
 
 
 def test_the_forecast_at_half_way_is_recorded_and_close_without_mismatch():

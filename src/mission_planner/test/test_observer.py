@@ -91,3 +91,45 @@ def test_bad_parameters_are_refused():
         ObserverParams(gain=1.0)
     with pytest.raises(ValueError):
         ObserverParams(limit=1.0)
+
+
+def _in_quarter(p):
+    return p[0] < 2 and p[1] < 2
+
+
+def test_a_zone_shows_as_its_regions_and_not_as_the_robots_speed():
+    # Every robot is as fast as modelled; only the lower-left quarter is slow. The samples fix
+    # only f[i] * s[r]: the split must put the zone in its regions.
+    observer = ProgressObserver(3, WORLD, SPEED, ObserverParams(grid=2))
+    drive(observer, np.ones(3), np.random.default_rng(5), 12, slow_zone=_in_quarter)
+    np.testing.assert_allclose(observer.speed_factor, 1.0, atol=0.1)
+    regions = observer.region_factor
+    assert regions[0, 0] < 0.7
+    np.testing.assert_allclose([regions[0, 1], regions[1, 0], regions[1, 1]], 1.0, atol=0.1)
+
+
+def _straight_samples(observer, i, y, rate, count, t0, x0=0.2):
+    """Feed ``count`` samples of agent ``i`` driving east along ``y`` at ``rate`` x the model.
+
+    Each sample is 0.2 s from a start in ``[x0, x0 + 1.3]``.
+    """
+    for k in range(count):
+        x, t = x0 + 0.1 * (k % 14), t0 + k
+        observer.observe(i, t, [x, y], [3.95, y])
+        observer.observe(i, t + 0.2, [x + 0.2 * rate * SPEED, y], [3.95, y])
+        observer.reset_agent(i)
+
+
+def test_a_region_one_robot_learned_is_not_forgotten_while_another_drives_elsewhere():
+    observer = ProgressObserver(2, WORLD, SPEED, ObserverParams(grid=2, gain=0.02))
+    # Robot 0 drives through the slow lower-left quarter and the two upper quarters.
+    for k in range(20):
+        _straight_samples(observer, 0, 1.0, 0.4, 1, 10.0 * k)
+        _straight_samples(observer, 0, 3.0, 1.0, 1, 10.0 * k + 4)
+        _straight_samples(observer, 0, 3.0, 1.0, 1, 10.0 * k + 7, x0=2.2)
+    learned = observer.region_factor[0, 0]
+    assert learned < 0.6
+    assert observer.speed_factor[0] == pytest.approx(1.0, abs=0.05)
+    # Then robot 1 alone, 40 x 1 / gain samples in the upper half: it ages only its own.
+    _straight_samples(observer, 1, 3.0, 1.0, 2000, 1000.0)
+    assert observer.region_factor[0, 0] == pytest.approx(learned, rel=0.02)
