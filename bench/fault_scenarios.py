@@ -26,8 +26,10 @@ from rclpy.node import Node
 from std_msgs.msg import Int32MultiArray
 
 from mission_common import qos
+from netns_hosts import netns_unavailable, Network, Processes
 from ros_helpers import child_env, NODE_MODULES, spin_until, stop_processes
 import test_faults as faults
+import test_multihost as multihost
 
 #: Seconds the rogue publishes; and within which /diagnostics must show an ERROR.
 ROGUE_SECONDS, DETECT_WITHIN = 10.0, 10.0
@@ -133,8 +135,6 @@ def rogue_allocations(stack) -> faults.FaultResult:
 
 def host_partition_unavailable() -> str:
     """Why the host-partition row cannot run here ('' when it can)."""
-    from netns_hosts import netns_unavailable
-
     return netns_unavailable()
 
 
@@ -143,10 +143,6 @@ def host_partition(workdir, seed=0) -> faults.FaultResult:
 
     Its mission is a fixed one (``seed`` is unused); a failed check is an AssertionError.
     """
-    # Deferred: the row is skipped (and netns_hosts unused) where namespaces cannot be made.
-    from netns_hosts import Network, Processes
-    import test_multihost as multihost
-
     network, procs, made = Network(), Processes(workdir), []
 
     def hosts(mission, **kwargs):

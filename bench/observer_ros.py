@@ -124,25 +124,24 @@ def ros_rows(missions: int, seed: int, n_agents: int = 2, n_tasks: int = 3,
     speeds = speeds_file(n_agents, speeds, zones)
     seconds = {'off': np.full(missions, math.nan), 'on': np.full(missions, math.nan)}
     forecast_error = np.full(missions, math.nan)
-    model_dir = tempfile.TemporaryDirectory(prefix='observer-model-')
-    model_file = f'{model_dir.name}/observer.json' if warm else ''
-    for k in range(missions):
-        for arm in ('off', 'on'):
-            run = ros_mission(seed + k, arm == 'on', n_agents, n_tasks, policy, speeds,
-                              model_file=model_file if arm == 'on' else '')
-            seconds[arm][k] = run.seconds
-            if arm == 'on':
-                forecast_error[k] = (run.half_forecast - run.seconds) / run.seconds
-        log(f'  ROS mission seed {seed + k}: off {seconds["off"][k]:.2f} s, on '
-            f'{seconds["on"][k]:.2f} s, forecast at half-way {100 * forecast_error[k]:+.1f}%',
-            flush=True)
+    with tempfile.TemporaryDirectory(prefix='observer-model-') as model_dir:
+        model_file = f'{model_dir}/observer.json' if warm else ''
+        for k in range(missions):
+            for arm in ('off', 'on'):
+                run = ros_mission(seed + k, arm == 'on', n_agents, n_tasks, policy, speeds,
+                                  model_file=model_file if arm == 'on' else '')
+                seconds[arm][k] = run.seconds
+                if arm == 'on':
+                    forecast_error[k] = (run.half_forecast - run.seconds) / run.seconds
+            log(f'  ROS mission seed {seed + k}: off {seconds["off"][k]:.2f} s, on '
+                f'{seconds["on"][k]:.2f} s, forecast at half-way '
+                f'{100 * forecast_error[k]:+.1f}%', flush=True)
     off, on = seconds['off'], seconds['on']
     diff = on - off
     ok = np.isfinite(diff)
     half = 1.96 * diff[ok].std(ddof=1) / math.sqrt(ok.sum()) if ok.sum() > 1 else math.nan
     gain, gain_half = -100 * diff[ok].mean() / off[ok].mean(), 100 * half / off[ok].mean()
     error = forecast_error[np.isfinite(forecast_error)]
-    model_dir.cleanup()
     print(f'ROS, {missions} missions (seeds {seed}..{seed + missions - 1}), {policy} '
           f'{n_agents}x{n_tasks}, {world}{", warm" if warm else ""}: off '
           f'{np.nanmean(off):.2f} s, on '

@@ -343,7 +343,7 @@ def setup_cfg_problems(root, manifest):
 
 def dependency_problems(root, manifest):
     """Check every import of the code has a <depend>/<exec_depend>; of the tests, <test_depend>."""
-    try:
+    try:   # here: ament_index_python is only on a sourced ROS install
         from ament_index_python.packages import get_packages_with_prefixes
         ros_packages = set(get_packages_with_prefixes())
     except (ImportError, OSError, LookupError):
@@ -374,7 +374,7 @@ def dependency_problems(root, manifest):
 
 def catkin_pkg_problems(root):
     """Validate package.xml with catkin_pkg (errors and warnings), where it is installed."""
-    try:
+    try:   # here: catkin_pkg is optional (colcon brings it)
         from catkin_pkg.package import InvalidPackage, parse_package
     except ImportError:
         return []

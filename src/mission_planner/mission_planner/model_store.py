@@ -19,8 +19,8 @@ kept for a later run; fleet agents without a record start nominal)::
 
 A file that does not fit (another grid or world, bad numbers) is refused as a whole with a
 :class:`ModelFileError` naming the reason; the planner then starts nominal. Writes go to a
-temporary file renamed over the old one, so a crash never leaves half a file. Pure: stdlib and
-numpy.
+temporary file renamed over the old one, so a crash never leaves half a file. Pure: the
+standard library (the arrays are the observer's).
 """
 
 import json
@@ -28,8 +28,6 @@ import math
 import os
 from pathlib import Path
 import tempfile
-
-import numpy as np
 
 from mission_planner.observer import ProgressObserver
 
@@ -72,18 +70,14 @@ def restore_record(observer: ProgressObserver, agent_names, record: dict) -> int
         for i, name in enumerate(agent_names):
             entry = record['agents'].get(name)
             if entry is not None:
-                weight = np.asarray(entry['weight'], dtype=float)
-                rows.append((i, weight, np.asarray(entry['ysum'], dtype=float) + rebase * weight,
-                             int(entry['samples'])))
+                # Every row is checked before any is taken: a file loads whole or not at all.
+                weight, ysum = observer.check_record(entry['weight'], entry['ysum'])
+                rows.append((i, weight, ysum + rebase * weight, int(entry['samples'])))
+    except ModelFileError:
+        raise
     except (KeyError, TypeError, AttributeError) as exc:
         raise ModelFileError(f'malformed observer model ({exc!r})') from None
-    # Validate every row before any is taken: a file is loaded whole or not at all.
-    probe = ProgressObserver(observer.n_agents, observer.world_size, observer.speed,
-                             observer.params)
-    try:
-        for row in rows:
-            probe.restore_agent(*row)
-    except ValueError as exc:
+    except ValueError as exc:   # a record that does not fit (check_record), a bad count
         raise ModelFileError(str(exc)) from None
     for row in rows:
         observer.restore_agent(*row)

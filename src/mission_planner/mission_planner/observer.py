@@ -95,7 +95,8 @@ class ProgressObserver:
     def _fit(self) -> np.ndarray:
         if self._stale:
             n, w = self.n_agents, self._weight
-            gram = np.diag(np.concatenate([w.sum(1), w.sum(0)]) + self._ridge)
+            per_agent, per_region = w.sum(1), w.sum(0)
+            gram = np.diag(np.concatenate([per_agent, per_region]) + self._ridge)
             gram[:n, n:] = w
             gram[n:, :n] = w.T
             rhs = np.concatenate([self._ysum.sum(1), self._ysum.sum(0)])
@@ -105,7 +106,7 @@ class ProgressObserver:
             # world is as modelled, so a detour zone shows as its regions' factor and not as
             # every agent's speed: the visited regions' median factor is 1 (of an even count
             # the upper one: a detour slows progress, it does not speed it up).
-            visited, driven = w.sum(0) > 0, w.sum(1) > 0
+            visited, driven = per_region > 0, per_agent > 0
             if visited.any():
                 logs = np.sort(theta[n:][visited])
                 shift = float(logs[len(logs) // 2])
@@ -192,16 +193,20 @@ class ProgressObserver:
         """Return agent ``i``'s samples: weight and weighted log-rate sum per region, count."""
         return self._weight[i].copy(), self._ysum[i].copy(), int(self.samples[i])
 
-    def restore_agent(self, i: int, weight, ysum, samples: int) -> None:
-        """Take agent ``i``'s samples from :meth:`agent_record` (a saved model); validated."""
+    def check_record(self, weight, ysum) -> tuple[np.ndarray, np.ndarray]:
+        """Return an agent record's arrays as floats; ValueError if it does not fit."""
         weight = np.asarray(weight, dtype=float)
         ysum = np.asarray(ysum, dtype=float)
-        shape = self._weight[i].shape
+        shape = self._weight[0].shape
         if weight.shape != shape or ysum.shape != shape:
             raise ValueError(f'an agent record needs {shape[0]} regions, got {weight.shape}')
         if not (np.isfinite(weight).all() and np.isfinite(ysum).all() and (weight >= 0).all()):
             raise ValueError('an agent record must be finite, its weights >= 0')
-        self._weight[i], self._ysum[i] = weight, ysum
+        return weight, ysum
+
+    def restore_agent(self, i: int, weight, ysum, samples: int) -> None:
+        """Take agent ``i``'s samples from :meth:`agent_record` (a saved model); validated."""
+        self._weight[i], self._ysum[i] = self.check_record(weight, ysum)
         self.samples[i] = int(samples)
         self._stale = True
         self.version += 1

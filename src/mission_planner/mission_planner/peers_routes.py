@@ -193,6 +193,16 @@ def best_insertion(problem, i, route, c):
     return best, where
 
 
+def _best_edge(problem, i, route, c):
+    """Find :func:`best_insertion` as ``(added steps, node before, node after)``.
+
+    -1 before is the agent's position, -1 after the end of the route.
+    """
+    added, where = best_insertion(problem, i, route, c)
+    return (added, route[where - 1] if where else -1,
+            route[where] if where < len(route) else -1)
+
+
 def regret_insert(problem, routes, times, unassigned, order='regret') -> None:
     """Sequential single-item auction, makespan objective, regret order (in place).
 
@@ -225,11 +235,8 @@ def regret_insert(problem, routes, times, unassigned, order='regret') -> None:
             after.append([-1] * k)
             continue
         a_i, b_i, f_i = [INF] * k, [-1] * k, [-1] * k
-        size = len(route)
         for c in alive:
-            a_i[c], where = best_insertion(problem, i, route, c)
-            b_i[c] = route[where - 1] if where else -1
-            f_i[c] = route[where] if where < size else -1
+            a_i[c], b_i[c], f_i[c] = _best_edge(problem, i, route, c)
         added.append(a_i)
         before.append(b_i)
         after.append(f_i)
@@ -307,10 +314,8 @@ def regret_insert(problem, routes, times, unassigned, order='regret') -> None:
                         a, before_w[c], after_w[c] = via_before, -1, x
                     add_w[c] = a
                 else:
-                    a, where = best_insertion(problem, w, route, c)
+                    a, before_w[c], after_w[c] = _best_edge(problem, w, route, c)
                     add_w[c] = a
-                    before_w[c] = route[where - 1] if where else -1
-                    after_w[c] = route[where] if where < len(route) else -1
             else:
                 via_before = from_prev[c] + to_x[c] - into_x
                 via_after = from_x[c] + (to_next[c] - x_next)
