@@ -10,7 +10,7 @@ Per cell (paired episodes of :func:`mission_planner.scale.run_cell`, seed 2026: 
 training, which runs seeds 100000 and up): mean steps of ``auction_ls``, of ``fleet`` (the
 shipped operator table, or ``--guidance``) and of ``fleet_random`` (the same layer and budget,
 operators drawn uniformly), the paired differences with their 95% CI, and decision time p50 /
-p99 (thread CPU time). The learned and random layers keep to the planner's decision budget of
+p99 (thread CPU time). The learned and random layers keep to the planner's decision bar of
 the cell (:func:`mission_planner.decision_budget.fleet_budget_s`) unless ``--budget-ms`` says
 otherwise; ``auction_ls`` has none. ``worse`` marks a cell whose CI of ``fleet - auction_ls``
 lies above 0, ``better`` one whose CI lies below 0. ``--random-edits K`` gives ``fleet_random``
@@ -51,8 +51,8 @@ def main(argv=None) -> int:
     parser.add_argument('--seed', type=int, default=2026)
     parser.add_argument('--edits', type=int, default=DEFAULT_EDITS)
     parser.add_argument('--budget-ms', default='planner',
-                        help="ms per decision, 'none', or 'planner' (default: the planner's "
-                             'budget of the cell, mission_planner.decision_budget)')
+                        help="the decision bar in ms, 'none', or 'planner' (default: the "
+                             "planner's bar of the cell, mission_planner.decision_budget)")
     parser.add_argument('--guidance', default=None, help='operator table (default: shipped)')
     parser.add_argument('--random-edits', type=int, default=None,
                         help='edits per decision of fleet_random (default: --edits)')

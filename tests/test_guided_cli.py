@@ -68,7 +68,12 @@ def test_save_policy_writes_new_versions_never_a_shipped_file(stack):
     lines.clear()
     assert save_policy(START_TIMEOUT, out=lines.append) == 0, lines
     second = stack / 'order_2x3.guided-2.npz'
-    assert lines == [f'saved: {second}']
+    assert lines[-1] == f'saved: {second}', lines
+    # Asked again at once, mostly within a second of that save: the planner refuses it as a
+    # flood, and the command asks once more past the window instead of timing out.
+    lines.clear()
+    assert save_policy(START_TIMEOUT, out=lines.append) == 0, lines
+    assert lines[-1] == f'saved: {stack / "order_2x3.guided-3.npz"}', lines
     assert read_meta(first)['guided']['overrides'] == 0
     assert read_meta(second)['guided']['overrides'] == 1
     assert _digest() == shipped

@@ -8,9 +8,12 @@ The bar goes linearly through the two points the project holds decisions to (2 m
 grows with the tasks on the routes and hardly with the agents (``auction_ls`` p99 at 30 tasks
 is 6.8-9.6 ms for 2 to 10 agents, ``bench/bench_fleet.py``). A planner *fits* a cell when its
 decision time p99 is at most the bar (``scale`` and ``bench/bench_scale.py`` say which peers
-fit). The ``fleet`` planner keeps its decisions to :data:`FLEET_SHARE` of the bar
-(:func:`fleet_budget_s`): a decision ends once it is out of time, after at most one more
-local-search round or plan edit, which the rest of the bar covers.
+fit). The ``fleet`` planner keeps its decisions to the bar (:func:`fleet_budget_s`): the work
+of ``auction_ls`` (the continuation, the fresh plans and their local search) runs to
+:data:`PLAN_SHARE` of it (at most the bar less :data:`PLAN_MARGIN_S`), so that ``fleet`` does
+all of it nearly wherever ``auction_ls`` fits the bar, and its plan edits start and end within
+:data:`EDIT_SHARE` (:func:`fleet_deadlines_s`); a decision ends once it is out of time, after
+at most one more local-search move or plan edit, which the rest of the bar covers.
 """
 
 import math
@@ -19,8 +22,16 @@ import time
 #: The bar at 10 and at 30 tasks (seconds), its floor and its cap.
 BAR_AT_10_TASKS_S = 2e-3
 BAR_AT_30_TASKS_S = 10e-3
-#: Share of the bar the ``fleet`` planner plans for (the rest covers the last step past it).
-FLEET_SHARE = 0.75
+#: Share of the bar the ``fleet`` planner's ``auction_ls`` work may run to (the rest covers the
+#: last step past it). At 0.75 with the edits, two processes on the two cores made ``fleet``
+#: cut that work short at 16 tasks and lose to ``auction_ls`` (2 x 16, seed 3031: +0.033 +-
+#: 0.024 steps; -0.017 +- 0.015 at 0.85).
+PLAN_SHARE = 0.85
+#: Seconds of the bar always left for the last step past the deadline: it is about as long at
+#: the 2 ms floor as at 16 tasks (at 0.85 of 2 ms, 8 x 8 took 2.03 ms at p99).
+PLAN_MARGIN_S = 0.5e-3
+#: Share of the bar within which ``fleet``'s plan edits start and end.
+EDIT_SHARE = 0.75
 #: The clock of a budget: CPU time of the deciding thread (what a decision costs whatever else
 #: the machine runs; the scale benchmark times decisions on it too).
 BUDGET_CLOCK = time.thread_time
@@ -39,8 +50,14 @@ def decision_bar_s(n_tasks: int) -> float:
 
 
 def fleet_budget_s(n_agents: int, n_tasks: int) -> float:
-    """Return the seconds the ``fleet`` planner gives one decision (any fleet size)."""
-    return FLEET_SHARE * decision_bar_s(n_tasks)
+    """Return the seconds the ``fleet`` planner keeps one decision to: the bar (any fleet)."""
+    return decision_bar_s(n_tasks)
+
+
+def fleet_deadlines_s(bar_s: float) -> tuple[float, float]:
+    """Return the seconds of a ``fleet`` decision's ``auction_ls`` work and of its edits."""
+    plan_s = min(PLAN_SHARE * bar_s, bar_s - PLAN_MARGIN_S)
+    return plan_s, min(EDIT_SHARE * bar_s, plan_s)
 
 
 class DecisionBudget:

@@ -10,8 +10,8 @@ of :mod:`~.fleet_operators`, and taken only if it is strictly better by
 :func:`~.peers_routes.plan_key` (makespan, then routes at it, then total). Without a time budget
 its plan is therefore never worse than the one ``auction_ls`` would follow from the same state;
 within one (``budget_s``, :mod:`~.decision_budget`: the planner's default) it does what fits,
-continuation first, and what it took is remembered: the commit rule carries it to the next
-decision.
+continuation first, the work of ``auction_ls`` before the edits, and what it took is
+remembered: the commit rule carries it to the next decision.
 
 Which operator to try is a tabular Q-learning policy over a reduced state of the plan that
 grows with neither the fleet nor the world (:func:`plan_state`: bins of the makespan's lead
@@ -40,6 +40,7 @@ from mission_planner.decision_budget import (
     BUDGET_CLOCK,
     DecisionBudget,
     fleet_budget_s,
+    fleet_deadlines_s,
     moving_average,
 )
 from mission_planner.fleet_operators import OPERATOR_NAMES, OPERATORS, pick
@@ -212,12 +213,15 @@ class FleetPolicy(AuctionPolicy):
 
     :param table: ``(N_STATES, N_OPERATORS)`` Q table; None: operators drawn uniformly.
     :param edits: proposals per decision.
-    :param budget_s: seconds per decision, or ``(n_agents, n_tasks) -> seconds`` (None: no cap;
-        :func:`make_fleet_policy`: :func:`~.decision_budget.fleet_budget_s`). The continuation
-        of the kept plan is always made; a fresh plan or an edit starts only when what it took
-        lately still fits (:meth:`~.decision_budget.DecisionBudget.affords`; an edit not
-        measured yet: :data:`UNMEASURED_EDIT_SHARE` of a fresh plan), a local-search round only
-        before the deadline; the next decision goes on from the plan.
+    :param budget_s: the bar of a decision in seconds, or ``(n_agents, n_tasks) -> seconds``
+        (None: no cap; :func:`make_fleet_policy`: :func:`~.decision_budget.fleet_budget_s`).
+        The continuation of the kept plan is always made; a fresh plan starts only when what it
+        took lately still fits in the part of the bar for ``auction_ls``'s work, an edit in
+        that for the edits (:func:`~.decision_budget.fleet_deadlines_s`,
+        :meth:`~.decision_budget.DecisionBudget.affords`;
+        an edit not measured yet: :data:`UNMEASURED_EDIT_SHARE` of a fresh plan), a
+        local-search move only before the deadline of its part; the next decision goes on from
+        the plan.
     :param learner: a :class:`GuidanceLearner` choosing (epsilon-greedy) and learning instead.
     :param seed: of the operators' random choices (reseeded by :meth:`reset`: reproducible).
     """
@@ -234,14 +238,17 @@ class FleetPolicy(AuctionPolicy):
         super().reset()
         self.rng = np.random.default_rng(self.seed)
         self._stall = 0
-        self._budget = None
+        self._budget = self._edit_budget = None
         self.edit_seconds = np.full(N_OPERATORS, np.nan)
         self.fresh_seconds = math.nan
 
     def decide(self, alloc, costs, done, available=None, scene=None) -> np.ndarray:
         n, m = np.shape(costs)
-        budget = self.budget_s(n, m) if callable(self.budget_s) else self.budget_s
-        self._budget = None if budget is None else DecisionBudget(budget)
+        bar = self.budget_s(n, m) if callable(self.budget_s) else self.budget_s
+        self._budget = self._edit_budget = None
+        if bar is not None:
+            plan_s, edit_s = fleet_deadlines_s(bar)
+            self._budget, self._edit_budget = DecisionBudget(plan_s), DecisionBudget(edit_s)
         return super().decide(alloc, costs, done, available, scene)
 
     @property
@@ -269,7 +276,7 @@ class FleetPolicy(AuctionPolicy):
         stall = 0 if self.replanned else self._stall
         routes, times, taken, tried, self._stall = search_plan(
             problem, routes, times, self._choose, self.rng, edits=self.edits,
-            budget=self._budget, edit_seconds=self.edit_seconds, learner=self.learner,
+            budget=self._edit_budget, edit_seconds=self.edit_seconds, learner=self.learner,
             stall=stall, unmeasured_s=UNMEASURED_EDIT_SHARE * self.fresh_seconds)
         self.taken += taken
         self.tried += tried
@@ -322,8 +329,8 @@ def shipped_guidance_path():
 def make_fleet_policy(**kwargs) -> FleetPolicy:
     """Build the ``fleet`` peer: the shipped table (random operators if it is missing).
 
-    Its decisions keep to :func:`~.decision_budget.fleet_budget_s` unless ``budget_s`` says
-    otherwise.
+    Its decisions keep to the bar of :func:`~.decision_budget.fleet_budget_s` unless
+    ``budget_s`` says otherwise.
     """
     path = shipped_guidance_path()
     table = load_guidance(path)[0] if path is not None else None

@@ -35,6 +35,7 @@ from std_msgs.msg import Empty, Float32MultiArray, Int32, Int32MultiArray
 
 from mission_common import topics
 from mission_common.operator_state import parse_state_message
+from mission_planner.guided_planner import SAVE_RATE
 
 #: Command word -> (topic, what the arguments are).
 COMMANDS = {
@@ -158,6 +159,11 @@ class _GuidedProbe:
     def requests(self) -> int:
         return -1 if self.values is None else int(self.values['guided_save_requests'])
 
+    def floods(self) -> int:
+        """Save requests the planner refused as too soon after the one before."""
+        key = f'rejected/{topics.SAVE_POLICY.name}:flood'
+        return 0 if self.values is None else int(self.values.get(key, 0))
+
 
 def save_policy(timeout: float = 5.0, out=print) -> int:
     """Ask the planner to write its adapted policy; print the file; return the exit code."""
@@ -176,9 +182,19 @@ def _save_policy(node, executor, timeout, out) -> int:
         publisher = node.create_publisher(topic.msg_type, topic.name, topic.qos)
         if not _spin_until(executor, lambda: publisher.get_subscription_count() > 0, timeout):
             raise OperatorError(f'nobody subscribes to {topic.name}')
+        floods = probe.floods()
         publisher.publish(Empty())
-        if not _spin_until(executor, lambda: probe.requests() > before, timeout):
+        if not _spin_until(executor, lambda: probe.requests() > before
+                           or probe.floods() > floods, timeout):
             raise OperatorError(f'the planner did not report the save within {timeout:g} s')
+        if probe.requests() == before:
+            # Refused: within 1 / SAVE_RATE of the save before. Once more, past that window.
+            out(f'the planner refused a save so soon after the last: again in '
+                f'{1.0 / SAVE_RATE:g} s')
+            _spin_until(executor, lambda: False, 1.0 / SAVE_RATE)
+            publisher.publish(Empty())
+            if not _spin_until(executor, lambda: probe.requests() > before, timeout):
+                raise OperatorError(f'the planner did not report the save within {timeout:g} s')
         saved = probe.values['guided_last_saved']
         written = not saved.startswith(('nothing to save', 'failed'))
         out(f'saved: {saved}' if written else f'not saved: {saved}')

@@ -104,8 +104,9 @@ def _others(times, agents, a):
 def improve(problem, routes, times, max_rounds=None, use_two_opt=True, in_time=None) -> int:
     """Improve the plan ``(routes, times)`` in place; return the number of moves made.
 
-    :param in_time: ``() -> bool``, asked before every round: False ends the search (a time
-        budget; every move taken so far is kept, so the plan is only ever better).
+    :param in_time: ``() -> bool``, asked before every round and after each task of a round:
+        False ends the search (a time budget) once the best move found so far is made; every
+        move taken is kept, so the plan is only ever better.
     """
     agents = [i for i, ok in enumerate(problem.planning) if ok]
     if not agents:
@@ -120,8 +121,9 @@ def improve(problem, routes, times, max_rounds=None, use_two_opt=True, in_time=N
     moves = 0
     # Cheapest insertions into each route, kept until that route changes.
     inserts = {i: {} for i in agents}
+    late = False
     for _ in range(max_rounds):
-        if in_time is not None and not in_time():
+        if late or in_time is not None and not in_time():
             break
         span = max(times)
         if span <= 0:
@@ -132,10 +134,17 @@ def improve(problem, routes, times, max_rounds=None, use_two_opt=True, in_time=N
         # A move wins only with a key below ``best``: no route of it may take longer than
         # ``best[0]`` (the cheap test that skips most swaps before their key is made).
         for a in critical:
+            if late:
+                break
             others = _others(times, agents, a)
             route_a = routes[a]
             start_a = start[a]
             for p, t in enumerate(route_a):
+                # A round at 16 tasks and 10 agents takes about a third of a millisecond: out
+                # of time, the search ends with the best move so far, not the round's end.
+                if in_time is not None and p and not in_time():
+                    late = True
+                    break
                 head, into_t, out_t, bridge, nxt = _context(problem, a, route_a, p)
                 kept = span - into_t - out_t
                 shorter = kept + bridge

@@ -11,9 +11,12 @@ from mission_planner.decision_budget import (
     COST_RATE,
     decision_bar_s,
     DecisionBudget,
+    EDIT_SHARE,
     fleet_budget_s,
-    FLEET_SHARE,
+    fleet_deadlines_s,
     moving_average,
+    PLAN_MARGIN_S,
+    PLAN_SHARE,
 )
 from mission_planner.fleet_guidance import make_fleet_policy
 from peer_cases import paper_episode, run_with_scene
@@ -25,8 +28,21 @@ def test_the_bar_goes_through_the_two_given_points_and_is_clamped():
     assert decision_bar_s(16) == pytest.approx(4.4e-3)
     assert decision_bar_s(2) == pytest.approx(2e-3)
     assert decision_bar_s(50) == pytest.approx(10e-3)
-    assert fleet_budget_s(8, 16) == pytest.approx(FLEET_SHARE * decision_bar_s(16))
+    assert fleet_budget_s(8, 16) == pytest.approx(decision_bar_s(16))
     assert fleet_budget_s(2, 16) == fleet_budget_s(10, 16)
+
+
+def test_fleet_does_auction_ls_work_past_its_edits_and_always_leaves_a_margin():
+    for tasks in (2, 8, 10, 16, 20, 30, 50):
+        bar = decision_bar_s(tasks)
+        plan_s, edit_s = fleet_deadlines_s(bar)
+        assert edit_s <= plan_s <= bar - PLAN_MARGIN_S + 1e-12
+        assert plan_s == pytest.approx(min(PLAN_SHARE * bar, bar - PLAN_MARGIN_S))
+        assert edit_s == pytest.approx(min(EDIT_SHARE * bar, plan_s))
+    # At 16 tasks the plans may run past the edits' deadline; at the 2 ms floor they share it.
+    plan_s, edit_s = fleet_deadlines_s(decision_bar_s(16))
+    assert plan_s > edit_s
+    assert fleet_deadlines_s(decision_bar_s(8))[0] == pytest.approx(2e-3 - PLAN_MARGIN_S)
 
 
 def test_out_of_time_the_fleet_planner_follows_its_continuation_and_edits_nothing():

@@ -79,6 +79,31 @@ def test_local_search_never_worsens_a_plan_and_keeps_its_tasks():
     assert improved > 0
 
 
+def test_local_search_out_of_time_mid_round_makes_the_best_move_so_far_and_ends():
+    # in_time turns False after its first few answers: the search asks no more and makes at
+    # most the one move it had found (a round is not finished past the deadline).
+    rng = np.random.default_rng(7)
+    stopped_mid_round = 0
+    for _ in range(60):
+        problem, _ = _problem(rng, 3, 14, p_done=0.0, p_forbidden=0.0, p_unavailable=0.0)
+        routes, times = auction_plan(problem)
+        before, tasks = plan_key(times), sorted(j for r in routes for j in r)
+        answers = []
+
+        def in_time(answers=answers, agents=problem.n_agents):
+            answers.append(len(answers) < agents + 3)
+            return answers[-1]
+
+        moves = improve(problem, routes, times, in_time=in_time)
+        assert plan_key(times) <= before
+        assert times == [route_time(problem, i, r) for i, r in enumerate(routes)]
+        assert sorted(j for r in routes for j in r) == tasks
+        if False in answers:        # else the search ended on its own first
+            assert answers.count(False) == 1 and answers[-1] is False and moves <= 1
+            stopped_mid_round += moves == 1
+    assert stopped_mid_round > 0
+
+
 def test_two_opt_finds_the_best_order_of_a_short_route():
     rng = np.random.default_rng(5)
     for _ in range(30):
