@@ -7,8 +7,10 @@ Run (from the repository root)::
 The full grid is 2,3,5,8,10 agents x 2,4,8,16,30 tasks, 500 paired episodes per cell (the exact
 optimum on 100 where m > 8), seed 2026 (never used for tuning), two processes; ``--quick`` runs
 2,3,5 x 2,4,8 with 100 episodes. Other arguments go to ``scale`` (e.g. ``--seed 7``, ``--jobs
-1``, ``--plots DIR``). Prints the tables, the checks below, the wall time against the 10 minute
-target and the load average before and after (the two cores are shared).
+1``, ``--plots DIR``, ``--ortools-episodes 30`` where the optional ortools package is installed:
+one 1 s solve per episode, about 30 s per cell). Prints the tables, the checks below, the wall
+time against the 10 minute target and the load average before and after (the two cores are
+shared).
 
 The checks of ``fleet`` (the learned layer, the planner's default where no Q-table fits) are
 the issue's bars per cell: no worse than the best *fitting* peer (paired 95% CI of the
@@ -51,6 +53,7 @@ def checks(report) -> list:
 def fleet_checks(report, name='fleet') -> list:
     """List the learned planner's bars per cell, then the stretch count; one line each."""
     lines, strict, strict_any, large = [], 0, 0, 0
+    ortools_cells = ortools_ok = 0
     for cell in report['cells']:
         row = cell['policies'].get(name)
         if row is None:
@@ -66,6 +69,9 @@ def fleet_checks(report, name='fleet') -> list:
         if cell['tasks'] >= 8:
             large += 1
             strict_any += row['minus_best_peer'] + row['minus_best_peer_ci95'] < 0
+        if 'minus_ortools' in row:
+            ortools_cells += 1
+            ortools_ok += row['minus_ortools'] - row['minus_ortools_ci95'] <= 0
         if cell['tasks'] >= 4 and row.get('vs_greedy', -1.0) > -0.07:
             lines.append(f'  {label}: only {100 * row["vs_greedy"]:+.1f}% vs greedy')
         if row.get('gap_to_optimal', 0.0) > 0.05:
@@ -77,6 +83,9 @@ def fleet_checks(report, name='fleet') -> list:
                       'than greedy wherever m >= 4, within 5% of the optimum, within the bar']
     lines.append(f'  stretch: strictly better than the best fitting peer in {strict} of {large} '
                  f'cells with m >= 8, than the best peer (fitting or not) in {strict_any}')
+    if ortools_cells:
+        lines.append(f'  stretch: no worse than ortools (1 s solves) in {ortools_ok} of '
+                     f'{ortools_cells} cells')
     return lines
 
 

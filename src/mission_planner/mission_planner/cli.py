@@ -241,9 +241,9 @@ def cmd_ship(args) -> int:
 
 def cmd_scale(args) -> int:
     # Deferred: the peers and the benchmark (scipy, matplotlib) load only for this command.
-    from mission_planner.peers import FAST_PEER_NAMES
+    from mission_planner import scale_report
+    from mission_planner.peers import FAST_PEER_NAMES, PEER_NAMES
     from mission_planner.scale import run_grid, ScaleConfig
-    from mission_planner.scale_report import detail_table, plot_heatmap, summary_table
 
     policies = tuple(args.policies or (*FAST_PEER_NAMES, 'fleet'))
     # 'fleet' (learned, on top of auction_ls) is a column of its own, never the best peer.
@@ -253,10 +253,16 @@ def cmd_scale(args) -> int:
         print(f'error: unknown policies {unknown}: expected some of '
               f'{" ".join(allowed)}', file=sys.stderr)
         return 2
+    if args.ortools_episodes > 0 and 'ortools' not in PEER_NAMES:
+        print('error: the ortools column needs the optional ortools package '
+              '(pip install ortools)', file=sys.stderr)
+        return 2
     config = ScaleConfig(agents=args.agents, tasks=args.tasks, episodes=args.episodes,
                          seed=args.seed, policies=policies,
                          optimal=args.optimal_episodes > 0,
-                         optimal_episodes=args.optimal_episodes, max_steps=args.max_steps)
+                         optimal_episodes=args.optimal_episodes,
+                         ortools_episodes=max(args.ortools_episodes, 0),
+                         max_steps=args.max_steps)
     with tqdm(total=len(config.units()), desc='scale', unit='run', disable=args.quiet,
               leave=False) as bar:
         def advance(label):
@@ -266,15 +272,19 @@ def cmd_scale(args) -> int:
         report = run_grid(config, jobs=args.jobs, progress=advance)
     print(f'{args.episodes} paired episodes per cell, seed {args.seed}, step cap '
           f'{args.max_steps}; optimal on {args.optimal_episodes} episodes where m > 8')
-    print(summary_table(report))
+    print(scale_report.summary_table(report))
     print()
-    print(detail_table(report))
+    print(scale_report.detail_table(report))
+    if config.ortools_episodes:
+        print(f'\nagainst ortools (1 s solves) on the first {config.ortools_episodes} episodes:')
+        print(scale_report.ortools_table(report))
     print(f"\nscale wall time {report['wall_seconds']:.1f} s ({args.jobs} processes), "
           f"{report['cpu_seconds']:.1f} CPU seconds in the runs")
     if args.json:
         _write_json(args.json, report)
     if args.plots:
-        print(f"heatmap: {plot_heatmap(report, Path(args.plots) / 'scale_heatmap.png')}")
+        heatmap = scale_report.plot_heatmap(report, Path(args.plots) / 'scale_heatmap.png')
+        print(f'heatmap: {heatmap}')
     return 0
 
 
@@ -391,6 +401,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--optimal-episodes', type=int, default=100,
                    help='episodes of the exact optimum in cells with m > 8 (all episodes for '
                         'm <= 8; 0: no optimum)')
+    p.add_argument('--ortools-episodes', type=int, default=0,
+                   help='episodes of the ortools column per cell (1 s solves; 0: none; needs '
+                        'the optional ortools package)')
     p.add_argument('--max-steps', type=int, default=200, help='step cap (live-lock)')
     p.add_argument('--json', default=None)
     p.add_argument('--plots', default=None, help='directory for scale_heatmap.png')

@@ -217,11 +217,10 @@ class FleetPolicy(AuctionPolicy):
         (None: no cap; :func:`make_fleet_policy`: :func:`~.decision_budget.fleet_budget_s`).
         The continuation of the kept plan is always made; a fresh plan starts only when what it
         took lately still fits in the part of the bar for ``auction_ls``'s work, an edit in
-        that for the edits (:func:`~.decision_budget.fleet_deadlines_s`,
-        :meth:`~.decision_budget.DecisionBudget.affords`;
-        an edit not measured yet: :data:`UNMEASURED_EDIT_SHARE` of a fresh plan), a
-        local-search move only before the deadline of its part; the next decision goes on from
-        the plan.
+        the part for the edits (:func:`~.decision_budget.fleet_deadlines_s`,
+        :meth:`~.decision_budget.DecisionBudget.affords`; an edit not measured yet:
+        :data:`UNMEASURED_EDIT_SHARE` of a fresh plan), a local-search move only before the
+        deadline of its part; the next decision goes on from the plan.
     :param learner: a :class:`GuidanceLearner` choosing (epsilon-greedy) and learning instead.
     :param seed: of the operators' random choices (reseeded by :meth:`reset`: reproducible).
     """

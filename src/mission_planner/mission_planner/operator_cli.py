@@ -182,19 +182,20 @@ def _save_policy(node, executor, timeout, out) -> int:
         publisher = node.create_publisher(topic.msg_type, topic.name, topic.qos)
         if not _spin_until(executor, lambda: publisher.get_subscription_count() > 0, timeout):
             raise OperatorError(f'nobody subscribes to {topic.name}')
-        floods = probe.floods()
-        publisher.publish(Empty())
-        if not _spin_until(executor, lambda: probe.requests() > before
-                           or probe.floods() > floods, timeout):
-            raise OperatorError(f'the planner did not report the save within {timeout:g} s')
-        if probe.requests() == before:
+        for attempt in range(2):
+            floods = probe.floods()
+            publisher.publish(Empty())
+            if not _spin_until(executor, lambda: probe.requests() > before
+                               or probe.floods() > floods, timeout):
+                raise OperatorError(f'the planner did not report the save within {timeout:g} s')
+            if probe.requests() > before:
+                break
+            if attempt:
+                raise OperatorError('the planner refused the save twice as too soon after another')
             # Refused: within 1 / SAVE_RATE of the save before. Once more, past that window.
             out(f'the planner refused a save so soon after the last: again in '
                 f'{1.0 / SAVE_RATE:g} s')
             _spin_until(executor, lambda: False, 1.0 / SAVE_RATE)
-            publisher.publish(Empty())
-            if not _spin_until(executor, lambda: probe.requests() > before, timeout):
-                raise OperatorError(f'the planner did not report the save within {timeout:g} s')
         saved = probe.values['guided_last_saved']
         written = not saved.startswith(('nothing to save', 'failed'))
         out(f'saved: {saved}' if written else f'not saved: {saved}')

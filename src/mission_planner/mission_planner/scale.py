@@ -13,7 +13,9 @@ timing every decision (CPU time of the deciding thread). :func:`run_grid` runs t
 processes), :func:`cell_report` turns the runs of one cell into its statistics: mean steps with
 95% CI, paired differences to greedy and to the best peer, the exact optimum where it fits (on
 the first ``optimal_episodes`` episodes of a cell with m > 8), live-locks, decision time
-p50/p99.
+p50/p99. Where the optional ``ortools`` package is installed, ``ortools_episodes`` adds the
+``ortools`` column (1 s solves, never a fitting peer) on the first episodes of every cell, and
+every policy's paired difference to it on those.
 """
 
 from concurrent.futures import as_completed, ProcessPoolExecutor
@@ -124,6 +126,7 @@ def cell_report(runs: dict, peers=FAST_PEER_NAMES) -> dict:
     best_fitting = min(fitting, key=lambda p: runs[p].steps.mean()) if fitting else None
     greedy = runs.get('greedy')
     optimal = runs.get('optimal')
+    ortools = runs.get('ortools')
     cell = {'agents': first.agents, 'tasks': first.tasks, 'best_peer': best,
             'best_fitting_peer': best_fitting, 'decision_bar_ms': bar_ms, 'policies': {}}
     for name, run in runs.items():
@@ -139,9 +142,15 @@ def cell_report(runs: dict, peers=FAST_PEER_NAMES) -> dict:
         for label, ref in (('greedy', greedy), ('best_peer', runs.get(best)),
                            ('best_fitting_peer', runs.get(best_fitting))):
             if ref is not None and name != 'optimal':
-                diff, half = _paired(s, ref.steps)
+                # ortools runs the first episodes only: paired on those.
+                paired = ref.steps[:s.size]
+                diff, half = _paired(s, paired)
                 row[f'minus_{label}'], row[f'minus_{label}_ci95'] = diff, half
-                row[f'vs_{label}'] = float(s.mean() / ref.steps.mean() - 1.0)
+                row[f'vs_{label}'] = float(s.mean() / paired.mean() - 1.0)
+        if ortools is not None and name not in ('optimal', 'ortools'):
+            k = ortools.steps.size
+            diff, half = _paired(s[:k], ortools.steps)
+            row['minus_ortools'], row['minus_ortools_ci95'] = diff, half
         if optimal is not None:
             k = optimal.steps.size
             opt_mean = float(optimal.steps.mean())
@@ -166,6 +175,8 @@ class ScaleConfig:
     #: Run the exact optimum where :func:`~.peers_optimal.fits` (all episodes for m <= 8).
     optimal: bool = True
     optimal_episodes: int = DEFAULT_OPTIMAL_EPISODES
+    #: Episodes of the ``ortools`` column per cell (0: none; it needs the optional package).
+    ortools_episodes: int = 0
     max_steps: int = SCALE_MAX_STEPS
     extra: dict = field(default_factory=dict)
 
@@ -186,7 +197,11 @@ class ScaleConfig:
                     count = self.episodes if m <= 8 else min(self.episodes,
                                                              self.optimal_episodes)
                     units.append(('optimal', n, m, count))
-        weight = {'fleet': 7.0, 'auction_ls': 6.0, 'auction': 2.0, 'optimal': 4.0}
+                if self.ortools_episodes:
+                    units.append(('ortools', n, m, min(self.episodes, self.ortools_episodes)))
+        # ortools: a 1 s solve an episode, the longest units of any grid.
+        weight = {'fleet': 7.0, 'auction_ls': 6.0, 'auction': 2.0, 'optimal': 4.0,
+                  'ortools': 1e4}
         return sorted(units, key=lambda u: -weight.get(u[0], 0.3) * u[3] * u[2] ** 1.5
                       * (8.0 if u[0] == 'optimal' and u[2] > 8 else 1.0))
 
@@ -220,7 +235,8 @@ def run_grid(config: ScaleConfig, *, jobs=1, progress=None) -> dict:
                 if progress is not None:
                     progress(f'{unit[0]} {unit[1]}x{unit[2]}')
     cells = []
-    names = list(config.policies) + (['optimal'] if config.optimal else [])
+    names = list(config.policies) + (['optimal'] if config.optimal else []) \
+        + (['ortools'] if config.ortools_episodes else [])
     for n in config.agents:
         for m in config.tasks:
             cell_runs = {p: runs[(p, n, m)] for p in names if (p, n, m) in runs}
@@ -229,6 +245,7 @@ def run_grid(config: ScaleConfig, *, jobs=1, progress=None) -> dict:
     return {'seed': config.seed, 'episodes': config.episodes, 'max_steps': config.max_steps,
             'agents': list(config.agents), 'tasks': list(config.tasks),
             'policies': names, 'optimal_episodes': config.optimal_episodes,
+            'ortools_episodes': config.ortools_episodes,
             'cells': cells, 'wall_seconds': time.perf_counter() - start, 'jobs': jobs,
             'decision_clock': 'thread CPU time', 'cpu_seconds': cpu,
             **config.extra}

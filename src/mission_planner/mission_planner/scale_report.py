@@ -61,10 +61,31 @@ def detail_table(report) -> str:
     return '\n'.join(lines)
 
 
+def ortools_table(report) -> str:
+    """One line per cell: each policy minus ``ortools`` on its episodes ('' without the column)."""
+    if 'ortools' not in report['policies']:
+        return ''
+    names = [p for p in report['policies'] if p not in ('ortools', 'optimal')]
+    lines = [f"{'cell':>6} {'ortools':>7} {'n':>3} "
+             + ' '.join(f"{f'{p} - ortools':>22}" for p in names)]
+    for cell in report['cells']:
+        pol = cell['policies']
+        if 'ortools' not in pol:
+            continue
+        diffs = ' '.join(
+            f"{pol[p]['minus_ortools']:>+14.3f} ± {pol[p]['minus_ortools_ci95']:.3f}"
+            if 'minus_ortools' in pol.get(p, {}) else f"{'-':>22}" for p in names)
+        lines.append(f"{cell['agents']:>2}x{cell['tasks']:<3} {pol['ortools']['mean']:>7.3f} "
+                     f"{pol['ortools']['episodes']:>3} {diffs}")
+    return '\n'.join(lines)
+
+
 def heatmap_values(report):
     """``(ratio (agents, tasks), numerator label, denominator label)`` of the heatmap."""
-    # The fleet layer is a peer by name (the planner's policy parameter) but learned.
-    learned = [p for p in report['policies'] if p not in PEER_NAMES or p == 'fleet']
+    # The fleet layer is a peer by name (the planner's policy parameter) but learned; ortools is
+    # a peer even where a report made elsewhere is read without the package.
+    learned = [p for p in report['policies']
+               if p == 'fleet' or p not in PEER_NAMES and p != 'ortools']
     agents, tasks = report['agents'], report['tasks']
     ratio = np.full((len(agents), len(tasks)), np.nan)
     for cell in report['cells']:

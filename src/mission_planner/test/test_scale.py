@@ -6,12 +6,13 @@
 import json
 
 import numpy as np
+import pytest
 
 from mission_planner.cli import main
 from mission_planner.evaluation import run_sequential
-from mission_planner.peers import make_peer
+from mission_planner.peers import make_peer, PEER_NAMES
 from mission_planner.scale import cell_report, CellRun, run_cell, run_grid, ScaleConfig
-from mission_planner.scale_report import heatmap_values, summary_table
+from mission_planner.scale_report import heatmap_values, ortools_table, summary_table
 
 CELL_KEYS = {'agents', 'tasks', 'best_peer', 'policies'}
 ROW_KEYS = {'episodes', 'mean', 'ci95', 'livelocks', 'decision_ms_p50', 'decision_ms_p99',
@@ -101,3 +102,27 @@ def test_the_best_fitting_peer_is_the_best_one_within_the_decision_bar():
     assert not rows['auction_ls']['fits_bar'] and rows['auction']['fits_bar']
     assert rows['auction_ls']['minus_best_fitting_peer'] < 0.0
     assert rows['greedy']['minus_best_fitting_peer'] > 0.0
+
+
+def test_every_policy_is_paired_with_ortools_on_the_episodes_it_ran():
+    # ortools ran the first 3 of 5 episodes: the differences are over those 3.
+    runs = {'auction_ls': _timed_run('auction_ls', [5, 6, 7, 9, 9], 1.0),
+            'fleet': _timed_run('fleet', [5, 5, 7, 4, 4], 1.0),
+            'ortools': _timed_run('ortools', [5, 6, 6], 1000.0)}
+    cell = cell_report(runs)
+    rows = cell['policies']
+    assert cell['best_peer'] == 'auction_ls' and 'minus_ortools' not in rows['ortools']
+    assert rows['auction_ls']['minus_ortools'] == pytest.approx(1 / 3)
+    assert rows['fleet']['minus_ortools'] == pytest.approx(0.0)
+    assert not rows['ortools']['fits_bar']
+    report = {'policies': list(runs), 'cells': [cell]}
+    lines = ortools_table(report).splitlines()
+    assert len(lines) == 2 and 'fleet - ortools' in lines[0] and '+0.333' in lines[1]
+    assert ortools_table({'policies': ['fleet'], 'cells': [cell]}) == ''
+
+
+@pytest.mark.skipif('ortools' in PEER_NAMES, reason='ortools is installed here')
+def test_scale_cli_says_the_ortools_column_needs_the_package(capsys):
+    assert main(['scale', '--agents', '2', '--tasks', '2', '--episodes', '2',
+                 '--ortools-episodes', '2', '--quiet']) == 2
+    assert 'pip install ortools' in capsys.readouterr().err
