@@ -27,6 +27,8 @@ import time
 
 import pytest
 
+from mission_common.package_checks import CheckUnavailable
+
 #: What a conftest takes with ``from mission_common.testing import *``: fixtures and the hook.
 __all__ = ['executor', 'make_node', 'pytest_configure', 'ros_context', 'spawn']
 #: The stack's packages, below-first.
@@ -79,6 +81,7 @@ def pytest_configure(config):
 @pytest.fixture
 def ros_context():
     """Yield a private, initialised rclpy Context; shut it down afterwards."""
+    # rclpy here, not at the top: importing this module sets nothing up.
     import rclpy
     from rclpy.context import Context
 
@@ -93,6 +96,7 @@ def ros_context():
 @pytest.fixture
 def executor(ros_context):
     """Yield a SingleThreadedExecutor bound to `ros_context`; shut it down afterwards."""
+    # rclpy here, not at the top: importing this module sets nothing up.
     from rclpy.executors import SingleThreadedExecutor
 
     ex = SingleThreadedExecutor(context=ros_context)
@@ -139,6 +143,7 @@ def make_node(spawn):
     ``make_node(name, **kwargs)`` makes a plain rclpy Node. Each node is added to `executor`
     and destroyed at teardown (see `spawn`).
     """
+    # rclpy here, not at the top: importing this module sets nothing up.
     from rclpy.node import Node
 
     return lambda name, **kwargs: spawn(Node, node_name=name, **kwargs)
@@ -225,6 +230,7 @@ def wait_for_message(executor, node, msg_type, topic, qos, predicate=None, timeo
     A probe subscription is created on `node` (added to `executor` for the call if it is not
     there yet) and destroyed afterwards. Return the first matching message, or None on timeout.
     """
+    # rclpy here, not at the top: importing this module sets nothing up.
     from rclpy.task import Future
 
     future = Future(executor=executor)
@@ -280,6 +286,7 @@ def spin_for(executor, duration_sec):
 
 def overrides(**values):
     """Return ``parameter_overrides`` for a node: one Parameter per keyword."""
+    # rclpy here, not at the top: importing this module sets nothing up.
     from rclpy.parameter import Parameter
 
     return [Parameter(k, value=v) for k, v in values.items()]
@@ -290,6 +297,7 @@ def shadowed_node_attributes(module, node):
 
     :param node: a plain rclpy Node (its instance attributes count as Node's too).
     """
+    # rclpy here, not at the top: importing this module sets nothing up.
     from rclpy.node import Node
 
     reserved = {a.lstrip('_') for a in list(dir(Node)) + list(vars(node))} | {
@@ -310,8 +318,6 @@ def assert_package_check(check, test_file):
 
     :param check: a function of the package folder returning ``(tool, problems)``.
     """
-    from mission_common.package_checks import CheckUnavailable
-
     package = Path(test_file).resolve().parents[1]
     try:
         tool, problems = check(package)

@@ -240,7 +240,7 @@ def cmd_ship(args) -> int:
 
 
 def cmd_scale(args) -> int:
-    # Deferred: the peers and the benchmark (scipy, matplotlib) load only for this command.
+    # Deferred: the peers and the benchmark (scipy) load only for this command.
     from mission_planner import scale_report
     from mission_planner.peers import FAST_PEER_NAMES, PEER_NAMES
     from mission_planner.scale import run_grid, ScaleConfig
