@@ -78,7 +78,7 @@ bench: install
 	done
 
 policies: install
-	$(BIN)/mission-planner ship --out src/mission_planner/mission_planner/policies
+	$(BIN)/mission-planner ship --out src/mission_planner/mission_planner/shipped_policies
 
 # The per-node params files are generated from the parameter dataclasses.
 params: venv

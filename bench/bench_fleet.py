@@ -6,12 +6,12 @@ Run (from the repository root)::
         [--agents 2,3,5,8,10] [--tasks 8,16,30] [--episodes 100] [--seed 2026] [--edits 32] \
         [--budget-ms MS|none|planner] [--guidance FILE] [--json FILE]
 
-Per cell (paired episodes of :func:`mission_planner.scale.run_cell`, seed 2026: never used in
+Per cell (paired episodes of :func:`~.scale.run_cell`, seed 2026: never used in
 training, which runs seeds 100000 and up): mean steps of ``auction_ls``, of ``fleet`` (the
 shipped operator table, or ``--guidance``) and of ``fleet_random`` (the same layer and budget,
 operators drawn uniformly), the paired differences with their 95% CI, and decision time p50 /
 p99 (thread CPU time). The learned and random layers keep to the planner's decision bar of
-the cell (:func:`mission_planner.decision_budget.fleet_budget_s`) unless ``--budget-ms`` says
+the cell (:func:`mission_planner.fleet.budget.fleet_budget_s`) unless ``--budget-ms`` says
 otherwise; ``auction_ls`` has none. ``worse`` marks a cell whose CI of ``fleet - auction_ls``
 lies above 0, ``better`` one whose CI lies below 0. ``--random-edits K`` gives ``fleet_random``
 another edit cap (e.g. one that matches the learned layer's mean decision time).
@@ -25,14 +25,14 @@ import time
 
 import numpy as np
 
-from mission_planner.decision_budget import fleet_budget_s
-from mission_planner.fleet_guidance import (
+from mission_planner.experiments.scale import _paired, run_cell
+from mission_planner.fleet.budget import fleet_budget_s
+from mission_planner.fleet.policy import (
     DEFAULT_EDITS,
     FleetPolicy,
     load_guidance,
     shipped_guidance_path,
 )
-from mission_planner.scale import _paired, run_cell
 
 
 def _ints(text):
@@ -52,7 +52,7 @@ def main(argv=None) -> int:
     parser.add_argument('--edits', type=int, default=DEFAULT_EDITS)
     parser.add_argument('--budget-ms', default='planner',
                         help="the decision bar in ms, 'none', or 'planner' (default: the "
-                             "planner's bar of the cell, mission_planner.decision_budget)")
+                             "planner's bar of the cell, mission_planner.fleet.budget)")
     parser.add_argument('--guidance', default=None, help='operator table (default: shipped)')
     parser.add_argument('--random-edits', type=int, default=None,
                         help='edits per decision of fleet_random (default: --edits)')

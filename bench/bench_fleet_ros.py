@@ -40,12 +40,12 @@ from mission_common import qos
 from mission_common.mission import random_mission
 from mission_common.node_params import read_config
 from mission_common.testing import overrides, spin_until
-from mission_planner.mission_main import run_mission
-from mission_planner.peers import make_peer
-from mission_planner.planner_node import Planner
-from mission_planner.policy_protocol import decide_with_scene, Scene
-from mission_planner.policy_resolution import NO_POLICY_PEER
-from mission_planner.simulator import count_dual, MissionSim
+from mission_planner.learning.simulator import count_dual, MissionSim
+from mission_planner.node.mission_main import run_mission
+from mission_planner.node.planner_node import Planner
+from mission_planner.peers.registry import make_peer
+from mission_planner.policy.protocol import decide_with_scene, Scene
+from mission_planner.policy.resolution import NO_POLICY_PEER
 from task_server.task_server_node import build_mission, TaskServer, TaskServerConfig
 
 WORLD, RADIUS, SPEED, RATE = 4.0, 0.05, 1.48, 2.0

@@ -4,10 +4,10 @@ For each hidden preference (``north``: robot2 is never sent to the north half; `
 does the type-A tasks, each task type A or B at random; ``corner``: robot2 is never sent to the
 north-east quarter, the cheap one: its exact optimum is 6% above the unconstrained optimum,
 where the other two cost 21% and 26%) a simulated operator
-(:mod:`mission_planner.guided_operator`) watches repeated 2 x 3 missions of the simulator run by
+(:mod:`~.simulated_operator`) watches repeated 2 x 3 missions of the simulator run by
 the shipped learned policy and overrides it with a pin whenever its allocation breaks the
 preference; every override teaches the planner's
-:class:`~mission_planner.guided_reward.GuidedAdapter` (preference term on the coupling cost,
+:class:`~mission_planner.guided.reward.GuidedAdapter` (preference term on the coupling cost,
 human-reward Q updates). After each new override count the adapted policy is frozen and run,
 without the operator, on held-out missions: agreement (share of the planner's new assignments
 the preference allows) and mean steps, against the unconstrained shipped policy on the same
@@ -36,7 +36,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from mission_common.mission import Coupling, random_mission
-from mission_planner.guided_operator import (
+from mission_planner.experiments.simulated_operator import (
     episode_rngs,
     evaluate,
     guided_curve,
@@ -44,9 +44,9 @@ from mission_planner.guided_operator import (
     mission_tags,
     PREFERENCE_KINDS,
 )
-from mission_planner.guided_reward import GuidedParams
-from mission_planner.policies import optimal_steps
-from mission_planner.policy_file import DEFAULT_ENCODING, load_policy, shipped_policy_path
+from mission_planner.guided.reward import GuidedParams
+from mission_planner.learning.policy_file import DEFAULT_ENCODING, load_policy, shipped_policy_path
+from mission_planner.peers.optimal import optimal_steps
 
 matplotlib.use('Agg')
 PREFERENCES = {'north': HiddenPreference('north', agent=1),

@@ -26,12 +26,16 @@ import time
 
 import numpy as np
 
-from mission_planner.evaluation import episode_mission, wander_rng
-from mission_planner.policies import GreedyPolicy
-from mission_planner.policy_file import load_policy, SHIPPED_ENCODINGS, shipped_policy_path
-from mission_planner.qlearning import recipe, train
-from mission_planner.qlearning_reference import train_plain, train_reference
-from mission_planner.simulator import MissionSim
+from mission_planner.experiments.evaluation import episode_mission, wander_rng
+from mission_planner.experiments.reference_loop import train_plain, train_reference
+from mission_planner.learning.policy_file import (
+    load_policy,
+    SHIPPED_ENCODINGS,
+    shipped_policy_path,
+)
+from mission_planner.learning.qlearning import recipe, train
+from mission_planner.learning.simulator import MissionSim
+from mission_planner.policy.greedy import GreedyPolicy
 
 
 def throughput(encoding, n_tasks, batched_steps, plain_steps, numpy_steps, repeats):

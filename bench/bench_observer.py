@@ -1,6 +1,6 @@
 """Observer benchmark: model correction on vs off when the world differs from the model.
 
-Paired simulator episodes (:mod:`mission_planner.mismatch`): every row runs the same missions
+Paired simulator episodes (:mod:`~.mismatch`): every row runs the same missions
 and wander streams with the observer's correction off and on and prints mean steps, the paired
 difference on - off with its 95% half width, and the gain (% fewer steps with correction).
 
@@ -10,12 +10,12 @@ detour zone (the lower-left quarter at 0.4 x progress); a zone alone (no speed m
 a new observer each episode and ``warm`` (the on arm's observer goes on from one mission to the
 next in the same world, as a running planner's does), for ``auction_ls`` and ``fleet`` also the
 quarter at 0.25; and no mismatch at all (correction must cost <= 1%). A zone-only row also runs
-the **oracle** arm (:class:`~mission_planner.mismatch.OracleCorrection`: costs and a route
+the **oracle** arm (:class:`~.mismatch.OracleCorrection`: costs and a route
 planner's legs from the true zone and speeds), the most any correction of the straight-line
 model could gain. The region factors reach a route planner through the scene's leg factors
 (``start_factor``, ``between_factor``). Also the estimated speed factors after 3 completed
 tasks per agent (the observer's own test, ``test_observer.py``, checks them at 10%), and the
-mission forecast (:meth:`~mission_planner.model_correction.ModelCorrection.forecast`: a route
+mission forecast (:meth:`~mission_planner.observer.correction.ModelCorrection.forecast`: a route
 planner's plan, half a step more per leg of whole steps) made at the first decision with half
 the tasks done, against the actual completion step (on arm).
 
@@ -43,9 +43,9 @@ import time
 import bench_env  # noqa: F401 (first: source-tree packages)
 import numpy as np
 
-from mission_planner.mismatch import MismatchSpec, parse_zones, run_paired, summary
-from mission_planner.peers import make_peer
-from mission_planner.policy_file import DEFAULT_ENCODING, load_policy, shipped_policy_path
+from mission_planner.experiments.mismatch import MismatchSpec, parse_zones, run_paired, summary
+from mission_planner.learning.policy_file import DEFAULT_ENCODING, load_policy, shipped_policy_path
+from mission_planner.peers.registry import make_peer
 
 ZONE = '0,0,0.5,0.5,0.4'
 #: A second layout: the same quarter, four times slower.

@@ -1,6 +1,6 @@
 r"""Odometry throughput of the planner: many agents, several sender processes, decisions kept.
 
-The real planner (``python -m mission_planner.planner_node --executor E``) runs in its own
+The real planner (``python -m mission_planner.node.planner_node --executor E``) runs in its own
 process for ``--agents`` agents ``r1 .. rN`` and one probe agent, deciding greedy: no learned
 policy is shipped for more than 2 agents, so the planner gets ``policy:=greedy`` (``--fallback``:
 ``fallback:=greedy`` instead, the same greedy decisions reported as "no policy covers").

@@ -48,7 +48,7 @@ from rclpy.node import Node
 from ros_probe import ProbeSession
 
 from mission_common import messages, topics
-from mission_planner.operator_cli import build_message, COMMANDS, reported
+from mission_planner.cli.operator import build_message, COMMANDS, reported
 from task_server.store import MissionStore
 import test_faults as faults
 

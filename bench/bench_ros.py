@@ -6,7 +6,7 @@ r"""ROS stack benchmarks: sim-to-ROS parity and odometry-to-allocation latency.
    mean decision steps must agree within 15%. ROS steps are the planner's regular decisions
    while a task was open; ``seconds x decision_rate`` is reported beside them.
 2. **Odometry-in to allocation-out latency across processes**: the planner runs in its own
-   process (``python -m mission_planner.planner_node --executor E``); this process plays task
+   process (``python -m mission_planner.node.planner_node --executor E``); this process plays task
    server and agents. Per probe it publishes one odometry message and takes the time from just
    before that publish to the DDS source timestamp of the allocations message it causes (the
    moment the planner publishes it; same machine, same system clock), i.e. odometry leaving
@@ -45,15 +45,15 @@ from ros_probe import (
 )
 
 from mission_common.mission import random_mission
-from mission_planner.mission_main import run_mission
-from mission_planner.planner_core import CoreSettings, PlannerCore
-from mission_planner.policies import GreedyPolicy
-from mission_planner.policy_file import (
+from mission_planner.core.planner_core import CoreSettings, PlannerCore
+from mission_planner.learning.policy_file import (
     DEFAULT_ENCODING,
     load_policy,
     shipped_policy_path,
 )
-from mission_planner.simulator import MissionSim
+from mission_planner.learning.simulator import MissionSim
+from mission_planner.node.mission_main import run_mission
+from mission_planner.policy.greedy import GreedyPolicy
 
 AGENTS = ('robot1', 'robot2')
 

@@ -15,7 +15,7 @@ shared).
 The checks of ``fleet`` (the learned layer, the planner's default where no Q-table fits) are
 the issue's bars per cell: no worse than the best *fitting* peer (paired 95% CI of the
 difference not above 0; a peer fits when its decision p99 is within the cell's bar,
-:func:`mission_planner.decision_budget.decision_bar_s`: 2 ms at 5 x 10, 10 ms at 10 x 30,
+:func:`mission_planner.fleet.budget.decision_bar_s`: 2 ms at 5 x 10, 10 ms at 10 x 30,
 linear in the task count between), >= 7% fewer steps than greedy where m >= 4, within 5% of
 the optimum, its own p99 within the bar; and the stretch count (strictly better than the best
 fitting peer, and than the best peer whether it fits or not, in cells with m >= 8).
@@ -28,7 +28,7 @@ import sys
 import tempfile
 import time
 
-from mission_planner.cli import main as cli_main
+from mission_planner.cli.commands import main as cli_main
 
 QUICK = ['--agents', '2,3,5', '--tasks', '2,4,8', '--episodes', '100']
 FULL = ['--agents', '2,3,5,8,10', '--tasks', '2,4,8,16,30', '--episodes', '500']

@@ -16,7 +16,7 @@ import sys
 import tempfile
 import time
 
-from mission_planner.cli import main as cli_main
+from mission_planner.cli.commands import main as cli_main
 
 
 def main(argv=None):

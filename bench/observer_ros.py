@@ -8,7 +8,7 @@ params file (or other true speeds, and detour zones: every agent's ``detour_zone
 node beside them reads the planner's ``/diagnostics``: the ``predicted_completion_s`` of the
 first status with at least half the tasks done is the forecast at half-way, compared with the
 mission's actual time (first decision to the last task done,
-:class:`~mission_planner.mission_main.MissionResult` ``seconds``: the same origin).
+:class:`~mission_planner.node.mission_main.MissionResult` ``seconds``: the same origin).
 """
 
 from dataclasses import dataclass
@@ -23,7 +23,7 @@ from rclpy.node import Node
 
 from mission_common import qos
 from mission_common.node_main import spin_until_done
-from mission_planner.mission_main import find_config, mission_result, running_stack
+from mission_planner.node.mission_main import find_config, mission_result, running_stack
 
 #: True speed over the modelled one, cycled over the fleet (3:1 apart).
 TRUE_SPEEDS = (1.5, 0.5)
@@ -63,7 +63,7 @@ class HalfWayProbe(Node):
 def speeds_file(n_agents: int, speeds=TRUE_SPEEDS, zones=()) -> str:
     """Write the agents' true speeds and detour zones (per namespace) to a params file.
 
-    :param zones: :class:`~mission_planner.mismatch.DetourZone` s in unit-square units.
+    :param zones: :class:`~mission_planner.experiments.mismatch.DetourZone` s in unit-square units.
     :returns: the file's path.
     """
     lines = []

@@ -118,7 +118,7 @@ class Player(Node):
 
 def planner_command(executor_kind, params):
     """Return the command line of a planner process with ``params`` (name -> value)."""
-    args = [sys.executable, '-m', 'mission_planner.planner_node', '--executor', executor_kind,
+    args = [sys.executable, '-m', 'mission_planner.node.planner_node', '--executor', executor_kind,
             '--ros-args']
     for k, v in params.items():
         args += ['-p', f'{k}:={v}']

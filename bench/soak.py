@@ -31,7 +31,7 @@ from rclpy.logging import LoggingSeverity
 from rclpy.task import Future
 
 from mission_common import qos
-from mission_planner.mission_main import find_config, running_stack
+from mission_planner.node.mission_main import find_config, running_stack
 
 
 def rss_mb() -> float:

@@ -10,7 +10,7 @@ import sysconfig
 
 import pytest
 
-from mission_planner.mission_main import find_config
+from mission_planner.node.mission_main import find_config
 from ros_helpers import child_env
 
 SCRIPTS = Path(sysconfig.get_path('scripts'))

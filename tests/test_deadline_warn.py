@@ -15,7 +15,7 @@ from std_msgs.msg import Float64MultiArray, String
 import yaml
 
 from mission_common import qos
-from mission_planner.mission_main import find_config, running_stack
+from mission_planner.node.mission_main import find_config, running_stack
 from ros_helpers import send_until_counted, spin_until
 
 MISSION = {

@@ -17,9 +17,9 @@ def test_make_by_module_qualified_id_imports_nothing_beforehand():
     proc = run_fresh("""
         import sys
         import gymnasium as gym
-        assert 'mission_planner.env' not in sys.modules
-        env = gym.make('mission_planner.env:MissionPlanning-v0', n_tasks=3, encoding='order',
-                       max_steps=7)
+        assert 'mission_planner.learning.env' not in sys.modules
+        env = gym.make('mission_planner.learning.env:MissionPlanning-v0', n_tasks=3,
+                       encoding='order', max_steps=7)
         inner = env.unwrapped
         assert type(inner).__name__ == 'MissionEnv'
         assert (inner.config.n_tasks, inner.encoding.name, inner.max_steps) == (3, 'order', 7)
@@ -33,10 +33,10 @@ def test_make_by_module_qualified_id_imports_nothing_beforehand():
 def test_importing_the_env_module_registers_the_single_and_vector_env():
     proc = run_fresh("""
         import gymnasium as gym
-        import mission_planner.env
+        import mission_planner.learning.env
         spec = gym.spec('MissionPlanning-v0')
-        assert spec.entry_point == 'mission_planner.env:MissionEnv'
-        assert spec.vector_entry_point == 'mission_planner.env:MissionVectorEnv'
+        assert spec.entry_point == 'mission_planner.learning.env:MissionEnv'
+        assert spec.vector_entry_point == 'mission_planner.learning.env:MissionVectorEnv'
         env = gym.make('MissionPlanning-v0')
         env.reset(seed=1)
         envs = gym.make_vec('MissionPlanning-v0', num_envs=3,
@@ -52,11 +52,13 @@ def test_mission_planner_modules_other_than_env_do_not_import_gymnasium():
     proc = run_fresh("""
         import importlib, pkgutil, sys
         import mission_planner
-        names = [m.name for m in pkgutil.iter_modules(mission_planner.__path__)]
-        assert 'env' in names and 'mission_figure' in names
+        names = [m.name for m in pkgutil.walk_packages(mission_planner.__path__,
+                                                       'mission_planner.')]
+        env = 'mission_planner.learning.env'
+        assert env in names and 'mission_planner.mission_figure' in names
         for name in names:
-            if name != 'env':
-                importlib.import_module(f'mission_planner.{name}')
+            if name != env:
+                importlib.import_module(name)
         assert 'gymnasium' not in sys.modules, 'gymnasium imported'
         print(len(names))
     """)

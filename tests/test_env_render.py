@@ -10,9 +10,9 @@ import matplotlib.image as mpimg
 import numpy as np
 import pytest
 
-from mission_planner.env import ENV_ID, MissionEnv
+from mission_planner.learning.env import ENV_ID, MissionEnv
+from mission_planner.learning.qlearning import QLearningConfig
 from mission_planner.mission_figure import draw_mission, mission_title, save_mission_png
-from mission_planner.qlearning import QLearningConfig
 
 #: Matplotlib's first line colour (agent 0) and the task marker colours, as RGB bytes.
 AGENT0_RGB = (31, 119, 180)

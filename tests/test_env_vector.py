@@ -5,8 +5,8 @@ from gymnasium.vector import AutoresetMode
 import numpy as np
 import pytest
 
-from mission_planner.env import ENV_ID, MissionEnv, MissionVectorEnv
-from mission_planner.qlearning import QLearningConfig
+from mission_planner.learning.env import ENV_ID, MissionEnv, MissionVectorEnv
+from mission_planner.learning.qlearning import QLearningConfig
 
 
 def pick(rng, mask, masked):

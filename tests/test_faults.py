@@ -28,7 +28,7 @@ from std_msgs.msg import Int32MultiArray, UInt8MultiArray
 from agent_sim.agent_node import Agent
 from mission_common import qos
 from mission_common.mission import random_mission, save_mission
-from mission_planner.policy_file import DEFAULT_ENCODING, shipped_policy_path
+from mission_planner.learning.policy_file import DEFAULT_ENCODING, shipped_policy_path
 from ros_helpers import child_env, NODE_MODULES, spin_until, stop_processes
 from task_server.store import MissionStore
 from task_server.task_server_node import TaskServer

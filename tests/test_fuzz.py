@@ -33,8 +33,8 @@ from std_msgs.msg import (
 from agent_sim.agent_node import Agent
 from mission_common import messages, qos
 from mission_common.mission import mission_from_dict, save_mission
-from mission_planner.planner_node import Planner
-from mission_planner.policy_file import DEFAULT_ENCODING, shipped_policy_path
+from mission_planner.learning.policy_file import DEFAULT_ENCODING, shipped_policy_path
+from mission_planner.node.planner_node import Planner
 from ros_helpers import overrides, spin_until, wait_for_message
 from task_server.store import MissionStore
 from task_server.task_server_node import TaskServer

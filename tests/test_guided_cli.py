@@ -1,6 +1,6 @@
 """``mission-planner op save-policy`` against a planner (and its task server) in other processes.
 
-:func:`mission_planner.operator_cli.save_policy` makes its own context and spins it, so the
+:func:`mission_planner.cli.operator.save_policy` makes its own context and spins it, so the
 planner and the task server run as child processes; the test process is the operator.
 """
 
@@ -12,8 +12,8 @@ import pytest
 
 from mission_common.mission import mission_from_dict, save_mission
 from mission_common.testing import child_env, NODE_MODULES, stop_processes, wait_for_text
-from mission_planner.operator_cli import save_policy, send
-from mission_planner.policy_file import read_meta, SHIPPED_DIR
+from mission_planner.cli.operator import save_policy, send
+from mission_planner.learning.policy_file import read_meta, SHIPPED_DIR
 
 #: Seconds the first command may wait for the children to start.
 START_TIMEOUT = 30.0

@@ -15,7 +15,8 @@ from std_msgs.msg import UInt8MultiArray
 from mission_common import messages, qos
 from mission_common.mission import random_mission
 from mission_common.progress import DONE
-from mission_planner.mission_main import (
+from mission_planner.learning.policy_file import DEFAULT_ENCODING, shipped_filename
+from mission_planner.node.mission_main import (
     BOARD_PERIOD,
     EXIT_OK,
     EXIT_STARTUP,
@@ -27,7 +28,6 @@ from mission_planner.mission_main import (
     running_stack,
     task_server_config_from_file,
 )
-from mission_planner.policy_file import DEFAULT_ENCODING, shipped_filename
 from ros_helpers import spin_for, spin_until
 
 SCALE = 5.0

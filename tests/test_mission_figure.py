@@ -13,7 +13,7 @@ from mission_planner.mission_figure import (
     mission_title,
     save_mission_png,
 )
-from mission_planner.mission_main import MissionResult, write_png
+from mission_planner.node.mission_main import MissionResult, write_png
 
 TRAJECTORIES = {'robot1': [(0.5, 0.5), (1.0, 0.8), (1.6, 1.4)],
                 'robot2': [(3.5, 3.0), (3.0, 2.6)]}

@@ -22,7 +22,7 @@ import time
 import pytest
 
 from mission_common.mission import AgentSpec, Coupling, Mission, save_mission, TaskSpec
-from mission_planner.policy_file import DEFAULT_ENCODING, shipped_policy_path
+from mission_planner.learning.policy_file import DEFAULT_ENCODING, shipped_policy_path
 from netns_hosts import (
     DISCOVERY_PORT,
     discovery_server_command,

@@ -22,7 +22,7 @@ from std_msgs.msg import Int32MultiArray, UInt8MultiArray
 
 from mission_common import qos
 from mission_common.node_params import agent_names
-from mission_planner.mission_main import agent_parameters, task_server_config_from_file
+from mission_planner.node.mission_main import agent_parameters, task_server_config_from_file
 from ros_helpers import child_env, NODE_MODULES, spin_until, stop_processes
 from task_server.task_server_node import build_mission
 

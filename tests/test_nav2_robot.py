@@ -15,8 +15,8 @@ from rclpy.node import Node
 from agent_sim.agent_node import Agent
 from mission_common import qos
 from mission_common.node_params import read_config
-from mission_planner.mission_main import agent_overrides
-from mission_planner.planner_node import Planner
+from mission_planner.node.mission_main import agent_overrides
+from mission_planner.node.planner_node import Planner
 from ros_helpers import overrides, spin_until
 from task_server.task_server_node import build_mission, TaskServer, TaskServerConfig
 

@@ -1,6 +1,6 @@
 """``mission-planner op`` against a task server in another process.
 
-:func:`mission_planner.operator_cli.send` makes its own context and spins it, so the task server
+:func:`mission_planner.cli.operator.send` makes its own context and spins it, so the task server
 runs as a child process; the test process is the operator.
 """
 
@@ -13,7 +13,7 @@ import pytest
 
 from mission_common.mission import mission_from_dict, save_mission
 from mission_common.testing import child_env, NODE_MODULES, stop_processes
-from mission_planner.operator_cli import main, send
+from mission_planner.cli.operator import main, send
 
 #: Seconds the first command may wait for the child to start and publish its state.
 START_TIMEOUT = 30.0

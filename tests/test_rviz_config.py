@@ -6,7 +6,7 @@ import yaml
 
 from mission_common import topics
 from mission_common.params_file import defaults
-from mission_planner.planner_params import PlannerParams
+from mission_planner.node.params import PlannerParams
 
 RVIZ = Path(__file__).resolve().parents[1] / 'src' / 'mission_planner' / 'rviz' / 'mission.rviz'
 #: RViz's QoS words for each profile of mission_common.qos.

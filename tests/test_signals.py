@@ -38,7 +38,7 @@ from test_faults import stack  # noqa: F401 (the fixture)
 
 #: Seconds a signalled process may take to exit (teardown on a loaded 2-core machine).
 EXIT_TIMEOUT = 10.0
-MISSION_MODULE = 'mission_planner.mission_main'
+MISSION_MODULE = 'mission_planner.node.mission_main'
 #: Agents started together in one round of the 200 Hz case, and the rounds.
 BATCH, ROUNDS = 5, 2
 

@@ -14,7 +14,7 @@ sys.path[:0] = [str(SRC / pkg) for pkg in ('mission_common', 'task_server', 'age
 
 from agent_sim.agent_node import AgentConfig  # noqa: E402
 from mission_common.params_file import params_file_text  # noqa: E402
-from mission_planner.planner_params import PlannerParams  # noqa: E402
+from mission_planner.node.params import PlannerParams  # noqa: E402
 from task_server.task_server_node import TaskServerConfig  # noqa: E402
 
 RUN = ('ros2 run {package} {exe} --ros-args --params-file \\\n'

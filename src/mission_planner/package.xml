@@ -28,7 +28,7 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <!-- gymnasium has no rosdep key; the Gymnasium env (mission_planner.env) is optional. -->
+  <!-- gymnasium has no rosdep key; the Gymnasium env (mission_planner.learning.env) is optional. -->
 
   <!-- the package checks use these where installed, else ruff (test/test_flake8.py) -->
   <test_depend>ament_flake8</test_depend>

@@ -35,7 +35,7 @@ __all__ = ['executor', 'make_node', 'pytest_configure', 'ros_context', 'spawn']
 PACKAGES = ('mission_common', 'task_server', 'agent_sim', 'mission_planner')
 #: Module of each node executable (``python -m <module>`` in a child process).
 NODE_MODULES = {'task_server': 'task_server.task_server_node', 'agent': 'agent_sim.agent_node',
-                'planner': 'mission_planner.planner_node'}
+                'planner': 'mission_planner.node.planner_node'}
 #: The markers the stack's tests use (registered by :func:`pytest_configure`).
 MARKERS = {
     'slow': 'takes more than a few seconds (deselect with -m "not slow")',

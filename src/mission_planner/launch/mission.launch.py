@@ -10,7 +10,7 @@
 Every node reads the same params file as the one-process ``mission`` (default: this package's
 ``config/mission.yaml``). The agents are started in their namespaces (``/robot1/agent``, ...)
 with ``allocations`` remapped to the planner's ``/allocations``, at the start poses of the task
-server's mission (computed from the same file by ``mission_planner.mission_main``), so the
+server's mission (computed from the same file by ``mission_planner.node.mission_main``), so the
 launched mission is the one ``mission`` runs. Everything started here is also started without
 launch by ``tests/test_multiprocess.py`` (the launch packages are not installable there).
 """
@@ -23,7 +23,7 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from mission_common.node_params import agent_names
-from mission_planner.mission_main import agent_parameters, task_server_config_from_file
+from mission_planner.node.mission_main import agent_parameters, task_server_config_from_file
 from task_server.task_server_node import build_mission
 
 

@@ -4,7 +4,7 @@
 """The picture of one mission: agents' paths so far, tasks open or done, steps in the title.
 
 One drawing serves the one-process mission's PNG (:func:`mission_main.write_png`) and the
-gymnasium env's ``rgb_array`` frames (:meth:`mission_planner.env.MissionEnv.render`), so the
+gymnasium env's ``rgb_array`` frames (:meth:`~.env.MissionEnv.render`), so the
 two show the same figure. Figures are made on an Agg canvas without pyplot: nothing is
 registered in pyplot's figure list (nothing to close, nothing left open after many frames) and
 the caller's interactive backend is left alone.

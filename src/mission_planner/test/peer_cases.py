@@ -9,9 +9,9 @@ import math
 import numpy as np
 
 from mission_common.mission import Coupling
-from mission_planner.evaluation import episode_mission, wander_rng
-from mission_planner.policy_protocol import decide_with_scene, Scene
-from mission_planner.simulator import MissionSim
+from mission_planner.experiments.evaluation import episode_mission, wander_rng
+from mission_planner.learning.simulator import MissionSim
+from mission_planner.policy.protocol import decide_with_scene, Scene
 
 
 def random_decision(rng, n, m, *, p_done=0.3, p_forbidden=0.15, p_unavailable=0.2):

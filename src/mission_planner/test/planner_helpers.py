@@ -9,8 +9,8 @@ cost model), so a test can move an agent and know the costs.
 
 import numpy as np
 
-from mission_planner.planner_core import CoreSettings, PlannerCore
-from mission_planner.policy_protocol import DecidedBy, NO_TRACE
+from mission_planner.core.planner_core import CoreSettings, PlannerCore
+from mission_planner.policy.protocol import DecidedBy, NO_TRACE
 
 AGENTS = ('robot1', 'robot2')
 TASKS = np.array([[1.0, 1.0], [3.0, 3.0], [3.0, 1.0]])
@@ -48,3 +48,23 @@ class Stub:
     def decide(self, alloc, costs, done, available=None):
         self.calls += 1
         return self.alloc.copy()
+
+
+class RoutePolicy:
+    """Follow fixed routes: each agent takes the first task of its route that is not done."""
+
+    name = 'route'
+    enc = None
+
+    def __init__(self, routes):
+        self.routes = [tuple(r) for r in routes]
+        self.last = NO_TRACE
+
+    def decide(self, alloc, costs, done, available=None) -> np.ndarray:
+        out = np.full(len(self.routes), -1, dtype=np.int64)
+        for i, route in enumerate(self.routes):
+            for j in route:
+                if not done[j]:
+                    out[i] = j
+                    break
+        return out

@@ -22,8 +22,8 @@ from std_msgs.msg import Float32MultiArray, Int32MultiArray, UInt8MultiArray
 from visualization_msgs.msg import MarkerArray
 
 from mission_common import messages, qos
-from mission_planner.planner_node import Planner
-from mission_planner.policy_file import DEFAULT_ENCODING, save_policy, shipped_policy_path
+from mission_planner.learning.policy_file import DEFAULT_ENCODING, save_policy, shipped_policy_path
+from mission_planner.node.planner_node import Planner
 from planner_helpers import AGENTS, distance_costs, TASKS
 
 FAST = {'decision_rate': 20.0, 'odom_timeout': 0.3, 'goal_retry_s': 0.3, 'policy': 'greedy'}
@@ -169,7 +169,7 @@ def policy_for_tests(tmp_path_factory):
     if path is not None:
         return path
     # Deferred: the trainer is only needed (and slow to import) when no policy is shipped.
-    from mission_planner.qlearning import QLearningConfig, train
+    from mission_planner.learning.qlearning import QLearningConfig, train
     cfg = QLearningConfig(n_agents=2, n_tasks=3, encoding=DEFAULT_ENCODING,
                           total_steps=300_000, mask_idle=True)
     out = tmp_path_factory.mktemp('policy') / f'{DEFAULT_ENCODING}_2x3.npz'

@@ -8,9 +8,9 @@ import json
 import numpy as np
 import pytest
 
-from mission_planner.cli import _train_many, main
-from mission_planner.evaluation import PolicyResult  # noqa: F401  (import check)
-from mission_planner.qlearning import recipe
+from mission_planner.cli.commands import _train_many, main
+from mission_planner.experiments.evaluation import PolicyResult  # noqa: F401  (import check)
+from mission_planner.learning.qlearning import recipe
 
 TABLE3_KEYS = {'agents', 'tasks', 'encoding', 'states', 'actions', 'train_steps',
                'train_seconds', 'learned_steps', 'greedy_steps', 'optimal_steps',

@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from mission_planner.deadlines import DeadlineMonitor, late_tasks, TaskWindows, with_late
-from mission_planner.model_correction import ModelCorrection
-from mission_planner.policy_protocol import DecidedBy
+from mission_planner.observer.correction import ModelCorrection
+from mission_planner.observer.deadlines import DeadlineMonitor, late_tasks, TaskWindows, with_late
+from mission_planner.policy.protocol import DecidedBy
 from planner_helpers import ready_core, Stub
 
 SPEED = 1.48

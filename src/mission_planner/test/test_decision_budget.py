@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from mission_planner.decision_budget import (
+from mission_planner.fleet.budget import (
     COST_RATE,
     decision_bar_s,
     DecisionBudget,
@@ -18,7 +18,7 @@ from mission_planner.decision_budget import (
     PLAN_MARGIN_S,
     PLAN_SHARE,
 )
-from mission_planner.fleet_guidance import make_fleet_policy
+from mission_planner.fleet.policy import make_fleet_policy
 from peer_cases import paper_episode, run_with_scene
 
 

@@ -8,7 +8,7 @@ import itertools
 import numpy as np
 import pytest
 
-from mission_planner.encoding import (
+from mission_planner.learning.encoding import (
     action_index,
     action_table,
     ActionSpace,
@@ -21,7 +21,7 @@ from mission_planner.encoding import (
     OrderEncoding,
     PaperEncoding,
 )
-from mission_planner.encoding_base import perm_ids, perms_of_ids
+from mission_planner.learning.encoding.base import perm_ids, perms_of_ids
 
 
 @pytest.mark.parametrize('m, states, actions', [(1, 36, 4), (2, 729, 9), (3, 11664, 16),

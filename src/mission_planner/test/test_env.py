@@ -10,8 +10,8 @@ from gymnasium.utils.env_checker import check_env
 import numpy as np
 import pytest
 
-from mission_planner.env import ENV_ID, MissionEnv
-from mission_planner.qlearning import QLearningConfig
+from mission_planner.learning.env import ENV_ID, MissionEnv
+from mission_planner.learning.qlearning import QLearningConfig
 
 
 @pytest.mark.parametrize('cfg, observation', [

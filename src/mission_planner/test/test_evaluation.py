@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from mission_planner.evaluation import (
+from mission_planner.experiments.evaluation import (
     episode_mission,
     evaluate_policy,
     optimal_result,
@@ -17,9 +17,9 @@ from mission_planner.evaluation import (
     run_sequential,
     table3,
 )
-from mission_planner.policies import GreedyPolicy
-from mission_planner.policy_protocol import NO_TRACE
-from mission_planner.qlearning import recipe, train
+from mission_planner.learning.qlearning import recipe, train
+from mission_planner.policy.greedy import GreedyPolicy
+from mission_planner.policy.protocol import NO_TRACE
 
 TABLE3_KEYS = {'agents', 'tasks', 'encoding', 'states', 'actions', 'train_steps',
                'train_seconds', 'learned_steps', 'greedy_steps', 'optimal_steps',

@@ -1,7 +1,7 @@
 # Copyright 2026 Mission Planner Maintainers
 # SPDX-License-Identifier: Apache-2.0
 
-"""The decision explanations (mission_planner.explanation), without ROS."""
+"""The decision explanations (mission_planner.core.explanation), without ROS."""
 
 from itertools import permutations
 import json
@@ -10,17 +10,17 @@ import numpy as np
 import pytest
 
 from mission_common.operator_state import OperatorState
-from mission_planner.explanation import (
+from mission_planner.core.explanation import (
     explain,
     explanation_json,
     matching_top_actions,
     relocations,
 )
-from mission_planner.peers import make_peer
-from mission_planner.peers_routes import route_problem, route_times
-from mission_planner.policy_file import DEFAULT_ENCODING, load_policy, shipped_policy_path
-from mission_planner.policy_protocol import DecidedBy, Scene
-from mission_planner.snapshot import PolicyInputs
+from mission_planner.core.snapshot import PolicyInputs
+from mission_planner.learning.policy_file import DEFAULT_ENCODING, load_policy, shipped_policy_path
+from mission_planner.peers.registry import make_peer
+from mission_planner.peers.routes import route_problem, route_times
+from mission_planner.policy.protocol import DecidedBy, Scene
 from planner_helpers import AGENTS, ready_core
 
 SHIPPED = shipped_policy_path(2, 3, DEFAULT_ENCODING)

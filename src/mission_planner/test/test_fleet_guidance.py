@@ -7,8 +7,9 @@
 import numpy as np
 import pytest
 
-from mission_planner.decision_budget import BUDGET_CLOCK, DecisionBudget
-from mission_planner.fleet_guidance import (
+from mission_planner.fleet.budget import BUDGET_CLOCK, DecisionBudget
+from mission_planner.fleet.edits import OPERATORS
+from mission_planner.fleet.policy import (
     FleetPolicy,
     GuidanceLearner,
     load_guidance,
@@ -20,18 +21,17 @@ from mission_planner.fleet_guidance import (
     search_plan,
     shipped_guidance_path,
 )
-from mission_planner.fleet_operators import OPERATORS
-from mission_planner.fleet_training import FleetTrainingConfig, train_guidance
-from mission_planner.peers import FAST_PEER_NAMES, make_peer, PEER_NAMES
-from mission_planner.peers_auction import AuctionPolicy
-from mission_planner.peers_routes import (
+from mission_planner.fleet.training import FleetTrainingConfig, train_guidance
+from mission_planner.peers.auction import AuctionPolicy
+from mission_planner.peers.registry import FAST_PEER_NAMES, make_peer, PEER_NAMES
+from mission_planner.peers.routes import (
     auction_plan,
     INF,
     plan_key,
     route_problem,
     route_times,
 )
-from mission_planner.policy_protocol import decide_with_scene, Scene
+from mission_planner.policy.protocol import decide_with_scene, Scene
 from peer_cases import check_allocation, paper_episode, random_decision, run_with_scene
 
 

@@ -10,9 +10,9 @@ from std_msgs.msg import Empty, String
 from mission_common import qos
 from mission_common.operator_state import OperatorState, state_message
 from mission_common.testing import spin_until
-from mission_planner.guided_learning import default_policy_dir, GuidedLearning
-from mission_planner.policy_file import load_policy, read_meta, shipped_policy_path
-from mission_planner.policy_protocol import DecidedBy
+from mission_planner.guided.learning import default_policy_dir, GuidedLearning
+from mission_planner.learning.policy_file import load_policy, read_meta, shipped_policy_path
+from mission_planner.policy.protocol import DecidedBy
 from planner_helpers import AGENTS, ready_core
 from planner_stack import stack_factory
 
@@ -99,7 +99,7 @@ def test_guided_learning_off_learns_nothing(shipped, tmp_path):
 def test_a_pin_over_topics_adapts_and_a_save_request_writes_a_file(stack, executor, tmp_path):
     planner, fake = stack(policy='learned', guided_policy_dir=str(tmp_path))
     assert spin_until(executor, lambda: fake.last_alloc == [0, 1], 3.0)
-    learning = planner._guided.learning
+    learning = planner._guided
     pub = fake.create_publisher(String, 'operator/state', qos.LATCHED)
     pub.publish(String(data=state_message(pinned(pins={1: 2}), AGENTS)))
     assert spin_until(executor, lambda: learning.adapter.overrides == 1, 2.0)

@@ -7,15 +7,15 @@ import numpy as np
 import pytest
 
 from mission_common.mission import random_mission
-from mission_planner.guided_operator import (
+from mission_planner.experiments.simulated_operator import (
     evaluate,
     guided_curve,
     HiddenPreference,
     run_mission,
     SimulatedOperator,
 )
-from mission_planner.guided_reward import GuidedAdapter
-from mission_planner.policy_file import load_policy, shipped_policy_path
+from mission_planner.guided.reward import GuidedAdapter
+from mission_planner.learning.policy_file import load_policy, shipped_policy_path
 
 NORTH = HiddenPreference('north', agent=1)
 # Task 0 south, tasks 1 and 2 north.

@@ -8,8 +8,7 @@ import hashlib
 import numpy as np
 import pytest
 
-from mission_planner.action_space import action_index
-from mission_planner.guided_reward import (
+from mission_planner.guided.reward import (
     GuidedAdapter,
     GuidedParams,
     HumanReward,
@@ -18,7 +17,8 @@ from mission_planner.guided_reward import (
     task_features,
     task_tag,
 )
-from mission_planner.policy_file import (
+from mission_planner.learning.action_space import action_index
+from mission_planner.learning.policy_file import (
     load_policy,
     read_meta,
     save_versioned,

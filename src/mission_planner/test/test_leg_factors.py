@@ -6,8 +6,9 @@
 import numpy as np
 import pytest
 
-from mission_planner.evaluation import episode_mission, wander_rng
-from mission_planner.mismatch import (
+from mission_planner.core.snapshot import PolicyInputs
+from mission_planner.experiments.evaluation import episode_mission, wander_rng
+from mission_planner.experiments.mismatch import (
     MismatchSpec,
     OracleCorrection,
     parse_zones,
@@ -15,12 +16,11 @@ from mission_planner.mismatch import (
     run_paired,
     zone_scale,
 )
-from mission_planner.model_correction import ModelCorrection
-from mission_planner.observer import ObserverParams
-from mission_planner.peers import make_peer
-from mission_planner.peers_routes import leg_steps, route_problem
-from mission_planner.policy_protocol import DecidedBy, Scene
-from mission_planner.snapshot import PolicyInputs
+from mission_planner.observer.correction import ModelCorrection
+from mission_planner.observer.estimator import ObserverParams
+from mission_planner.peers.registry import make_peer
+from mission_planner.peers.routes import leg_steps, route_problem
+from mission_planner.policy.protocol import DecidedBy, Scene
 from planner_helpers import ready_core, Stub
 
 AGENTS = np.array([[0.0, 0.0], [1.0, 1.0]])

@@ -1,7 +1,7 @@
 # Copyright 2026 Mission Planner Maintainers
 # SPDX-License-Identifier: Apache-2.0
 
-"""The RViz markers (mission_planner.markers): built from plain arrays, without rclpy.init.
+"""The RViz markers (mission_planner.node.markers): built from plain arrays, without rclpy.init.
 
 The last test checks the planner node draws the operator state it mirrors.
 """
@@ -18,7 +18,7 @@ from mission_common import qos
 from mission_common.operator_state import OperatorState, state_message
 from mission_common.progress import CANCELLED, DONE
 from mission_common.testing import spin_until
-from mission_planner.markers import dashed_segments, mission_markers
+from mission_planner.node.markers import dashed_segments, mission_markers
 from planner_stack import stack_factory
 
 stack = pytest.fixture(stack_factory, name='stack')

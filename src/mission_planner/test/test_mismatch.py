@@ -6,9 +6,9 @@
 import numpy as np
 import pytest
 
-from mission_planner import cli
-from mission_planner.evaluation import episode_mission, wander_rng
-from mission_planner.mismatch import (
+from mission_planner.cli import commands as cli
+from mission_planner.experiments.evaluation import episode_mission, wander_rng
+from mission_planner.experiments.mismatch import (
     DetourZone,
     MismatchSpec,
     parse_zones,
@@ -17,8 +17,8 @@ from mission_planner.mismatch import (
     summary,
     zone_factor,
 )
-from mission_planner.peers import make_peer
-from mission_planner.policies import GreedyPolicy
+from mission_planner.peers.registry import make_peer
+from mission_planner.policy.greedy import GreedyPolicy
 
 
 def test_zones_parse_and_multiply_where_they_overlap():

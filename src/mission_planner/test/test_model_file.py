@@ -11,8 +11,8 @@ import pytest
 
 from mission_common.progress import DONE
 from mission_common.testing import spin_until
-from mission_planner.model_store import FORMAT, ModelFile, ModelFileError
-from mission_planner.observer import ObserverParams, ProgressObserver
+from mission_planner.observer.estimator import ObserverParams, ProgressObserver
+from mission_planner.observer.store import FORMAT, ModelFile, ModelFileError
 from planner_stack import stack_factory
 
 WORLD, SPEED = 4.0, 1.48

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mission_common.motion import step_toward
-from mission_planner.observer import ObserverParams, ProgressObserver
+from mission_planner.observer.estimator import ObserverParams, ProgressObserver
 
 WORLD, SPEED, DT = 4.0, 1.48, 0.05
 

@@ -10,9 +10,10 @@ import json
 import numpy as np
 import pytest
 
-from mission_planner.peers_auction import AuctionPolicy
-from mission_planner.peers_local_search import _others, improve, two_opt
-from mission_planner.peers_routes import (
+from mission_planner.experiments.scale import run_cell
+from mission_planner.peers.auction import AuctionPolicy
+from mission_planner.peers.local_search import _others, improve, two_opt
+from mission_planner.peers.routes import (
     auction_plan,
     best_insertion,
     leg_steps,
@@ -20,8 +21,7 @@ from mission_planner.peers_routes import (
     route_problem,
     route_time,
 )
-from mission_planner.policy_protocol import Scene
-from mission_planner.scale import run_cell
+from mission_planner.policy.protocol import Scene
 from peer_cases import check_allocation, paper_episode, random_decision, run_with_scene
 
 

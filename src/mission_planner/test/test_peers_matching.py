@@ -9,10 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from mission_planner.peers import FAST_PEER_NAMES, make_peer, PEER_NAMES
-from mission_planner.peers_matching import hungarian_allocation, HungarianPolicy
-from mission_planner.policies import GreedyPolicy
-from mission_planner.policy_protocol import decide_with_scene, NO_TRACE, Policy, ScenePolicy
+from mission_planner.peers.matching import hungarian_allocation, HungarianPolicy
+from mission_planner.peers.registry import FAST_PEER_NAMES, make_peer, PEER_NAMES
+from mission_planner.policy.greedy import GreedyPolicy
+from mission_planner.policy.protocol import decide_with_scene, NO_TRACE, Policy, ScenePolicy
 from peer_cases import check_allocation, random_decision
 
 

@@ -7,18 +7,18 @@ import itertools
 
 import numpy as np
 
-from mission_planner.peers_optimal import (
+from mission_planner.peers.optimal import (
     fits,
     MAX_TASKS,
     MAX_TASKS_TWO_AGENTS,
+    optimal_plan,
     optimal_routes,
     optimal_steps_dp,
     OptimalPolicy,
     paths_from,
     subset_costs,
 )
-from mission_planner.peers_routes import route_problem, route_time
-from mission_planner.policies import optimal_plan
+from mission_planner.peers.routes import route_problem, route_time
 from peer_cases import (
     check_allocation,
     paper_episode,

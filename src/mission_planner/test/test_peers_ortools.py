@@ -8,21 +8,21 @@ import time
 import numpy as np
 import pytest
 
-from mission_planner import peers_ortools
-from mission_planner.peers import make_peer, PEER_NAMES
-from mission_planner.peers_auction import AuctionPolicy
-from mission_planner.peers_routes import auction_plan, plan_key, route_problem, route_times
+from mission_planner.peers import ortools_routing
+from mission_planner.peers.auction import AuctionPolicy
+from mission_planner.peers.registry import make_peer, PEER_NAMES
+from mission_planner.peers.routes import auction_plan, plan_key, route_problem, route_times
 from peer_cases import check_allocation, paper_episode, random_decision, run_with_scene
 
 
 def test_the_registry_offers_ortools_only_where_it_is_installed():
-    assert ('ortools' in PEER_NAMES) == peers_ortools.AVAILABLE
-    if not peers_ortools.AVAILABLE:
+    assert ('ortools' in PEER_NAMES) == ortools_routing.AVAILABLE
+    if not ortools_routing.AVAILABLE:
         with pytest.raises(ValueError, match='unknown peer'):
             make_peer('ortools')
 
 
-needs_ortools = pytest.mark.skipif(not peers_ortools.AVAILABLE, reason='ortools not installed')
+needs_ortools = pytest.mark.skipif(not ortools_routing.AVAILABLE, reason='ortools not installed')
 
 
 @needs_ortools
@@ -31,7 +31,7 @@ def test_solved_routes_are_a_valid_plan():
     for _ in range(5):
         _, costs, done, available, scene = random_decision(rng, 4, 10)
         problem = route_problem(costs, done, available, scene)
-        routes = peers_ortools.solve_routes(problem, None, 0.2)
+        routes = ortools_routing.solve_routes(problem, None, 0.2)
         planned = [j for r in routes for j in r]
         assert len(planned) == len(set(planned))
         assert set(planned) == set(j for r in auction_plan(problem)[0] for j in r)
@@ -43,7 +43,7 @@ def test_solved_routes_are_a_valid_plan():
 @needs_ortools
 def test_ortools_decides_validly_across_changing_inputs():
     rng = np.random.default_rng(6)
-    policy = peers_ortools.OrtoolsPolicy(time_limit=0.05)
+    policy = ortools_routing.OrtoolsPolicy(time_limit=0.05)
     n, m = 4, 9
     _, costs, done, available, scene = random_decision(rng, n, m, p_done=0.0)
     for _ in range(15):
@@ -59,7 +59,7 @@ def test_ortools_decides_validly_across_changing_inputs():
 def test_ortools_is_never_worse_than_its_warm_start():
     for e in range(3):
         mission, rng = paper_episode(3, e, 3, 10)
-        policy = peers_ortools.OrtoolsPolicy(time_limit=0.3)
+        policy = ortools_routing.OrtoolsPolicy(time_limit=0.3)
         auction = AuctionPolicy(local_search=True)
         first = []
         run_with_scene(auction, mission, rng, on_step=lambda p: first.append(p.plan_key))
@@ -74,7 +74,7 @@ def test_asynchronous_solves_never_delay_a_decision():
     rng = np.random.default_rng(2)
     alloc, costs, done, _, scene = random_decision(rng, 5, 16, p_done=0.0, p_forbidden=0.0,
                                                    p_unavailable=0.0)
-    policy = peers_ortools.OrtoolsPolicy(time_limit=1.0, asynchronous=True)
+    policy = ortools_routing.OrtoolsPolicy(time_limit=1.0, asynchronous=True)
     try:
         before = time.perf_counter()
         check_allocation(policy.decide(alloc, costs, done, scene=scene), costs, done)

@@ -1,22 +1,22 @@
 # Copyright 2026 Mission Planner Maintainers
 # SPDX-License-Identifier: Apache-2.0
 
-"""The decision itself (mission_planner.allocation): who decides, and never an invalid action."""
+"""The decision itself (core.allocation): who decides, and never an invalid action."""
 
 import math
 
 import numpy as np
 import pytest
 
-from mission_planner.allocation import (
+from mission_planner.core.allocation import (
     AllocationError,
     check_allocation,
     checked_allocation,
     PolicyTable,
 )
-from mission_planner.policies import GreedyPolicy
-from mission_planner.policy_protocol import DecidedBy, DecisionTrace, NO_TRACE
-from mission_planner.snapshot import PolicyInputs
+from mission_planner.core.snapshot import PolicyInputs
+from mission_planner.policy.greedy import GreedyPolicy
+from mission_planner.policy.protocol import DecidedBy, DecisionTrace, NO_TRACE
 from planner_helpers import distance_costs, ready_core, Stub
 
 

@@ -1,7 +1,7 @@
 # Copyright 2026 Mission Planner Maintainers
 # SPDX-License-Identifier: Apache-2.0
 
-"""The planner's pure core (mission_planner.planner_core): the orchestrator of its parts.
+"""The planner's pure core (mission_planner.core.planner_core): the orchestrator of its parts.
 
 No ROS: time is passed in explicitly. Each part has its own tests (test/test_planner_*.py);
 here are the core's own records (counters, stats, policy labels, settings) and closed-loop
@@ -17,11 +17,11 @@ from mission_common.costs import cost_matrix, coupling_costs
 from mission_common.mission import random_mission
 from mission_common.motion import step_toward, wander
 from mission_common.progress import task_status, update_progress
-from mission_planner.planner_core import check_allocation, CoreSettings, PlannerCore
-from mission_planner.policies import GreedyPolicy
-from mission_planner.policy_file import DEFAULT_ENCODING, load_policy, shipped_policy_path
-from mission_planner.policy_protocol import DecidedBy, DecisionTrace
-from mission_planner.qlearning import QLearningConfig, train
+from mission_planner.core.planner_core import check_allocation, CoreSettings, PlannerCore
+from mission_planner.learning.policy_file import DEFAULT_ENCODING, load_policy, shipped_policy_path
+from mission_planner.learning.qlearning import QLearningConfig, train
+from mission_planner.policy.greedy import GreedyPolicy
+from mission_planner.policy.protocol import DecidedBy, DecisionTrace
 from planner_helpers import AGENTS, ready_core, Stub
 
 # -- availability --------------------------------------------------------------------------------

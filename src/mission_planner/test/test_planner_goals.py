@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from mission_planner.goal_tracker import GoalTracker
+from mission_planner.core.goals import GoalTracker
 from planner_helpers import ready_core, TASKS
 
 BOTH = np.array([True, True])

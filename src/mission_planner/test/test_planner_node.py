@@ -21,8 +21,8 @@ from std_msgs.msg import Int32MultiArray, MultiArrayDimension
 from mission_common import messages, qos
 from mission_common.node_params import read_config
 from mission_common.testing import spin_for, spin_until
-from mission_planner.planner_node import Planner, PlannerParams
-from mission_planner.policy_protocol import DecidedBy
+from mission_planner.node.planner_node import Planner, PlannerParams
+from mission_planner.policy.protocol import DecidedBy
 from planner_helpers import AGENTS, distance_costs, TASKS
 from planner_stack import odom, overrides, policy_for_tests, stack_factory, stamp
 

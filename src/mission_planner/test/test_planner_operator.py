@@ -12,8 +12,8 @@ from std_msgs.msg import String
 from mission_common import qos
 from mission_common.operator_state import OperatorState, state_message
 from mission_common.testing import spin_until
-from mission_planner.peers import make_peer, PEER_NAMES
-from mission_planner.policy_protocol import DecidedBy
+from mission_planner.peers.registry import make_peer, PEER_NAMES
+from mission_planner.policy.protocol import DecidedBy
 from planner_helpers import AGENTS, ready_core
 from planner_stack import stack_factory
 

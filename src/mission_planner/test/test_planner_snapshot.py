@@ -1,7 +1,7 @@
 # Copyright 2026 Mission Planner Maintainers
 # SPDX-License-Identifier: Apache-2.0
 
-"""The planner's task inputs (mission_planner.snapshot, fleet_odometry).
+"""The planner's task inputs (mission_planner.core.snapshot, fleet_odometry).
 
 The consistent snapshot of the three task topics, costs advanced by odometry, the inputs a
 policy decides from, and who is available.
@@ -12,16 +12,16 @@ import math
 import numpy as np
 import pytest
 
-from mission_planner.fleet_odometry import FleetOdometry
-from mission_planner.planner_core import check_allocation, PlannerCore
-from mission_planner.policy_protocol import DecidedBy
-from mission_planner.snapshot import (
+from mission_planner.core.odometry import FleetOdometry
+from mission_planner.core.planner_core import check_allocation, PlannerCore
+from mission_planner.core.snapshot import (
     KEEP_SIZES,
     live_costs,
     policy_inputs,
     Snapshot,
     SnapshotAssembler,
 )
+from mission_planner.policy.protocol import DecidedBy
 from planner_helpers import AGENTS, distance_costs, ready_core, TASKS
 
 NO_POSITION = np.full((2, 2), np.nan)

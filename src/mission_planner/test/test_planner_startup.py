@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from mission_common.testing import child_env, spin_until
-from mission_planner.planner_node import main, Planner, PlannerStartupError
-from mission_planner.policy_file import DEFAULT_ENCODING, load_policy
-from mission_planner.policy_protocol import DecidedBy
+from mission_planner.learning.policy_file import DEFAULT_ENCODING, load_policy
+from mission_planner.node.planner_node import main, Planner, PlannerStartupError
+from mission_planner.policy.protocol import DecidedBy
 from planner_helpers import AGENTS, TASKS
 from planner_stack import overrides, policy_for_tests, stack_factory
 
@@ -94,7 +94,7 @@ def test_the_learned_policy_decides_the_shipped_count(stack, executor, policy_pa
 # -- the executable --------------------------------------------------------------------------
 
 def run_planner(*args, timeout=60):
-    return subprocess.run([sys.executable, '-m', 'mission_planner.planner_node', *args],
+    return subprocess.run([sys.executable, '-m', 'mission_planner.node.planner_node', *args],
                           capture_output=True, text=True, timeout=timeout, env=child_env())
 
 

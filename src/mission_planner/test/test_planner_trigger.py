@@ -1,17 +1,17 @@
 # Copyright 2026 Mission Planner Maintainers
 # SPDX-License-Identifier: Apache-2.0
 
-"""Event-driven decisions and the hold (mission_planner.decision_trigger)."""
+"""Event-driven decisions and the hold (mission_planner.core.trigger)."""
 
 import copy
 
 import numpy as np
 
-from mission_planner.decision_trigger import DecisionTrigger, state_signature
-from mission_planner.peers import make_peer
-from mission_planner.policies import GreedyPolicy
-from mission_planner.policy_protocol import DecidedBy, Scene
-from mission_planner.snapshot import PolicyInputs
+from mission_planner.core.snapshot import PolicyInputs
+from mission_planner.core.trigger import DecisionTrigger, state_signature
+from mission_planner.peers.registry import make_peer
+from mission_planner.policy.greedy import GreedyPolicy
+from mission_planner.policy.protocol import DecidedBy, Scene
 from planner_helpers import distance_costs, ready_core, Stub, TASKS
 
 BOTH = np.array([True, True])

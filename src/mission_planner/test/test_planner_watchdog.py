@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 
-from mission_planner.policy_protocol import DecidedBy
-from mission_planner.watchdog import LivelockWatchdog
+from mission_planner.core.watchdog import LivelockWatchdog
+from mission_planner.policy.protocol import DecidedBy
 from planner_helpers import ready_core, Stub
 
 BOTH = np.array([True, True])

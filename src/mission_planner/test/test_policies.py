@@ -8,17 +8,13 @@ import math
 import numpy as np
 import pytest
 
-from mission_planner.encoding import make_encoding
-from mission_planner.policies import (
-    greedy_allocation,
-    greedy_allocation_batch,
-    GreedyPolicy,
-    LearnedPolicy,
-    RoutePolicy,
-)
-from mission_planner.policy_file import load_policy, shipped_policy_path
-from mission_planner.policy_protocol import BatchPolicy, DecisionTrace, NO_TRACE, Policy
-from mission_planner.qlearning import recipe, train
+from mission_planner.learning.encoding import make_encoding
+from mission_planner.learning.policy_file import load_policy, shipped_policy_path
+from mission_planner.learning.qlearning import recipe, train
+from mission_planner.policy.greedy import greedy_allocation, greedy_allocation_batch, GreedyPolicy
+from mission_planner.policy.learned import LearnedPolicy
+from mission_planner.policy.protocol import BatchPolicy, DecisionTrace, NO_TRACE, Policy
+from planner_helpers import RoutePolicy
 
 RULES = {'no_done': True, 'no_dual': True, 'work_conserving': True}
 

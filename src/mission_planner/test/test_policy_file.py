@@ -9,7 +9,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from mission_planner.policy_file import (
+from mission_planner.learning.policy_file import (
     DEFAULT_ENCODING,
     FORMAT_VERSION,
     load_policy,
@@ -19,7 +19,7 @@ from mission_planner.policy_file import (
     SHIPPED_ENCODINGS,
     shipped_policy_path,
 )
-from mission_planner.qlearning import recipe, train
+from mission_planner.learning.qlearning import recipe, train
 
 
 @pytest.fixture(scope='module')

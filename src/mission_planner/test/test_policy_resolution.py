@@ -1,15 +1,19 @@
 # Copyright 2026 Mission Planner Maintainers
 # SPDX-License-Identifier: Apache-2.0
 
-"""Which policy decides which fleet shape, and why (mission_planner.policy_resolution), no ROS."""
+"""Which policy decides which fleet shape, and why (mission_planner.policy.resolution), no ROS."""
 
 import pytest
 
-from mission_planner import policy_resolution
-from mission_planner.peers import PEER_NAMES
-from mission_planner.policy_file import DEFAULT_ENCODING, PolicyFileError, shipped_policy_path
-from mission_planner.policy_protocol import DecidedBy
-from mission_planner.policy_resolution import (
+from mission_planner.learning.policy_file import (
+    DEFAULT_ENCODING,
+    PolicyFileError,
+    shipped_policy_path,
+)
+from mission_planner.peers.registry import PEER_NAMES
+from mission_planner.policy import resolution as policy_resolution
+from mission_planner.policy.protocol import DecidedBy
+from mission_planner.policy.resolution import (
     load_policy_file,
     resolve_policy,
     shipped_counts,

@@ -6,29 +6,30 @@
 import numpy as np
 import pytest
 
-from mission_planner.action_space import ActionSpace, canonical_to_real
-from mission_planner.encoding_base import perms_of_ids
-from mission_planner.evaluation import episode_mission, run_batch, wander_rng
-from mission_planner.policies import GreedyPolicy
-from mission_planner.policy_file import load_policy, shipped_policy_path
-from mission_planner.qlearning import (
-    cohort_curve,
-    epsilon_at,
-    NStepRing,
-    QLearningConfig,
-    recipe,
-    step_reward,
-    train,
-)
-from mission_planner.qlearning_batch import relabel_table, UpdateMerger
-from mission_planner.qlearning_reference import (
+from mission_planner.experiments.evaluation import episode_mission, run_batch, wander_rng
+from mission_planner.experiments.reference_loop import (
     plain_policy,
     reference_policy,
     train_plain,
     train_reference,
 )
-from mission_planner.qtable import QTable
-from mission_planner.simulator import MissionSim
+from mission_planner.learning.action_space import ActionSpace, canonical_to_real
+from mission_planner.learning.encoding.base import perms_of_ids
+from mission_planner.learning.policy_file import load_policy, shipped_policy_path
+from mission_planner.learning.qlearning import (
+    cohort_curve,
+    epsilon_at,
+    NStepRing,
+    QLearningConfig,
+    recipe,
+    relabel_table,
+    step_reward,
+    train,
+    UpdateMerger,
+)
+from mission_planner.learning.qtable import QTable
+from mission_planner.learning.simulator import MissionSim
+from mission_planner.policy.greedy import GreedyPolicy
 
 
 def test_config_validates_and_round_trips():

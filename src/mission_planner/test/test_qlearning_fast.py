@@ -6,9 +6,8 @@
 import numpy as np
 import pytest
 
-from mission_planner.batch_rows import paper_costs, paper_pair_costs, SQUARED_REACH
-from mission_planner.encoding_order import OrderEncoding
-from mission_planner.qlearning import (
+from mission_planner.learning.encoding.order import OrderEncoding
+from mission_planner.learning.qlearning import (
     epsilon_at,
     epsilon_row,
     QLearningConfig,
@@ -16,9 +15,9 @@ from mission_planner.qlearning import (
     reward_table,
     step_reward,
     train,
+    zero_where,
 )
-from mission_planner.qlearning_batch import zero_where
-from mission_planner.simulator import BatchSim
+from mission_planner.learning.simulator import BatchSim, SQUARED_REACH
 
 
 def test_epsilon_row_is_epsilon_at_bit_for_bit():
@@ -57,8 +56,8 @@ def test_pair_rows_are_the_batch_codes_and_open_bits(tasks, thresholds):
     rng = np.random.default_rng(tasks)
     sim = BatchSim(2, tasks, OrderEncoding.TABLE_BATCH, rng)
     sim._done[:] = rng.random(sim._done.shape) < 0.4
-    flat, done_t = paper_pair_costs(sim)
-    costs = paper_costs(sim)
+    flat, done_t = sim.paper_pair_costs()
+    costs = sim.paper_costs()
     open_pair = ~np.concatenate([done_t] * 2)
     np.testing.assert_array_equal(flat[open_pair], costs.transpose(1, 2, 0).reshape(
         flat.shape)[open_pair])

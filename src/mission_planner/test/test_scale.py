@@ -8,11 +8,11 @@ import json
 import numpy as np
 import pytest
 
-from mission_planner.cli import main
-from mission_planner.evaluation import run_sequential
-from mission_planner.peers import make_peer, PEER_NAMES
-from mission_planner.scale import cell_report, CellRun, run_cell, run_grid, ScaleConfig
-from mission_planner.scale_report import heatmap_values, ortools_table, summary_table
+from mission_planner.cli.commands import main
+from mission_planner.experiments.evaluation import run_sequential
+from mission_planner.experiments.scale import cell_report, CellRun, run_cell, run_grid, ScaleConfig
+from mission_planner.experiments.scale_report import heatmap_values, ortools_table, summary_table
+from mission_planner.peers.registry import make_peer, PEER_NAMES
 
 CELL_KEYS = {'agents', 'tasks', 'best_peer', 'policies'}
 ROW_KEYS = {'episodes', 'mean', 'ci95', 'livelocks', 'decision_ms_p50', 'decision_ms_p99',

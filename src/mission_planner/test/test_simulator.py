@@ -9,9 +9,16 @@ import numpy as np
 import pytest
 
 from mission_common.mission import AgentSpec, Mission, random_mission, TaskSpec
-from mission_planner.evaluation import episode_mission, run_batch, run_sequential, wander_rng
-from mission_planner.policies import GreedyPolicy, optimal_plan, optimal_steps, RoutePolicy
-from mission_planner.simulator import BatchSim, count_dual, decision_step, MissionSim
+from mission_planner.experiments.evaluation import (
+    episode_mission,
+    run_batch,
+    run_sequential,
+    wander_rng,
+)
+from mission_planner.learning.simulator import BatchSim, count_dual, decision_step, MissionSim
+from mission_planner.peers.optimal import optimal_plan, optimal_steps
+from mission_planner.policy.greedy import GreedyPolicy
+from planner_helpers import RoutePolicy
 
 
 @pytest.mark.parametrize('n, m', [(2, 1), (2, 3), (3, 4)])

@@ -1,0 +1,267 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
+"""``mission-planner op``: send one operator command and print what the task server made of it.
+
+Examples::
+
+    mission-planner op cancel 3
+    mission-planner op assign robot1 2        # pin robot1 to task 2 (an agent name or index)
+    mission-planner op release robot1
+    mission-planner op forbid robot2 0
+    mission-planner op allow robot2 0
+    mission-planner op priority 1 4.0
+    mission-planner op state                  # print the current operator state
+    mission-planner op save-policy            # the planner writes its adapted policy file
+
+The command reads the latched ``operator/state`` first (the agent names, the command count),
+publishes the command on its topic, then waits until the state reports it (a later ``seq`` with
+this command's kind, agent and task): exit 0 when accepted, 1 when rejected (the reason is
+printed) or when no task server answers within ``--timeout``. ``save-policy`` asks the planner
+(``operator/save_policy``) to write its adapted policy as a new versioned file and prints the
+file (from the planner's ``/diagnostics``): exit 0 when written, 1 otherwise.
+"""
+
+import argparse
+from contextlib import contextmanager
+import json
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.task import Future
+from std_msgs.msg import Empty, Float32MultiArray, Int32, Int32MultiArray
+
+from mission_common import topics
+from mission_common.operator_state import parse_state_message
+from mission_planner.guided.learning import SAVE_RATE
+
+#: Command word -> (topic, what the arguments are).
+COMMANDS = {
+    'cancel': (topics.TASK_CANCEL, 'TASK'),
+    'assign': (topics.OPERATOR_ASSIGN, 'AGENT TASK'),
+    'release': (topics.OPERATOR_ASSIGN, 'AGENT'),
+    'forbid': (topics.OPERATOR_FORBID, 'AGENT TASK'),
+    'allow': (topics.OPERATOR_ALLOW, 'AGENT TASK'),
+    'priority': (topics.OPERATOR_PRIORITY, 'TASK PRIORITY'),
+}
+
+
+class OperatorError(Exception):
+    """A command that cannot be sent (bad arguments, no task server)."""
+
+
+def build_parser(prog: str = 'mission-planner op') -> argparse.ArgumentParser:
+    """Return the parser of ``mission-planner op``."""
+    parser = argparse.ArgumentParser(
+        prog=prog, formatter_class=argparse.RawDescriptionHelpFormatter,
+        description='Send one operator command to the running task server and print what it\n'
+                    'made of it (exit 0 accepted, 1 rejected or no answer).',
+        epilog='examples:' + __doc__.split('Examples::', 1)[1].split('The command reads')[0]
+        .rstrip())
+    add_arguments(parser)
+    return parser
+
+
+def main(argv=None) -> int:
+    """Run ``mission-planner op`` with ``argv`` (the arguments after ``op``)."""
+    args = build_parser().parse_args(argv)
+    if args.command == 'save-policy':
+        return save_policy(args.timeout)
+    return send(args.command, args.args, args.timeout)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``op`` arguments to ``parser``."""
+    parser.add_argument('command', choices=[*COMMANDS, 'state', 'save-policy'])
+    parser.add_argument('args', nargs='*', help='; '.join(
+        f'{name} {what}' for name, (_, what) in COMMANDS.items()))
+    parser.add_argument('--timeout', type=float, default=5.0,
+                        help='seconds to wait for the task server (default 5)')
+
+
+def agent_index(token: str, agents) -> int:
+    """Return the index of the agent named (or numbered) ``token``."""
+    if token in agents:
+        return list(agents).index(token)
+    try:
+        return int(token)
+    except ValueError:
+        raise OperatorError(f'unknown agent {token!r} (agents: {", ".join(agents)})') from None
+
+
+def reported(command: str, msg) -> dict:
+    """Return the ``kind``, ``agent`` and ``task`` the server reports for ``msg``."""
+    if command == 'cancel':
+        return {'kind': 'cancel', 'agent': -1, 'task': int(msg.data)}
+    if command == 'priority':
+        return {'kind': 'priority', 'agent': -1, 'task': int(msg.data[0])}
+    return {'kind': 'assign' if command == 'release' else command, 'agent': int(msg.data[0]),
+            'task': int(msg.data[1])}
+
+
+def build_message(command: str, args, agents):
+    """Return the message of ``command`` with ``args`` (strings), naming agents by name or index.
+
+    :raises OperatorError: wrong arguments.
+    """
+    topic, what = COMMANDS[command]
+    if len(args) != len(what.split()):
+        raise OperatorError(f'usage: op {command} {what}')
+    try:
+        if command == 'cancel':
+            return Int32(data=int(args[0]))
+        if command == 'priority':
+            return Float32MultiArray(data=[float(int(args[0])), float(args[1])])
+        task = -1 if command == 'release' else int(args[1])
+        return Int32MultiArray(data=[agent_index(args[0], agents), task])
+    except ValueError as exc:
+        raise OperatorError(f'op {command}: {exc}') from None
+
+
+class _StateProbe:
+    """The latest ``operator/state`` a node has received."""
+
+    def __init__(self, node: Node):
+        self.text = None
+        node.create_subscription(topics.OPERATOR_STATE.msg_type, topics.OPERATOR_STATE.name,
+                                 self._on_state, topics.OPERATOR_STATE.qos)
+
+    def _on_state(self, msg):
+        self.text = msg.data
+
+
+def _spin_until(executor, condition, timeout: float) -> bool:
+    future = Future(executor=executor)
+    # A timer checks the condition, so the spin ends with the future (no sleeping).
+    timer = executor.get_nodes()[0].create_timer(
+        0.02, lambda: condition() and not future.done() and future.set_result(True))
+    executor.spin_until_future_complete(future, timeout_sec=timeout)
+    executor.get_nodes()[0].destroy_timer(timer)
+    return future.done()
+
+
+class _GuidedProbe:
+    """The planner's latest guided-learning values from ``/diagnostics``."""
+
+    def __init__(self, node: Node):
+        self.values = None
+        node.create_subscription(topics.DIAGNOSTICS.msg_type, topics.DIAGNOSTICS.name,
+                                 self._on_diagnostics, topics.DIAGNOSTICS.qos)
+
+    def _on_diagnostics(self, msg):
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if 'guided_save_requests' in values:
+                self.values = values
+
+    def requests(self) -> int:
+        return -1 if self.values is None else int(self.values['guided_save_requests'])
+
+    def floods(self) -> int:
+        """Save requests the planner refused as too soon after the one before."""
+        key = f'rejected/{topics.SAVE_POLICY.name}:flood'
+        return 0 if self.values is None else int(self.values.get(key, 0))
+
+
+def save_policy(timeout: float = 5.0, out=print) -> int:
+    """Ask the planner to write its adapted policy; print the file; return the exit code."""
+    with _operator_node() as (node, executor):
+        return _save_policy(node, executor, timeout, out)
+
+
+def _save_policy(node, executor, timeout, out) -> int:
+    try:
+        probe = _GuidedProbe(node)
+        if not _spin_until(executor, lambda: probe.values is not None, timeout):
+            raise OperatorError(f'no planner reported guided learning on '
+                                f'{topics.DIAGNOSTICS.name} within {timeout:g} s')
+        before = probe.requests()
+        topic = topics.SAVE_POLICY
+        publisher = node.create_publisher(topic.msg_type, topic.name, topic.qos)
+        if not _spin_until(executor, lambda: publisher.get_subscription_count() > 0, timeout):
+            raise OperatorError(f'nobody subscribes to {topic.name}')
+        for attempt in range(2):
+            floods = probe.floods()
+            publisher.publish(Empty())
+            if not _spin_until(executor, lambda: probe.requests() > before
+                               or probe.floods() > floods, timeout):
+                raise OperatorError(f'the planner did not report the save within {timeout:g} s')
+            if probe.requests() > before:
+                break
+            if attempt:
+                raise OperatorError('the planner refused the save twice as too soon after another')
+            # Refused: within 1 / SAVE_RATE of the save before. Once more, past that window.
+            out(f'the planner refused a save so soon after the last: again in '
+                f'{1.0 / SAVE_RATE:g} s')
+            _spin_until(executor, lambda: False, 1.0 / SAVE_RATE)
+        saved = probe.values['guided_last_saved']
+        written = not saved.startswith(('nothing to save', 'failed'))
+        out(f'saved: {saved}' if written else f'not saved: {saved}')
+        return 0 if written else 1
+    except OperatorError as exc:
+        out(f'error: {exc}')
+        return 1
+
+
+@contextmanager
+def _operator_node():
+    """Yield ``(node, executor)`` of a private context, shut down afterwards."""
+    context = Context()
+    rclpy.init(context=context)
+    node = Node('mission_operator', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        yield node, executor
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def send(command: str, args, timeout: float = 5.0, out=print) -> int:
+    """Send one command (or, for ``state``, print the state); return the exit code."""
+    with _operator_node() as (node, executor):
+        return _send(node, executor, command, args, timeout, out)
+
+
+def _send(node, executor, command, args, timeout, out) -> int:
+    try:
+        probe = _StateProbe(node)
+        if not _spin_until(executor, lambda: probe.text is not None, timeout):
+            raise OperatorError(f'no task server answered on {topics.OPERATOR_STATE.name} '
+                                f'within {timeout:g} s')
+        _, agents, last = parse_state_message(probe.text)
+        if command == 'state':
+            out(json.dumps(json.loads(probe.text), indent=2))
+            return 0
+        msg = build_message(command, args, agents)
+        seq = -1 if last is None else int(last['seq'])
+        topic = COMMANDS[command][0]
+        publisher = node.create_publisher(topic.msg_type, topic.name, topic.qos)
+        if not _spin_until(executor, lambda: publisher.get_subscription_count() > 0, timeout):
+            raise OperatorError(f'nobody subscribes to {topic.name}')
+        publisher.publish(msg)
+
+        mine = reported(command, msg)
+
+        def answered():
+            # A later command of the same kind, agent and task: this one (not another
+            # operator's sent meanwhile).
+            _, _, latest = parse_state_message(probe.text)
+            return latest is not None and int(latest['seq']) > seq and all(
+                latest['command'].get(k) == v for k, v in mine.items())
+
+        if not _spin_until(executor, answered, timeout):
+            raise OperatorError(f'the task server did not report the command within {timeout:g} s')
+        _, _, latest = parse_state_message(probe.text)
+        if latest['accepted']:
+            out(f'accepted: {command} {" ".join(args)}')
+            return 0
+        out(f'rejected: {latest["reason"]}')
+        return 1
+    except (OperatorError, ValueError) as exc:
+        out(f'error: {exc}')
+        return 1

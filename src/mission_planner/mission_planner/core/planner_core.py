@@ -1,0 +1,416 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
+"""The planner's state and decisions, without ROS (no rclpy).
+
+:class:`PlannerCore` is what the planner node (``planner_node.py``) is a thin shell around, and
+itself a short orchestrator over named parts, each in its own pure module with the why of it:
+
+- :class:`~mission_planner.core.snapshot.SnapshotAssembler`: the consistent snapshot of the three
+  task topics, and :func:`~mission_planner.core.snapshot.live_costs` (costs advanced by odometry);
+- :class:`~mission_planner.core.odometry.FleetOdometry`: where the agents are, who is
+  available (fresh odometry);
+- :class:`~mission_planner.core.trigger.DecisionTrigger`: which inputs decide at once
+  (``urgent``, ``all`` or ``none`` events) and the hold against chattering;
+- :class:`~mission_planner.core.allocation.PolicyTable` and
+  :func:`~mission_planner.core.allocation.checked_allocation`: who decides and the decision itself,
+  never an invalid joint action (greedy fallbacks);
+- :class:`~mission_planner.core.goals.GoalTracker`: which agents need a ``goal_pose`` (again);
+- :class:`~mission_planner.core.watchdog.LivelockWatchdog`: greedy while there is no task progress;
+- :class:`~mission_planner.observer.correction.ModelCorrection`: the observer of Fig. 2, fed by the
+  odometry of agents driving to a goal; with ``model_correction`` every policy decides from its
+  corrected costs, and it predicts the mission's completion;
+- the operator's standing commands (:meth:`PlannerCore.set_operator`, mirrored from
+  ``operator/state``): forbids applied to the live costs, pins held in every policy
+  (:func:`~mission_planner.core.allocation.pinned_view`); cancelled tasks are finished.
+
+The core keeps the counters and the record of every decision. Time is passed in explicitly
+(seconds, any monotonic clock), so every behaviour is testable without ROS.
+"""
+
+from dataclasses import replace
+import math
+
+import numpy as np
+
+from mission_common.operator_state import OperatorState
+from mission_common.progress import CANCELLED
+from mission_planner.core.allocation import (
+    AllocationError,
+    check_allocation,
+    checked_allocation,
+    PolicyTable,
+)
+from mission_planner.core.goals import GoalTracker
+from mission_planner.core.odometry import FleetOdometry
+from mission_planner.core.pins import PinHold
+from mission_planner.core.settings import CoreSettings, Decision
+from mission_planner.core.snapshot import (
+    decision_scene,
+    live_costs,
+    policy_inputs,
+    PolicyInputs,
+    SnapshotAssembler,
+)
+from mission_planner.core.trigger import DecisionTrigger, EVENT_MODES
+from mission_planner.core.watchdog import LivelockWatchdog
+from mission_planner.observer.correction import ModelCorrection
+from mission_planner.policy.greedy import GreedyPolicy
+from mission_planner.policy.protocol import DecidedBy
+
+__all__ = ('AllocationError', 'check_allocation', 'CoreSettings', 'Decision', 'EVENT_MODES',
+           'PlannerCore')
+
+_COUNTERS = ('decisions', 'timer_decisions', 'event_decisions', 'allocation_changes',
+             'greedy_fallbacks', 'invalid_actions', 'watchdog_activations', 'goals_sent',
+             'goals_resent', 'mission_steps')
+
+
+class PlannerCore:
+    """The planner's state (see the module docstring).
+
+    :param agent_names: the agents, in cost-matrix row order.
+    :param settings: :class:`CoreSettings`.
+    :param greedy: the greedy policy used by the fallbacks and the watchdog.
+    """
+
+    def __init__(self, agent_names, settings: CoreSettings = CoreSettings(), greedy=None):
+        self.agent_names = tuple(agent_names)
+        if not self.agent_names:
+            raise ValueError('the planner needs at least one agent')
+        self.settings = settings
+        self.greedy = greedy if greedy is not None else GreedyPolicy()
+        n = self.n_agents
+        self._policies = PolicyTable(self.greedy)
+        self._tasks = SnapshotAssembler(n)
+        self._odometry = FleetOdometry(n)
+        self._trigger = DecisionTrigger()
+        self._goals = GoalTracker(n)
+        self._watchdog = LivelockWatchdog(n)
+        self.model = ModelCorrection(n, settings.world_size, settings.speed, settings.observer)
+        #: The operator's pins, forbids and priorities (``operator/state``).
+        self.operator = OperatorState(n)
+        self._pin_hold = PinHold()
+        #: ``cost_hook(costs, snapshot) -> costs``: a term added to every policy's costs
+        #: (unit-square units), e.g. the learned preference of :mod:`.guided.learning`.
+        self.cost_hook = None
+        self.alloc = np.full(n, -1, dtype=np.int64)
+        self.last = None
+        self.counters = dict.fromkeys(_COUNTERS, 0)
+        self.complete_at = None
+        self.first_decision_at = None
+
+    # -- configuration ---------------------------------------------------------------------
+
+    @property
+    def n_agents(self) -> int:
+        return len(self.agent_names)
+
+    def update_settings(self, **changes) -> None:
+        self.settings = replace(self.settings, **changes)
+        self.model.configure(self.settings.speed, self.settings.observer)
+
+    def has_policy_for(self, n_tasks: int) -> bool:
+        """Whether :meth:`set_policy` was called for ``n_tasks`` (resolved, maybe to greedy)."""
+        return self._policies.covers(n_tasks)
+
+    def set_policy(self, n_tasks: int, policy, label: DecidedBy = DecidedBy.LEARNED) -> None:
+        """Use ``policy`` for ``n_tasks`` tasks; ``None`` = greedy, reported as ``label``."""
+        self._policies.set(n_tasks, policy, label)
+        self._trigger.forget()
+
+    def policy_label(self, n_tasks=None) -> str:
+        """Who decides for ``n_tasks`` (default: the current count) right now."""
+        m = self.n_tasks if n_tasks is None else n_tasks
+        if m is None:
+            return ''
+        return self._policies.select(m, self.watchdog_active)[1]
+
+    # -- inputs ----------------------------------------------------------------------------
+
+    def set_tasks(self, xy) -> None:
+        """Task poses ``(m, 2)`` (validated by the caller)."""
+        self._resized(self._tasks.add_poses(xy))
+
+    def set_costs(self, costs) -> None:
+        """Cost matrix ``(n, m)`` in world units (validated; rows in agent order)."""
+        self._resized(self._tasks.add_costs(costs, self.odom_xy))
+
+    def set_status(self, status) -> None:
+        """Task status ``(m,)`` (0 open, 1 in progress, 2 done)."""
+        self._pin_hold.status_arrived()
+        self._resized(self._tasks.add_status(status))
+
+    def set_operator(self, state: OperatorState) -> None:
+        """Adopt the operator's state (validated); the next input decides with it."""
+        finished = None if self.snapshot is None else self.snapshot.done
+        self._pin_hold.released(self.operator, state, finished)
+        self.operator = state
+        self._trigger.forget()
+
+    def set_odom(self, i: int, xy, now: float) -> None:
+        """Agent ``i`` is at ``xy`` (validated) at time ``now``."""
+        if self._odometry.update(i, xy, now):
+            # Only a first position is adopted: costs stored later have the agent's position.
+            self._tasks.adopt_first_position(i, xy)
+        self.model.observe(i, now, xy, self.goal_xy(i), self.settings.arrive_tol)
+
+    def _resized(self, changed: bool) -> None:
+        if not changed:
+            return
+        m = self.n_tasks
+        self._watchdog.resize(m)
+        self._goals.drop_tasks_from(m)
+        self.alloc = np.where(self.alloc < m, self.alloc, -1)
+        self._trigger.forget()
+        self.complete_at = None
+
+    # -- state -----------------------------------------------------------------------------
+
+    @property
+    def snapshot(self):
+        """The consistent task inputs, or None until all three topics agree once."""
+        return self._tasks.snapshot
+
+    @property
+    def n_tasks(self):
+        snap = self._tasks.snapshot
+        return None if snap is None else snap.n_tasks
+
+    @property
+    def ready(self) -> bool:
+        return self.snapshot is not None
+
+    @property
+    def mission_complete(self) -> bool:
+        return self.snapshot is not None and bool(self.snapshot.done.all())
+
+    @property
+    def odom_xy(self) -> np.ndarray:
+        """``(n, 2)`` the agents' last positions (nan until seen)."""
+        return self._odometry.xy
+
+    @property
+    def odom_count(self) -> np.ndarray:
+        """``(n,)`` odometry messages accepted per agent."""
+        return self._odometry.count
+
+    @property
+    def watchdog_active(self) -> bool:
+        return self._watchdog.active
+
+    @property
+    def steps_without_progress(self) -> int:
+        return self._watchdog.steps_without_progress
+
+    def available(self, now: float) -> np.ndarray:
+        """``(n,)`` bool: agents whose odometry is at most ``odom_timeout`` old."""
+        return self._odometry.available(now, self.settings.odom_timeout)
+
+    def availability_news(self, now: float) -> list[tuple[bool, str]]:
+        """Agents that dropped out or (re)joined since the last call, as log lines.
+
+        ``(dropped, line)`` per agent: a drop-out is a warning, a (re)join information.
+        """
+        timeouts = self.settings.odom_timeout
+        news = []
+        for change in self._odometry.changes(now, timeouts):
+            name = self.agent_names[change.agent]
+            if change.first:
+                news.append((False, f'{name} available: first pose received'))
+            elif change.available:
+                news.append((False, f'{name} rejoined: its pose resumed after '
+                                    f'{change.silent_s:.1f} s'))
+            else:
+                timeout = (timeouts if isinstance(timeouts, (int, float))
+                           else timeouts[change.agent])
+                news.append((True, f'{name} dropped out: no pose for {change.silent_s:.2f} s '
+                                   f'(timeout {timeout:g} s); masked out, its task goes back to '
+                                   'the others'))
+        return news
+
+    def task_topic_counts(self) -> tuple:
+        """Return the task count of the latest tasks/poses, costs and status (None: none yet)."""
+        return self._tasks.latest_counts()
+
+    def resync_tasks(self) -> None:
+        """Forget what the task topics delivered (re-sync); the snapshot stays until replaced."""
+        self._tasks.forget_messages()
+
+    def live_costs(self, scale: float = 1.0) -> np.ndarray:
+        """Return the snapshot's costs advanced by the odometry since they arrived.
+
+        In world units, times ``scale``.
+        """
+        return live_costs(self.snapshot, self.odom_xy, scale)
+
+    def agent_task_distance(self, i: int, j: int) -> float:
+        """Distance from agent ``i`` to task ``j`` (nan until the agent is seen)."""
+        return self._odometry.distance(i, self.snapshot.xy[j])
+
+    # -- decisions -------------------------------------------------------------------------
+
+    def _inputs(self, now: float, policy=None) -> PolicyInputs:
+        snap, s, op = self.snapshot, self.settings, self.operator
+        scene = None
+        if getattr(policy, 'uses_scene', False):
+            scene = decision_scene(snap, self.odom_xy, s.step, s.task_radius)
+        priority = op.priority(np.ones(snap.n_tasks)) if op.priorities else None
+        inputs = policy_inputs(snap, self.alloc, self.odom_xy, self.available(now), s.world_size,
+                               forbidden=op.forbidden, priority=priority, scene=scene)
+        if s.model_correction:
+            inputs = self.model.correct(inputs, self.odom_xy, snap.xy)
+        if self.cost_hook is not None:
+            inputs = replace(inputs, costs=self.cost_hook(inputs.costs, snap))
+        return inputs
+
+    def poll(self, now: float, trigger: str = 'input'):
+        """Decide now if the reduced state changed since the last decision, else None."""
+        if self.snapshot is None:
+            return None
+        s = self.settings
+        if s.events == 'none':  # (what may_decide says) before the work of every message
+            return None
+        # This runs on every odometry message: the availability as bytes, without numpy.
+        policy, label = self._policies.select(self.n_tasks, self.watchdog_active)
+        done = self.snapshot.done.tobytes() if getattr(policy, 'uses_scene', False) else None
+        urgent = self._trigger.is_urgent(self.n_tasks,
+                                         self._odometry.available_key(now, s.odom_timeout), done)
+        if not self._trigger.may_decide(now, urgent, events=s.events, hold_s=s.hold_s):
+            return None
+        inputs = self._inputs(now, policy)
+        if not urgent and not self._trigger.state_changed(policy, inputs):
+            return None
+        return self._decide(now, trigger, policy, label, inputs)
+
+    def decide(self, now: float, trigger: str = 'timer'):
+        """Decide regularly (also updates the watchdog); None until the inputs are ready."""
+        if self.snapshot is None:
+            return None
+        if trigger == 'timer':
+            self._watch(now)
+        policy, label = self._policies.select(self.n_tasks, self.watchdog_active)
+        return self._decide(now, trigger, policy, label, self._inputs(now, policy))
+
+    def _decide(self, now, trigger, policy, label, inputs: PolicyInputs) -> Decision:
+        pins = self.operator.pinned(self.n_tasks) if self.operator.pins else None
+        if self._pin_hold:
+            pins = self._pin_hold.pins(pins, self.operator, self.snapshot.done, now,
+                                       self.settings.hold_s)
+        checked = checked_allocation(policy, label, self.greedy, inputs, pins)
+        new, previous = checked.alloc, self.alloc
+        goals = self._goals.assign(new, previous, self.agent_task_distance, now)
+        for i in goals:
+            self.model.reset(i)
+        self.alloc = new
+        changed = new.tolist() != previous.tolist()
+        self._count(now, trigger, checked, len(goals), changed)
+        self._trigger.decided(now, policy, replace(inputs, alloc=new), changed)
+        trace = checked.trace
+        self.last = Decision(new, previous, goals, checked.decided_by, int(trace.state_index),
+                             float(trace.value), trigger, now, trace, checked.pinned, inputs,
+                             policy)
+        return self.last
+
+    def _count(self, now, trigger, checked, n_goals: int, changed: bool) -> None:
+        c = self.counters
+        c['greedy_fallbacks'] += int(checked.trace.fallback)
+        c['invalid_actions'] += int(checked.invalid)
+        c['decisions'] += 1
+        c['timer_decisions' if trigger == 'timer' else 'event_decisions'] += 1
+        c['goals_sent'] += n_goals
+        c['allocation_changes'] += int(changed)
+        first = self.first_decision_at is None
+        if first:
+            self.first_decision_at = now
+        if checked.decided_by == DecidedBy.COMPLETE:
+            if self.complete_at is None:
+                self.complete_at = now
+        elif trigger == 'timer' or first:
+            # The regular grid starts at the first decision (the node re-phases its timer).
+            c['mission_steps'] += 1
+
+    def _watch(self, now: float) -> None:
+        s = self.settings
+        if self._watchdog.update(self.snapshot.done, self.alloc, self.available(now),
+                                 self.agent_task_distance, limit=s.livelock_steps,
+                                 progress_eps=s.progress_eps):
+            self._trigger.forget()
+            if self.watchdog_active:
+                self.counters['watchdog_activations'] += 1
+
+    # -- goals -----------------------------------------------------------------------------
+
+    def goals_due(self, now: float) -> list:
+        """Agents whose goal must be sent again: no progress toward it within goal_retry_s.
+
+        See :class:`~mission_planner.core.goals.GoalTracker`; the returned agents count as
+        sent now.
+        """
+        if self.snapshot is None:
+            return []
+        s = self.settings
+        due = self._goals.due(now, self.available(now), self.agent_task_distance,
+                              retry_s=s.goal_retry_s, progress_eps=s.progress_eps,
+                              arrive_tol=s.arrive_tol)
+        self.counters['goals_resent'] += len(due)
+        return due
+
+    def goal_xy(self, i: int):
+        """Return the pose ``(x, y)`` of agent ``i``'s current goal task, or None."""
+        j = self._goals.task(i)
+        if j < 0 or self.snapshot is None:
+            return None
+        return tuple(float(v) for v in self.snapshot.xy[j])
+
+    # -- reporting -------------------------------------------------------------------------
+
+    def forecast(self, now: float, ready_in=None):
+        """Return the observer's :class:`~mission_planner.observer.correction.Forecast` (or None).
+
+        A route planner's plan orders its agents' tasks, and its next leg starts on arrival (a
+        task done decides at once); any other policy's later leg waits half a decision period
+        on average; ``ready_in``: seconds until each task's window opens (None: all open).
+        """
+        snap, s = self.snapshot, self.settings
+        if snap is None:
+            return None
+        allowed = np.isfinite(self._inputs(now).costs)
+        policy = self.last.policy if self.last is not None else None
+        routes = getattr(policy, 'plan', None)
+        on_arrival = getattr(policy, 'uses_scene', False) and s.events != 'none'
+        return self.model.forecast(self.odom_xy, snap.xy, self.alloc, snap.done,
+                                   self.available(now), allowed, routes=routes,
+                                   leg_overhead=0.0 if on_arrival else 0.5 * s.step / s.speed,
+                                   ready_in=ready_in)
+
+    def stats(self, now: float) -> dict:
+        """Plain values for ``/diagnostics`` and the mission summary."""
+        available = self.available(now)
+        last = self.last
+        out = dict(self.counters)
+        out.update({
+            'tasks': -1 if self.n_tasks is None else self.n_tasks,
+            'tasks_done': 0 if self.snapshot is None else int(self.snapshot.done.sum()),
+            'tasks_cancelled': 0 if self.snapshot is None else int(
+                (self.snapshot.status == CANCELLED).sum()),
+            'pins': ' '.join(f'{i}:{j}' for i, j in sorted(self.operator.pins.items())),
+            'allocation': ' '.join(str(int(a)) for a in self.alloc),
+            'decided_by': '' if last is None else str(last.decided_by),
+            'state_index': -1 if last is None else last.state_index,
+            'value': 'nan' if last is None or math.isnan(last.value) else f'{last.value:.4f}',
+            'watchdog_active': self.watchdog_active,
+            'steps_without_progress': self.steps_without_progress,
+            'agents_available': int(available.sum()),
+            'available': ' '.join(a for a, ok in zip(self.agent_names, available) if ok),
+            'unavailable': ' '.join(a for a, ok in zip(self.agent_names, available) if not ok),
+            'odom_received': int(self.odom_count.sum()),
+            'model_correction': self.settings.model_correction,
+        })
+        out.update(self.model.stats(self.agent_names))
+        forecast = self.forecast(now)
+        if forecast is not None:
+            since = now - (now if self.first_decision_at is None else self.first_decision_at)
+            out['predicted_remaining_s'] = f'{forecast.remaining:.2f}'
+            out['predicted_completion_s'] = f'{since + forecast.remaining:.2f}'
+        return out

@@ -1,0 +1,97 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
+"""The planner core's settings and the record of one decision (pure: numpy only).
+
+Re-exported by :mod:`mission_planner.core.planner_core`.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mission_planner.core.snapshot import PolicyInputs
+from mission_planner.core.trigger import EVENT_MODES
+from mission_planner.observer.estimator import ObserverParams
+from mission_planner.policy.protocol import DecidedBy
+
+
+@dataclass(frozen=True)
+class CoreSettings:
+    """The tunables of the planner core (a subset of the node's parameters).
+
+    :ivar world_size: costs are divided by it before the policy sees them (unit-square units).
+    :ivar odom_timeout: an agent whose last pose is older (s) is unavailable: one value, or one
+        per agent (an agent localised by AMCL has a timeout of its own).
+    :ivar goal_retry_s: a goal is sent again when its agent made no progress toward it for this
+        long (s).
+    :ivar livelock_steps: regular decisions without task progress before the watchdog switches
+        to greedy (0 = no watchdog).
+    :ivar progress_eps: a distance must shrink by more than this (m) to count as progress.
+    :ivar arrive_tol: an agent this close (m) to its goal is there: no progress expected.
+    :ivar hold_s: with ``events='all'``, no non-urgent event decision this long (s) after an
+        allocation change (0 = no hold).
+    :ivar events: which input changes decide at once: ``urgent``, ``all`` or ``none``.
+    :ivar step: how far an agent moves in one decision period (m): speed / decision rate (the
+        route planners' :class:`~mission_planner.policy.protocol.Scene`).
+    :ivar task_radius: a task's completion radius (m), for the route planners.
+    :ivar model_correction: every policy decides from the observer's corrected costs
+        (:mod:`mission_planner.observer.correction`); off, the observer still estimates.
+    :ivar speed: the modelled (nominal) agent speed (m/s) the observer's factors are relative to.
+    :ivar observer: the observer's gains (:class:`~.estimator.ObserverParams`).
+    """
+
+    world_size: float = 4.0
+    odom_timeout: float | tuple[float, ...] = 1.0
+    goal_retry_s: float = 1.0
+    livelock_steps: int = 20
+    progress_eps: float = 0.01
+    arrive_tol: float = 0.05
+    hold_s: float = 0.0
+    events: str = 'urgent'
+    step: float = 0.74
+    task_radius: float = 0.05
+    model_correction: bool = True
+    speed: float = 1.48
+    observer: ObserverParams = ObserverParams()
+
+    def __post_init__(self):
+        if self.events not in EVENT_MODES:
+            raise ValueError(f'events must be one of {", ".join(EVENT_MODES)}, got '
+                             f'{self.events!r}')
+
+
+@dataclass(frozen=True)
+class Decision:
+    """One decision of the planner.
+
+    :ivar alloc: ``(n,)`` the allocation to publish (-1 none).
+    :ivar previous: ``(n,)`` the allocation published before.
+    :ivar goals: agents whose allocation changed to a task: they need a ``goal_pose`` now.
+    :ivar decided_by: who decided (``learned``, ``greedy:watchdog``, ...).
+    :ivar state_index: the learned policy's state code (-1 when it did not decide).
+    :ivar value: V(s) = max Q of that state (nan when not known).
+    :ivar trigger: ``timer`` (regular decision) or what changed the reduced state.
+    :ivar time: when it was decided.
+    :ivar trace: the policy's :class:`~mission_planner.policy.protocol.DecisionTrace`.
+    :ivar pinned: ``(n,)`` the operator's pins in force (-1 none), or None without any.
+    :ivar inputs: the live inputs it was decided from, and :ivar policy: who was asked (both
+        for the decision's explanation).
+    """
+
+    alloc: np.ndarray
+    previous: np.ndarray
+    goals: tuple
+    decided_by: DecidedBy
+    state_index: int
+    value: float
+    trigger: str
+    time: float
+    trace: object = None
+    pinned: np.ndarray | None = None
+    inputs: PolicyInputs | None = None
+    policy: object = None
+
+    @property
+    def changed(self) -> bool:
+        return bool((self.alloc != self.previous).any())

@@ -1,0 +1,145 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
+"""The planner node's parameters: one frozen dataclass, the only place their defaults live."""
+
+from dataclasses import dataclass
+import math
+
+from mission_common.node_params import (
+    check_agent_names,
+    param,
+    require_non_negative,
+    require_positive,
+)
+from mission_common.pose_sources import (
+    amcl_pose_timeout_param,
+    pose_sources,
+    pose_sources_param,
+    pose_timeouts,
+)
+from mission_planner.core.planner_core import CoreSettings, EVENT_MODES
+from mission_planner.learning.encoding import make_encoding
+from mission_planner.learning.policy_file import DEFAULT_ENCODING
+from mission_planner.observer.estimator import ObserverParams
+from mission_planner.peers.registry import PEER_NAMES
+from mission_planner.policy.resolution import POLICY_CHOICES
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """Parameters of the planner node."""
+
+    agents: tuple[str, ...] = param(
+        ('robot1', 'robot2'), 'agent names (namespaces), in cost-matrix row order',
+        read_only=True)
+    decision_rate: float = param(
+        2.0, 'regular decisions per second (inputs that change the reduced state also decide)')
+    policy: str = param(
+        'learned', "'learned' (policy_file or the shipped policy; the learned fleet layer where "
+        "none covers the fleet shape), or a peer planner: " + ', '.join(PEER_NAMES),
+        read_only=True)
+    policy_file: str = param(
+        '', 'policy file (.npz); empty = the shipped policy for the agent and task count',
+        read_only=True)
+    encoding: str = param(
+        DEFAULT_ENCODING, 'encoding of the shipped policy to load (and expected of policy_file)',
+        read_only=True)
+    fallback: str = param(
+        'none', "'none': no usable policy is a startup error; 'greedy': decide greedy instead",
+        read_only=True)
+    world_size: float = param(
+        4.0, 'side of the world (m); costs are divided by it for the policy', read_only=True)
+    frame_id: str = param('map', 'frame of task poses, goal poses and markers', read_only=True)
+    odom_frame_id: str = param('', 'frame odometry poses must be in; empty = frame_id',
+                               read_only=True)
+    goal_retry_s: float = param(
+        1.0, 'send the goal again when its agent made no progress toward it for this long (s)')
+    odom_timeout: float = param(
+        1.0, 'an agent whose odometry is older (s) is unavailable until it resumes')
+    pose_sources: tuple[str, ...] = pose_sources_param()
+    amcl_pose_timeout: float = amcl_pose_timeout_param()
+    event_decisions: str = param(
+        'urgent', "decide at once on 'urgent' input changes (an agent's availability, the task "
+        "count; a task done for a route planner), on 'all' reduced-state changes (also task "
+        "done, cost levels), or 'none'")
+    livelock_steps: int = param(
+        20, 'decisions without task progress before greedy takes over (0 = no watchdog)')
+    max_input_rate: float = param(
+        2000.0, 'per-topic limit (Hz) on every subscription; excess is rejected as flood')
+    agent_speed: float = param(
+        1.48, "the agents' speed (m/s): the route planners' step is speed / decision_rate")
+    task_radius: float = param(
+        0.05, "a task's completion radius (m), for the route planners", read_only=True)
+    model_correction: bool = param(
+        True, "the observer (Fig. 2) corrects every policy's costs by the speed factor of each "
+        'agent and the progress factor of each region, learned from odometry (off: it still '
+        'learns and predicts, the costs stay nominal)')
+    model_gain: float = param(
+        0.01, "the observer's gain K in (0, 1): an agent's old progress samples decay by 1 - K "
+        'per new sample of it (about 1 / K samples per agent are remembered)')
+    model_clip: float = param(
+        3.0, 'a progress sample counts at most this factor (> 1) away from the model: bounds '
+        'what one outlier (a stop, a pose jump) moves the estimate')
+    model_grid: int = param(
+        4, "the observer's regions per side of the world (progress factor each)", read_only=True)
+    model_region_prior: float = param(
+        0.5, "samples' worth of prior pulling each region's factor to 1", read_only=True)
+    model_file: str = param(
+        '', "the observer's model on disk (JSON): read at start when it exists, written when "
+        'the mission completes and at shutdown, so a restarted planner goes on from what it '
+        'learned of the world (empty = none)', read_only=True)
+    guided_learning: bool = param(
+        True, "learn from the operator's overrides (a new pin against the planner's choice, a "
+        "forbid): a learned per-(agent, region) preference term on every policy's costs and "
+        'human-reward Q updates of the learned policy (off: neither)')
+    guided_policy_dir: str = param(
+        '', 'directory the adapted policy is written to as <base>.guided-<N>.npz (next free '
+        'N, never a shipped file) on operator/save_policy and at shutdown; empty = '
+        '$ROS_HOME/mission_planner/policies (ROS_HOME defaults to ~/.ros)')
+    resync_timeout: float = param(
+        3.0, 'the task topics may disagree on the task count this long (s) before the planner '
+        're-subscribes them (also done when a publisher of them goes away)')
+
+    def validate(self) -> None:
+        check_agent_names(self.agents)
+        for name in ('decision_rate', 'world_size', 'goal_retry_s', 'odom_timeout',
+                     'max_input_rate', 'resync_timeout', 'agent_speed'):
+            require_positive(name, getattr(self, name))
+        if self.policy not in POLICY_CHOICES:
+            raise ValueError(f'policy must be one of {", ".join(POLICY_CHOICES)}, got '
+                             f'{self.policy!r}')
+        if self.fallback not in ('none', 'greedy'):
+            raise ValueError(f"fallback must be 'none' or 'greedy', got {self.fallback!r}")
+        make_encoding(self.encoding, 1, 1)  # ValueError naming the known encodings
+        if not self.frame_id:
+            raise ValueError('frame_id must not be empty')
+        if self.event_decisions not in EVENT_MODES:
+            raise ValueError(f'event_decisions must be one of {", ".join(EVENT_MODES)}, got '
+                             f'{self.event_decisions!r}')
+        if self.livelock_steps < 0:
+            raise ValueError(f'livelock_steps must be >= 0, got {self.livelock_steps}')
+        require_non_negative('amcl_pose_timeout', self.amcl_pose_timeout)
+        require_non_negative('task_radius', self.task_radius)
+        pose_sources(self.pose_sources, len(self.agents))
+        if not 0.0 < self.model_gain < 1.0:
+            raise ValueError(f'model_gain must be in (0, 1), got {self.model_gain}')
+        if not 1.0 < self.model_clip < math.inf:
+            raise ValueError(f'model_clip must be > 1 and finite, got {self.model_clip}')
+        if self.model_grid < 1:
+            raise ValueError(f'model_grid must be >= 1, got {self.model_grid}')
+        require_positive('model_region_prior', self.model_region_prior)
+
+    def observer_params(self) -> ObserverParams:
+        return ObserverParams(gain=self.model_gain, region_prior=self.model_region_prior,
+                              clip=math.log(self.model_clip), grid=self.model_grid)
+
+    def core_settings(self) -> CoreSettings:
+        timeouts = pose_timeouts(pose_sources(self.pose_sources, len(self.agents)),
+                                 self.odom_timeout, self.amcl_pose_timeout)
+        return CoreSettings(world_size=self.world_size, odom_timeout=tuple(timeouts.tolist()),
+                            goal_retry_s=self.goal_retry_s, livelock_steps=self.livelock_steps,
+                            hold_s=1.0 / self.decision_rate, events=self.event_decisions,
+                            step=self.agent_speed / self.decision_rate,
+                            task_radius=self.task_radius, model_correction=self.model_correction,
+                            speed=self.agent_speed, observer=self.observer_params())

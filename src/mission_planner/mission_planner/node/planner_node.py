@@ -1,0 +1,528 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
+"""The planner node: the learned (or greedy) task allocation over standard topics.
+
+A thin shell over :class:`~.planner_core.PlannerCore`: messages are converted and
+validated by :mod:`mission_common.messages` through an
+:class:`~mission_common.input_guard.InputGuard` (a bad message is counted per reason and dropped;
+the last good state stays), parameters are a frozen dataclass (:class:`PlannerParams`, declared
+and guarded by :mod:`mission_common.node_params`), and which policy decides each task count is
+resolved by :mod:`mission_planner.policy.resolution`.
+
+Decisions are made at ``decision_rate`` (timer, phased to the first decision: the simulator's
+step grid) and, event-driven, in the callback of the input that changed the reduced state
+(``event_decisions``): by default at once when an agent drops out or its odometry resumes, or
+the task count changes (``urgent``); with ``all`` also when a task is done or odometry moves a
+cost level (see :mod:`mission_planner.core.trigger` for why that is not the default; there
+a new allocation is held for one decision period against chattering). A decision that changes
+the allocation publishes ``allocations`` (latched: no heartbeat is needed, a late joiner gets
+the last one; the first decision publishes too) and then the ``goal_pose`` of every agent whose
+allocation changed to a task. A goal is sent again when
+the agent's odometry shows no progress toward it for ``goal_retry_s``.
+
+Topics: see docs/design.md; ``--help`` lists them.
+
+Reliability: an agent whose odometry is older than ``odom_timeout`` is unavailable (masked to
+-1, its task goes back to the others; a WARN line) and rejoins when odometry resumes (an INFO
+line); a restarted planner recovers tasks, costs and status from the latched topics; the
+live-lock watchdog switches to greedy after ``livelock_steps`` decisions without task progress,
+until progress resumes. Once a second the planner checks the graph
+(:mod:`mission_planner.node.graph_check`): another publisher on ``allocations`` is an ERROR in
+``/diagnostics`` and a log line naming its node; the task topics are re-subscribed (their
+latched samples delivered again by the publishers that remain) when a publisher of them goes
+away or they disagree on the task count for longer than ``resync_timeout``. A task
+count no Q-table policy covers is decided by the learned ``fleet`` layer (greedy with
+``fallback:=greedy``); a policy file that is missing, corrupt or mismatched stops the planner
+with one line naming the file and problem (exit code 2), unless ``fallback:=greedy``.
+
+The operator (``operator/state``, latched JSON from the task server) is honoured in every
+policy: pins held, forbidden pairs never allocated, cancelled tasks finished; with
+``guided_learning`` its overrides adapt the policy (:mod:`mission_planner.node.guided_planner`),
+written as a new versioned file on ``operator/save_policy`` and at shutdown. Every decision
+publishes ``mission/explanation`` (latched JSON, :mod:`mission_planner.core.explanation`).
+"""
+
+from collections import deque
+import sys
+import time
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.exceptions import ParameterException
+from rclpy.node import Node
+from rclpy.task import Future
+from std_msgs.msg import String
+
+from mission_common import messages
+from mission_common.input_guard import diagnostic_array, diagnostic_status, InputGuard, RateLimiter
+from mission_common.node_main import (
+    EXECUTORS,
+    EXIT_STARTUP,
+    help_text,
+    run_node,
+)
+from mission_common.node_params import (
+    agent_names,
+    configure,
+    guard_updates,
+)
+from mission_common.pose_sources import (
+    pose_sources,
+    subscribe_poses,
+)
+from mission_common.task_windows import windows_from_msg
+from mission_common.topics import (
+    ALLOCATIONS,
+    AMCL_POSE,
+    DIAGNOSTICS,
+    EXPLANATION,
+    GOAL_POSE,
+    MARKERS,
+    ODOM,
+    OPERATOR_STATE,
+    SAVE_POLICY,
+    TASK_COSTS,
+    TASK_POSES,
+    TASK_STATUS,
+    TASK_WINDOWS,
+)
+from mission_planner.core.explanation import explanation_json
+from mission_planner.core.planner_core import check_allocation, PlannerCore
+from mission_planner.guided.learning import GuidedLearning, SAVE_RATE
+from mission_planner.learning.policy_file import PolicyFileError
+from mission_planner.node.graph_check import GraphChecks
+from mission_planner.node.markers import mission_markers
+from mission_planner.node.params import PlannerParams
+from mission_planner.observer.deadlines import DeadlineMonitor, with_late
+from mission_planner.observer.store import ModelFile
+from mission_planner.policy.protocol import DecidedBy
+from mission_planner.policy.resolution import load_policy_file, resolve_policy
+
+PUBLISHES = (ALLOCATIONS, GOAL_POSE, EXPLANATION, MARKERS, DIAGNOSTICS)
+SUBSCRIBES = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_WINDOWS, OPERATOR_STATE, SAVE_POLICY,
+              ODOM, AMCL_POSE)
+SUMMARY = """
+Planner: allocates tasks to agents with the learned policy (or a peer planner) from
+the task server's latched topics, the operator's state and the agents' odometry."""
+EXECUTOR_OPTION = (f'--executor {{{",".join(EXECUTORS)}}}',
+                   'rclpy executor (default events: lowest latency)')
+
+
+class PlannerStartupError(RuntimeError):
+    """The planner cannot start; ``str`` is one line naming the problem (and the file)."""
+
+
+class Planner(Node):
+    """The planner node (see the module docstring for its topics and behaviour).
+
+    :ivar core: the :class:`PlannerCore` (state, counters) this node is a shell around.
+    :ivar finished: a Future that gets an exit code when the planner must stop (a startup
+        error found once the task count is known); ``main`` spins until it is done.
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__('planner', **kwargs)
+        configure(self, PlannerParams, self._setup)
+
+    def _setup(self, cfg: PlannerParams):
+        self._cfg = cfg
+        self._names = agent_names(cfg.agents)
+        self._now = time.monotonic
+        self._input_at = 0.0
+        #: seconds from an input callback's entry to its event decision's allocations publish.
+        self._event_latency = deque(maxlen=1000)
+        self._guard = InputGuard(self.get_logger())
+        self._limiter = RateLimiter(cfg.max_input_rate, cfg.max_input_rate)
+        self.finished = Future()
+        self._failed = False
+        self._failure = ''
+        self._explicit = None
+        self._explicit_error = ''
+        self._policy_desc = {}
+        if cfg.policy == 'learned' and cfg.policy_file:
+            try:
+                self._explicit = load_policy_file(cfg.policy_file, len(self._names),
+                                                  cfg.encoding)
+            except PolicyFileError as exc:
+                if cfg.fallback != 'greedy':
+                    raise PlannerStartupError(str(exc)) from None
+                self._explicit_error = str(exc)
+                self.get_logger().warning(f'{exc}; deciding greedy (fallback:=greedy)')
+        self.core = PlannerCore(self._names, cfg.core_settings())
+        # The operator's overrides adapt the policy; operator/save_policy writes it.
+        self._guided = GuidedLearning(self.core, cfg.world_size, cfg.guided_policy_dir,
+                                      cfg.guided_learning)
+        self._save_limiter = RateLimiter(SAVE_RATE, 1.0)
+        self._sub_save = self.create_subscription(SAVE_POLICY.msg_type, SAVE_POLICY.name,
+                                                  self._on_save_policy, SAVE_POLICY.qos)
+        self._model_file = ModelFile(cfg.model_file, self._names)   # the observer's memory
+        self._model_file.load_or_warn(self.core.model.observer, self.get_logger())
+
+        # The task topics' subscriptions, and the graph checks (allocations' own publisher).
+        self._graph = GraphChecks(self, self.core, (self._on_poses, self._on_costs,
+                                                    self._on_status), cfg.resync_timeout,
+                                  clock=lambda: self._now(),
+                                  on_others_gone=self._republish_allocation)
+        self._pubs = {topic: self.create_publisher(topic.msg_type, topic.name, topic.qos)
+                      for topic in PUBLISHES if not topic.per_agent and topic is not ALLOCATIONS}
+        self._pubs[ALLOCATIONS] = self._graph.create_allocations_publisher()
+        # goal_pose is per agent: one publisher each, in agent order. goal_pose is volatile (Nav2
+        # subscribes it so): a goal sent before the robot's subscription matched is lost, so a
+        # new match gets the current goal at once rather than at the next goal retry.
+        self._pub_goal = [self.create_publisher(
+            GOAL_POSE.msg_type, GOAL_POSE.of(a), GOAL_POSE.qos,
+            event_callbacks=PublisherEventCallbacks(matched=lambda st, i=i: (
+                st.current_count_change > 0 and self._send_goal(i))))
+            for i, a in enumerate(cfg.agents)]
+        self._sources = pose_sources(cfg.pose_sources, len(cfg.agents))
+        self._odom_topics = subscribe_poses(self, cfg.agents, self._sources, self._on_odom)
+        self._sub_operator = self.create_subscription(
+            OPERATOR_STATE.msg_type, OPERATOR_STATE.name, self._on_operator, OPERATOR_STATE.qos)
+        self._deadlines = DeadlineMonitor()   # tasks/windows: deadlines against the forecast
+        self._sub_windows = self.create_subscription(
+            TASK_WINDOWS.msg_type, TASK_WINDOWS.name, self._on_windows, TASK_WINDOWS.qos)
+        self._decision_timer = self.create_timer(1.0 / cfg.decision_rate, self._on_tick)
+        guard_updates(self, PlannerParams, self._on_config)
+        what = (cfg.policy if cfg.policy != 'learned' else
+                f'policy file {cfg.policy_file}' if self._explicit is not None else
+                f'shipped {cfg.encoding} policies' if not cfg.policy_file else 'greedy')
+        self.get_logger().info(
+            f'planner for agents {list(self._names)}: {what}, {cfg.decision_rate} Hz, '
+            f'odom timeout {cfg.odom_timeout} s, fallback {cfg.fallback}')
+
+    def destroy_node(self):
+        if hasattr(self, '_guided'):  # not when the setup failed before it
+            self._save_guided('shutdown')  # the adapted policy, as a new file (never a shipped)
+            self._model_file.save_or_warn(self.core.model.observer, self.get_logger(), 'shutdown')
+        return super().destroy_node()
+
+    # -- public state ----------------------------------------------------------------------
+
+    @property
+    def config(self) -> PlannerParams:
+        return self._cfg
+
+    @property
+    def rejected(self) -> dict:
+        """Rejected inputs so far, by ``topic:reason`` (as in ``/diagnostics``)."""
+        return dict(self._guard.rejected)
+
+    @property
+    def failed(self) -> bool:
+        return self._failed
+
+    @property
+    def failure(self) -> str:
+        """The one-line startup error once :attr:`failed` (else empty)."""
+        return self._failure
+
+    def policy_description(self) -> str:
+        """Describe what decides the current task count: a policy file, greedy, or why greedy."""
+        m = self.core.n_tasks
+        return self._policy_desc.get(m, '') if m is not None else ''
+
+    # -- policy ----------------------------------------------------------------------------
+
+    def _resolve_policy(self, m: int) -> bool:
+        """Pick the policy for ``m`` tasks; False after a fatal startup error."""
+        cfg = self._cfg
+        found = resolve_policy(
+            len(self._names), m, policy=cfg.policy, policy_file=cfg.policy_file,
+            encoding=cfg.encoding, fallback=cfg.fallback, explicit=self._explicit,
+            explicit_error=self._explicit_error, mission_started=self.core.last is not None)
+        self._policy_desc[m] = found.description
+        log = self.get_logger()
+        if found.fatal:
+            self._fail(found.problem)
+            return False
+        if found.problem is None:
+            if found.loaded:
+                log.info(f'{m} tasks: {found.loaded}')
+        elif cfg.fallback == 'greedy':
+            log.warning(f'{m} tasks decided greedy (fallback:=greedy): {found.problem}')
+        else:
+            # Mid-mission (a task was added): stopping would strand the robots.
+            log.error(f'{m} tasks decided greedy until the count is covered: {found.problem}')
+        self.core.set_policy(m, found.policy, found.decided_by)
+        self._guided.adopt(m, found.policy)
+        return True
+
+    def _fail(self, problem: str) -> None:
+        self._failed = True
+        self._failure = problem
+        self.get_logger().error(problem)
+        if not self.finished.done():
+            self.finished.set_result(EXIT_STARTUP)
+
+    def _policy_ready(self) -> bool:
+        if self._failed:
+            return False
+        m = self.core.n_tasks
+        if m is None:
+            return False
+        return self.core.has_policy_for(m) or self._resolve_policy(m)
+
+    # -- decisions -------------------------------------------------------------------------
+
+    def _apply(self, decision, event: bool) -> None:
+        # Published when it changes (and once at the first decision): the topic is latched, so
+        # a late joiner or a restarted node gets the last allocation without a heartbeat.
+        if decision.changed or self.core.counters['decisions'] == 1:
+            # The one place allocations are published: never a dual allocation.
+            check_allocation(decision.alloc, len(self._names))
+            self._pubs[ALLOCATIONS].publish(messages.allocation_msg(decision.alloc))
+            if event:
+                self._event_latency.append(time.perf_counter() - self._input_at)
+        # Goals after the allocation (latency): an agent told its new task keeps driving to
+        # its previous goal, or holds, for the moment until its goal_pose arrives.
+        for i in decision.goals:
+            self._send_goal(i)
+        late = self._deadlines.check(self.core, decision.time, self._clock_s())
+        self._pubs[EXPLANATION].publish(String(data=with_late(
+            explanation_json(self._names, decision), late)))
+        if decision.changed:
+            text = ', '.join(f'{a} -> {"none" if j < 0 else f"task {j}"}'
+                             for a, j in zip(self._names, decision.alloc.tolist()))
+            self.get_logger().info(f'allocation {text} ({decision.decided_by}, '
+                                   f'{decision.trigger})')
+
+    def _republish_allocation(self) -> None:
+        # Another publisher's message was the last one everybody got: say ours again, with the
+        # goals (a robot may have been sent elsewhere meanwhile).
+        if self.core.counters['decisions'] == 0:
+            return
+        self._pubs[ALLOCATIONS].publish(messages.allocation_msg(self.core.alloc))
+        for i, j in enumerate(self.core.alloc.tolist()):
+            if j >= 0:
+                self._send_goal(i)
+        self.get_logger().info('allocation re-published: the other publishers are gone')
+
+    def _send_goal(self, i: int) -> None:
+        xy = self.core.goal_xy(i)
+        if xy is None:
+            return
+        self._pub_goal[i].publish(messages.pose_stamped_msg(
+            xy[0], xy[1], self._cfg.frame_id, self.get_clock().now().to_msg()))
+
+    def _poll(self, trigger: str) -> None:
+        self._model_file.on_progress(self.core.mission_complete, self.core.model.observer,
+                                     self.get_logger())   # written when a task input completes
+        if not self._policy_ready():
+            return
+        now = self._now()
+        decision = self.core.poll(now, trigger)
+        if decision is not None:
+            self._report_availability(now)  # an urgent decision: maybe someone dropped out
+            self._apply(decision, event=True)
+            if self.core.counters['decisions'] == 1:
+                # The regular decisions follow the first one a period apart (the simulator's
+                # step grid starts with the mission).
+                self._start_timer()
+
+    def _start_timer(self) -> None:
+        self.destroy_timer(self._decision_timer)
+        self._decision_timer = self.create_timer(1.0 / self._cfg.decision_rate, self._on_tick)
+
+    def _on_tick(self):
+        now = self._now()
+        self._report_availability(now)
+        if self._policy_ready():
+            was_active = self.core.watchdog_active
+            decision = self.core.decide(now, 'timer')
+            if self.core.watchdog_active != was_active:
+                if self.core.watchdog_active:
+                    self.get_logger().warning(
+                        f'live-lock watchdog: no task progress for {self._cfg.livelock_steps} '
+                        'decisions; deciding greedy until progress resumes')
+                else:
+                    self.get_logger().info('live-lock watchdog: progress resumed, '
+                                           'back to the policy')
+            self._apply(decision, event=False)
+            for i in self.core.goals_due(now):
+                self._send_goal(i)
+            self._publish_markers(now)
+        self._publish_diagnostics(now)
+
+    def _report_availability(self, now: float) -> None:
+        log = self.get_logger()
+        for dropped, line in self.core.availability_news(now):
+            # Two calls: rclpy's logger refuses two severities from one call site.
+            if dropped:
+                log.warning(line)
+            else:
+                log.info(line)
+
+    # -- subscriptions ---------------------------------------------------------------------
+
+    def _admit(self, topic: str, convert, msg, *args, **kwargs):
+        """Return ``msg`` converted, or None when it is rejected (flood, invalid, stopped)."""
+        self._input_at = time.perf_counter()
+        if self._failed or not self._guard.admit(topic, self._limiter):
+            return None
+        return self._guard.check(topic, convert, msg, *args, **kwargs)
+
+    def _on_odom(self, i: int, msg):
+        source = self._sources[i]
+        # Odometry may come in a frame of its own (odom_frame_id); AMCL poses are map poses.
+        frame = self._cfg.frame_id
+        if source.topic is ODOM:
+            frame = self._cfg.odom_frame_id or frame
+        xy = self._admit(self._odom_topics[i], source.convert, msg, frame)
+        if xy is not None:
+            self.core.set_odom(i, xy, self._now())
+            self._poll('odom')
+
+    def _on_poses(self, msg):
+        xy = self._admit(TASK_POSES.name, messages.xy_from_pose_array, msg, self._cfg.frame_id)
+        if xy is not None:
+            self.core.set_tasks(xy)
+            self._poll(TASK_POSES.name)
+
+    def _on_costs(self, msg):
+        costs = self._admit(TASK_COSTS.name, messages.cost_matrix_from_msg, msg,
+                            n_agents=len(self._names))
+        if costs is not None:
+            self.core.set_costs(costs)
+            self._poll(TASK_COSTS.name)
+
+    def _on_operator(self, msg):
+        state = self._admit(OPERATOR_STATE.name, messages.operator_state_from_msg, msg,
+                            n_agents=len(self._names))
+        if state is not None:
+            for line in self._guided.on_operator(state):  # before the core adopts it
+                self.get_logger().info(line)
+            self.core.set_operator(state)
+            self._poll(OPERATOR_STATE.name)
+
+    def _on_windows(self, msg):
+        windows = self._admit(TASK_WINDOWS.name, windows_from_msg, msg)
+        if windows is not None:
+            self._deadlines.set_windows(*windows)
+
+    def _on_save_policy(self, msg) -> None:
+        if self._guard.admit(SAVE_POLICY.name, self._save_limiter):
+            self._save_guided('request')
+
+    def _save_guided(self, reason: str) -> list:
+        paths, line = self._guided.save(reason)
+        if line:
+            (self.get_logger().info if paths else self.get_logger().warning)(line)
+        return paths
+
+    def _clock_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_status(self, msg):
+        status = self._admit(TASK_STATUS.name, messages.status_from_msg, msg)
+        if status is not None:
+            self.core.set_status(status)
+            self._poll(TASK_STATUS.name)
+
+    # -- parameters ------------------------------------------------------------------------
+
+    def _on_config(self, cfg: PlannerParams) -> None:
+        old, self._cfg = self._cfg, cfg
+        settings = cfg.core_settings()
+        self.core.update_settings(odom_timeout=settings.odom_timeout,
+                                  goal_retry_s=settings.goal_retry_s,
+                                  livelock_steps=settings.livelock_steps, hold_s=settings.hold_s,
+                                  events=settings.events, step=settings.step,
+                                  model_correction=settings.model_correction,
+                                  speed=settings.speed, observer=settings.observer)
+        if cfg.decision_rate != old.decision_rate:
+            self._start_timer()
+        if cfg.max_input_rate != old.max_input_rate:
+            self._limiter = RateLimiter(cfg.max_input_rate, cfg.max_input_rate)
+        self._graph.sync.timeout = cfg.resync_timeout
+        self._guided.enabled = bool(cfg.guided_learning)
+        self._guided.set_directory(cfg.guided_policy_dir)
+
+    # -- outputs ---------------------------------------------------------------------------
+
+    def _publish_markers(self, now: float) -> None:
+        snap = self.core.snapshot
+        self._pubs[MARKERS].publish(mission_markers(
+            snap.xy, snap.status, self.core.odom_xy, self.core.alloc, self._names,
+            frame_id=self._cfg.frame_id, stamp=self.get_clock().now().to_msg(),
+            available=self.core.available(now), world_size=self._cfg.world_size,
+            operator=self.core.operator))
+
+    def _publish_diagnostics(self, now: float) -> None:
+        level, notes, values = allocation_report(
+            self.core, now, policy=self.policy_description(),
+            decision_rate=self._cfg.decision_rate, event_latency=self._event_latency,
+            failed=self._failed, deadlines=self._deadlines, clock_s=self._clock_s())
+        values.update(self._guided.stats())
+        values['model_file'] = self._model_file.state
+        level = self._graph.annotate(level, notes, values)
+        status = diagnostic_status(f'{self.get_name()}: allocation',
+                                   self.get_fully_qualified_name(), values, level=level,
+                                   message='; '.join(notes))
+        self._pubs[DIAGNOSTICS].publish(diagnostic_array(self.get_clock().now().to_msg(),
+                                                         self._guard.annotate(status)))
+
+
+def describe(prog: str) -> str:
+    """Return the ``--help`` text of the planner."""
+    return help_text(prog, SUMMARY, PlannerParams, publishes=PUBLISHES, subscribes=SUBSCRIBES,
+                     options=(EXECUTOR_OPTION,))
+
+
+def add_options(parser) -> None:
+    """Add the planner's own option: ``--executor`` (the EventsExecutor by default)."""
+    parser.add_argument('--executor', choices=EXECUTORS, default='events')
+
+
+def allocation_report(core, now: float, *, policy: str, decision_rate: float, event_latency,
+                      failed: bool, deadlines=None, clock_s: float = 0.0) -> tuple:
+    """Return ``(level, notes, values)`` of the planner's status at ``now``.
+
+    :param core: the :class:`~mission_planner.core.planner_core.PlannerCore`.
+    :param policy: what decides the current task count (the node's description).
+    :param event_latency: seconds from input to allocations publish of recent event decisions.
+    :param deadlines: a :class:`~.deadlines.DeadlineMonitor` (None: none), with
+        ``clock_s`` the ROS clock (s) for mission time.
+    """
+    stats = core.stats(now)
+    m = core.n_tasks
+    values = dict(stats)
+    values['policy'] = policy
+    values['policy_now'] = core.policy_label() if m is not None else ''
+    values['decision_rate'] = decision_rate
+    if event_latency:
+        lat = sorted(event_latency)
+        values['input_to_allocation_ms_median'] = f'{lat[len(lat) // 2] * 1e3:.3f}'
+        values['input_to_allocation_ms_p99'] = f'{lat[int(0.99 * (len(lat) - 1))] * 1e3:.3f}'
+        values['input_to_allocation_ms_max'] = f'{lat[-1] * 1e3:.3f}'
+    level, notes = DiagnosticStatus.OK, []
+    if failed:
+        level, notes = DiagnosticStatus.ERROR, ['stopped: no usable policy']
+    elif m is None:
+        level, notes = DiagnosticStatus.WARN, ['waiting for tasks/poses, costs and status']
+    else:
+        label = core.policy_label()
+        notes.append(f'{stats["tasks_done"]}/{m} tasks done, {label} deciding')
+        if label in (DecidedBy.GREEDY_WATCHDOG, DecidedBy.GREEDY_NO_POLICY):
+            level = DiagnosticStatus.WARN
+        if stats['unavailable']:
+            level = DiagnosticStatus.WARN
+            notes.append(f'unavailable: {stats["unavailable"]}')
+    if deadlines is not None and not failed:
+        note = deadlines.report(core, now, clock_s, values)
+        if note:
+            level = max(level, DiagnosticStatus.WARN)
+            notes.append(note)
+    return level, notes, values
+
+
+# -- running ---------------------------------------------------------------------------------
+
+def main(args=None):
+    return run_node('planner', Planner, describe,
+                    (PlannerStartupError, ParameterException, ValueError), args,
+                    add_options=add_options)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
