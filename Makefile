@@ -32,13 +32,15 @@ SOURCES := $(shell find $(addprefix src/,$(PACKAGES)) \
 VENV_STAMP := $(VENV)/.requirements.stamp
 INSTALL_STAMP := $(VENV)/.install.stamp
 
-.PHONY: help venv install demo test lint bench policies params clean
+.PHONY: help venv install demo test test-fast colcon-test lint bench policies params clean
 
 help:
 	@echo 'make venv      create $(VENV) ($(PYTHON)) and install requirements.txt'
 	@echo 'make install   pip-install the four packages into $(VENV)'
 	@echo 'make demo      run the one-process mission stack (mission) with default parameters'
-	@echo 'make test      ruff check + the whole pytest suite'
+	@echo 'make test      ruff check + colcon test of a built copy + the whole pytest suite'
+	@echo 'make test-fast ruff check + the pure tests (no ROS context, no processes): the edit loop'
+	@echo 'make colcon-test  colcon build and colcon test of a copy of src/, as on a Jazzy install'
 	@echo 'make bench     run bench/bench_*.py and bench/soak.py (the helpers are modules)'
 	@echo 'make policies  regenerate the shipped policies'
 	@echo 'make params    regenerate the per-node params files from the parameter dataclasses'
@@ -67,9 +69,34 @@ demo: install
 lint: venv
 	$(BIN)/ruff check .
 
+# pytest last: its summary closes the output.
 test: install
 	$(BIN)/ruff check .
+	$(MAKE) --no-print-directory colcon-test
 	$(BIN)/pytest
+
+# The pure tests: no rclpy context, no other process, no package checks.
+FAST_TESTS := $(addsuffix /test,$(addprefix src/,$(PACKAGES))) tests/test_contract.py
+test-fast: venv
+	$(BIN)/ruff check .
+	$(BIN)/pytest -q -m 'not ros and not slow and not multiprocess and not linter' $(FAST_TESTS)
+
+# colcon's own run of the packages' tests (the ones of mission_common and task_server: the
+# other two run in pytest) in a copy of src/ built outside this repository, so that none of its
+# configuration is read; `colcon test-result` fails on a failed or missing test.
+COLCON_TESTED := mission_common task_server
+colcon-test: install
+	@set -e; ws=$$(mktemp -d /tmp/colcon-ws.XXXXXX); trap 'rm -rf "$$ws"' EXIT; \
+	mkdir -p "$$ws/src"; cp -r $(addprefix src/,$(PACKAGES)) "$$ws/src/"; \
+	find "$$ws/src" \( -name build -o -name '*.egg-info' -o -name __pycache__ \
+		-o -name .pytest_cache -o -name .hypothesis \) -prune -exec rm -rf {} +; \
+	cd "$$ws"; export COLCON_HOME="$$ws/colcon_home"; \
+	$(BIN)/colcon build --event-handlers console_direct+ > build.log 2>&1 \
+		|| { tail -50 build.log; exit 1; }; \
+	$(BIN)/colcon test --paths $(addprefix src/,$(COLCON_TESTED)) \
+		--event-handlers console_direct+ > test.log 2>&1 || { tail -50 test.log; exit 1; }; \
+	rc=0; $(BIN)/colcon test-result --all > result.log || rc=$$?; cat result.log; \
+	[ $$rc -eq 0 ] && ! grep -q 'Summary: 0 tests' result.log
 
 bench: install
 	@set -e; for f in bench/bench_*.py bench/soak.py; do \

@@ -11,7 +11,7 @@ training, which runs seeds 100000 and up): mean steps of ``auction_ls``, of ``fl
 shipped operator table, or ``--guidance``) and of ``fleet_random`` (the same layer and budget,
 operators drawn uniformly), the paired differences with their 95% CI, and decision time p50 /
 p99 (thread CPU time). The learned and random layers keep to the planner's decision bar of
-the cell (:func:`mission_planner.fleet.budget.fleet_budget_s`) unless ``--budget-ms`` says
+the cell (:func:`mission_planner.fleet.budget.decision_bar_s`) unless ``--budget-ms`` says
 otherwise; ``auction_ls`` has none. ``worse`` marks a cell whose CI of ``fleet - auction_ls``
 lies above 0, ``better`` one whose CI lies below 0. ``--random-edits K`` gives ``fleet_random``
 another edit cap (e.g. one that matches the learned layer's mean decision time).
@@ -26,7 +26,7 @@ import time
 import numpy as np
 
 from mission_planner.experiments.scale import _paired, run_cell
-from mission_planner.fleet.budget import fleet_budget_s
+from mission_planner.fleet.budget import decision_bar_s
 from mission_planner.fleet.policy import (
     DEFAULT_EDITS,
     FleetPolicy,
@@ -61,12 +61,12 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     path = args.guidance or shipped_guidance_path()
     table = load_guidance(path)[0]
-    budget = {'planner': fleet_budget_s, 'none': None}.get(args.budget_ms)
+    budget = {'planner': decision_bar_s, 'none': None}.get(args.budget_ms)
     if args.budget_ms not in ('planner', 'none'):
         budget = float(args.budget_ms) / 1e3
-    makers = {'fleet': lambda: FleetPolicy(table, edits=args.edits, budget_s=budget),
+    makers = {'fleet': lambda: FleetPolicy(table, edits=args.edits, bar_s=budget),
               'fleet_random': lambda: FleetPolicy(None, edits=args.random_edits or args.edits,
-                                                  budget_s=budget)}
+                                                  bar_s=budget)}
     if args.no_random:
         del makers['fleet_random']
     print(f'{args.episodes} paired episodes per cell, seed {args.seed}, {args.edits} edits '

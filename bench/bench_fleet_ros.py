@@ -20,6 +20,7 @@ ticks and dropped-out robots), so the default is real time. Run (about 3 minutes
 """
 
 import argparse
+from dataclasses import replace
 import json
 import math
 from pathlib import Path
@@ -44,7 +45,7 @@ from mission_planner.learning.simulator import count_dual, MissionSim
 from mission_planner.node.mission_main import run_mission
 from mission_planner.node.planner_node import Planner
 from mission_planner.peers.registry import make_peer
-from mission_planner.policy.protocol import decide_with_scene, Scene
+from mission_planner.policy.protocol import Scene
 from mission_planner.policy.resolution import NO_POLICY_PEER
 from task_server.task_server_node import build_mission, TaskServer, TaskServerConfig
 
@@ -74,11 +75,11 @@ class SceneOf:
     def last(self):
         return self.peer.last
 
-    def decide(self, alloc, costs, done):
+    def decide(self, inputs):
         s = self.sim
         scene = Scene(s.xy[0], s.task_xy[0], s.step_len[0], s.tasks.radius,
                       s.tasks.dwell - s.dwell_done[0], dt=s.dt)
-        return decide_with_scene(self.peer, alloc, costs, done, scene=scene)
+        return self.peer.decide(replace(inputs, scene=scene))
 
 
 # -- 1. parity ---------------------------------------------------------------------------------

@@ -36,6 +36,7 @@ from mission_planner.learning.policy_file import (
 from mission_planner.learning.qlearning import recipe, train
 from mission_planner.learning.simulator import MissionSim
 from mission_planner.policy.greedy import GreedyPolicy
+from mission_planner.policy.protocol import DecisionInputs
 
 
 def throughput(encoding, n_tasks, batched_steps, plain_steps, numpy_steps, repeats):
@@ -72,9 +73,9 @@ def live_states(n_tasks, episodes=200):
     states = []
 
     class Recorder(GreedyPolicy):
-        def decide(self, alloc, costs, done, available=None):
-            states.append((alloc.copy(), costs.copy(), done.copy()))
-            return super().decide(alloc, costs, done, available)
+        def decide(self, inputs):
+            states.append((inputs.alloc.copy(), inputs.costs.copy(), inputs.done.copy()))
+            return super().decide(inputs)
 
     sim = MissionSim()
     for e in range(episodes):
@@ -96,7 +97,7 @@ def latency(path, states, passes=5):
     for p in range(passes):
         for k, (alloc, costs, done) in enumerate(states):
             start = timer()
-            policy.decide(alloc, costs, done)
+            policy.decide(DecisionInputs(alloc, costs, done))
             elapsed[p, k] = (timer() - start - overhead) / 1000.0
     return {'median_us': float(np.median(elapsed)), 'p99_us': float(np.percentile(elapsed, 99)),
             'first_pass_median_us': float(np.median(elapsed[0])), 'calls': elapsed.size,

@@ -45,7 +45,7 @@ from ros_probe import (
 )
 
 from mission_common.mission import random_mission
-from mission_planner.core.planner_core import CoreSettings, PlannerCore
+from mission_planner.core.planner_core import Options, PlannerCore
 from mission_planner.learning.policy_file import (
     DEFAULT_ENCODING,
     load_policy,
@@ -119,7 +119,7 @@ def find_flip(policy):
     base = grid[0]
 
     def decide(xy):
-        core = PlannerCore(AGENTS, CoreSettings(events='none'))
+        core = PlannerCore(AGENTS, options=Options(events='none'))
         core.set_policy(3, policy)
         core.set_odom(0, base, 0.0)
         core.set_odom(1, ROBOT2, 0.0)

@@ -75,7 +75,7 @@ def duplicate_task_server(stack) -> faults.FaultResult:
     with open(log, 'w') as out:
         second = subprocess.Popen(
             [sys.executable, '-m', NODE_MODULES['task_server'], '--ros-args',
-             *stack._args('task_server')], env=child_env(), stdin=subprocess.DEVNULL,
+             *stack.node_args('task_server')], env=child_env(), stdin=subprocess.DEVNULL,
             stdout=out, stderr=subprocess.STDOUT)
     try:
         spin_until(stack.executor, lambda: second.poll() is not None, REFUSE_WITHIN, 0.05)

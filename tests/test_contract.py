@@ -76,6 +76,7 @@ def test_design_names_pure_modules_of_every_package():
         assert module_path(name).is_file(), f'docs/design.md names {name}'
 
 
+@pytest.mark.slow
 def test_pure_modules_import_without_ros():
     # A fresh interpreter in which importing any ROS package fails: a pure module that
     # imports one (directly or through another module) fails to import.
@@ -141,3 +142,20 @@ def test_mission_yaml_holds_only_defaults(node, cls):
     for name, value in mine.items():
         default = expected[name]
         assert (tuple(value) if isinstance(value, list) else value) == default, name
+
+
+def test_no_policy_is_probed_copied_or_patched():
+    # One interface per role: a policy is asked through its protocol, never probed for
+    # attributes, copied to ask it without effect, or given attributes from outside.
+    found = []
+    for path in source_files('mission_planner'):
+        for node in ast.walk(ast.parse(path.read_bytes())):
+            if not isinstance(node, ast.Call):
+                continue
+            name = ast.unparse(node.func)
+            first = ast.unparse(node.args[0]) if node.args else ''
+            if name in ('getattr', 'hasattr', 'setattr') and 'polic' in first:
+                found.append(f'{path.name}:{node.lineno}: {ast.unparse(node)}')
+            if name in ('copy.deepcopy', 'deepcopy', 'copy.copy'):
+                found.append(f'{path.name}:{node.lineno}: {ast.unparse(node)}')
+    assert not found

@@ -113,7 +113,7 @@ class Stack:
 
     # -- processes -------------------------------------------------------------------------
 
-    def _args(self, name):
+    def node_args(self, name):
         agents = f'agents:=[{",".join(AGENTS)}]'
         if name == 'task_server':
             return ['-p', agents, '-p', f'mission_file:={self.mission_file}',
@@ -137,7 +137,7 @@ class Stack:
         self.logs.setdefault(name, []).append(log)
         with open(log, 'w') as out:
             self.procs[name] = subprocess.Popen(
-                [sys.executable, '-m', module, '--ros-args', *self._args(name)],
+                [sys.executable, '-m', module, '--ros-args', *self.node_args(name)],
                 env=child_env(), stdin=subprocess.DEVNULL, stdout=out,
                 stderr=subprocess.STDOUT, preexec_fn=preexec_fn)
 

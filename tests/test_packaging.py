@@ -1,4 +1,6 @@
-"""The installed packages: ament index, data files, executables; a colcon build and test.
+"""The installed packages: ament index, data files, executables; a colcon build.
+
+`colcon test` of a built copy is its own step of `make test` (`make colcon-test`).
 
 What package.xml must declare is each package's own test/test_package_xml.py.
 """
@@ -6,7 +8,6 @@ What package.xml must declare is each package's own test/test_package_xml.py.
 import importlib.util
 import os
 from pathlib import Path
-import re
 import shutil
 import subprocess
 import sys
@@ -33,8 +34,6 @@ CONSOLE_SCRIPTS = [exe for _, exe in PACKAGE_EXES]
 
 STALE = 'installed copy differs from the source tree: run `make install`'
 
-# The packages `colcon test` runs in test_colcon_test (task_server needs mission_common built).
-COLCON_TESTED = ['mission_common', 'task_server']
 
 
 def run_help(cmd, env=None):
@@ -172,26 +171,3 @@ def test_colcon_build(colcon_workspace):
         assert os.access(path, os.X_OK), f'{path} is not executable'
         run_help([path], env=run_env)
 
-
-@pytest.mark.slow
-def test_colcon_test(colcon_workspace):
-    # colcon runs `python -m pytest` in each package's source folder (colcon-core's pytest step,
-    # which colcon-ros's ament_python test task reuses) when setup.cfg lists pytest under
-    # extras_require test: the package's own code comes from that folder, its dependencies and
-    # data files from the install space.
-    workspace, env = colcon_workspace
-    env = {k: v for k, v in env.items() if k != 'ROS_DOMAIN_ID'}  # each pytest picks its own
-    paths = [str(workspace / 'src' / pkg) for pkg in COLCON_TESTED]
-    proc = run_colcon(workspace, env, 'test', '--paths', *paths, '--event-handlers',
-                      'console_direct+', timeout=300)
-    assert proc.returncode == 0, f'colcon test failed:\n{proc.stdout[-6000:]}'
-    result = run_colcon(workspace, env, 'test-result', '--all', timeout=60)
-    counts = {Path(m['file']).parent.name: m for m in re.finditer(
-        r'^(?P<file>\S+pytest\.xml): (?P<tests>\d+) tests?, (?P<errors>\d+) errors?, '
-        r'(?P<failures>\d+) failures?, (?P<skipped>\d+) skipped$', result.stdout, re.MULTILINE)}
-    assert sorted(counts) == sorted(COLCON_TESTED), result.stdout
-    for pkg, m in counts.items():
-        ran = int(m['tests']) - int(m['skipped'])
-        assert ran > 0 and m['errors'] == m['failures'] == '0', (
-            f'{pkg}: {m.group(0)}\n{result.stdout}\n{proc.stdout[-6000:]}')
-    assert result.returncode == 0, result.stdout

@@ -190,8 +190,11 @@ def ruff_problems(package_dir):
     # The rules come from the one file; first-party modules are the package's and its tests'
     # helpers (the stack's packages are named in the file).
     src = json.dumps([str(root), str(root / 'test')])
+    # A package's tests may look inside what they test (SLF001).
+    tests = '{%s = ["SLF001"]}' % json.dumps(str(root / 'test' / '**'))
     cmd = [ruff, 'check', '--no-cache', '--exit-zero', '--output-format', 'json',
-           '--config', str(lint_config()), '--config', f'src = {src}', str(root)]
+           '--config', str(lint_config()), '--config', f'src = {src}',
+           '--config', f'lint.per-file-ignores = {tests}', str(root)]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     if proc.returncode != 0:
         return [f'ruff exited {proc.returncode}: {proc.stderr.strip()}']

@@ -30,7 +30,8 @@ import pytest
 from mission_common.package_checks import CheckUnavailable
 
 #: What a conftest takes with ``from mission_common.testing import *``: fixtures and the hook.
-__all__ = ['executor', 'make_node', 'pytest_configure', 'ros_context', 'spawn']
+__all__ = ['executor', 'make_node', 'pytest_collection_modifyitems', 'pytest_configure',
+           'ros_context', 'spawn']
 #: The stack's packages, below-first.
 PACKAGES = ('mission_common', 'task_server', 'agent_sim', 'mission_planner')
 #: Module of each node executable (``python -m <module>`` in a child process).
@@ -41,6 +42,7 @@ MARKERS = {
     'slow': 'takes more than a few seconds (deselect with -m "not slow")',
     'multiprocess': 'starts ROS nodes in other processes',
     'linter': 'a package check: style, docstrings, copyright, package.xml (-m "not linter")',
+    'ros': 'uses an rclpy context (set on every test that asks for ros_context, directly or not)',
 }
 
 
@@ -74,6 +76,13 @@ def pytest_configure(config):
     for name, text in MARKERS.items():
         if name not in known:
             config.addinivalue_line('markers', f'{name}: {text}')
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark every test that uses an rclpy context ``ros``: ``-m "not ros"`` keeps the pure ones."""
+    for item in items:
+        if isinstance(item, pytest.Function) and 'ros_context' in item.fixturenames:
+            item.add_marker('ros')
 
 
 # -- fixtures ---------------------------------------------------------------------------------

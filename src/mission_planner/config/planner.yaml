@@ -10,8 +10,8 @@
     # regular decisions per second (inputs that change the reduced state also decide)
     decision_rate: 2.0
     # 'learned' (policy_file or the shipped policy; the learned fleet layer where none covers the
-    # fleet shape), or a peer planner: greedy, hungarian, auction, auction_ls, optimal, fleet
-    # (read-only: set at startup)
+    # fleet shape), or a peer planner: greedy, hungarian, auction, auction_ls, optimal, fleet,
+    # ortools (ortools: with the optional ortools package) (read-only: set at startup)
     policy: learned
     # policy file (.npz); empty = the shipped policy for the agent and task count (read-only: set
     # at startup)

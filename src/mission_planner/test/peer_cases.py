@@ -11,7 +11,7 @@ import numpy as np
 from mission_common.mission import Coupling
 from mission_planner.experiments.evaluation import episode_mission, wander_rng
 from mission_planner.learning.simulator import MissionSim
-from mission_planner.policy.protocol import decide_with_scene, Scene
+from mission_planner.policy.protocol import DecisionInputs, Scene
 
 
 def random_decision(rng, n, m, *, p_done=0.3, p_forbidden=0.15, p_unavailable=0.2):
@@ -53,7 +53,7 @@ def run_with_scene(policy, mission, rng, max_steps=200, on_step=None):
     sim.reset(mission, rng)
     while not sim.finished and sim.steps < max_steps:
         alloc, costs, done = sim.observe()
-        action = decide_with_scene(policy, alloc, costs, done, None, scene_of(sim))
+        action = policy.decide(DecisionInputs(alloc, costs, done, None, scene_of(sim)))
         check_allocation(action, costs, done)
         if on_step is not None:
             on_step(policy)

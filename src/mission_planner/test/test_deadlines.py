@@ -80,7 +80,7 @@ def test_a_plans_later_legs_go_at_their_own_agents_speed():
 
 def core_with_windows(deadline: float, now: float = 0.0):
     core = ready_core()
-    core.set_policy(3, Stub([2, 1]), DecidedBy.PEER)
+    core.set_policy(3, Stub([2, 1]), DecidedBy.AUCTION_LS)
     core.decide(now)
     monitor = DeadlineMonitor()
     monitor.set_windows(100.0, np.zeros(3), np.array([INF, INF, deadline]))

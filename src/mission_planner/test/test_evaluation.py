@@ -19,22 +19,20 @@ from mission_planner.experiments.evaluation import (
 )
 from mission_planner.learning.qlearning import recipe, train
 from mission_planner.policy.greedy import GreedyPolicy
-from mission_planner.policy.protocol import NO_TRACE
+from mission_planner.policy.protocol import PolicyBase
 
 TABLE3_KEYS = {'agents', 'tasks', 'encoding', 'states', 'actions', 'train_steps',
                'train_seconds', 'learned_steps', 'greedy_steps', 'optimal_steps',
                'learned_ci95', 'greedy_ci95', 'livelocks'}
 
 
-class Idle:
+class Idle(PolicyBase):
     """Never allocates: every episode is a live-lock."""
 
     name = 'idle'
-    enc = None
-    last = NO_TRACE
 
-    def decide(self, alloc, costs, done, available=None):
-        return np.full(len(alloc), -1, dtype=np.int64)
+    def decide(self, inputs):
+        return np.full(len(inputs.alloc), -1, dtype=np.int64)
 
 
 def test_episodes_are_seeded_and_paired():

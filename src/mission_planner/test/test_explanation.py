@@ -10,17 +10,13 @@ import numpy as np
 import pytest
 
 from mission_common.operator_state import OperatorState
-from mission_planner.core.explanation import (
-    explain,
-    explanation_json,
-    matching_top_actions,
-    relocations,
-)
-from mission_planner.core.snapshot import PolicyInputs
+from mission_planner.core.explanation import explain, explanation_json
 from mission_planner.learning.policy_file import DEFAULT_ENCODING, load_policy, shipped_policy_path
+from mission_planner.peers.auction import relocations
+from mission_planner.peers.matching import matching_top_actions
 from mission_planner.peers.registry import make_peer
 from mission_planner.peers.routes import route_problem, route_times
-from mission_planner.policy.protocol import DecidedBy, Scene
+from mission_planner.policy.protocol import DecidedBy, DecisionInputs, Scene
 from planner_helpers import AGENTS, ready_core
 
 SHIPPED = shipped_policy_path(2, 3, DEFAULT_ENCODING)
@@ -115,9 +111,9 @@ def test_a_learned_decision_lists_v_and_the_q_values_of_the_top_actions():
 def test_the_matching_runner_up_is_the_second_best_assignment(seed):
     rng = np.random.default_rng(seed)
     costs = rng.uniform(0.1, 1.0, (3, 5))
-    inputs = PolicyInputs(np.full(3, -1), costs, np.zeros(5, bool), np.ones(3, bool))
+    inputs = DecisionInputs(np.full(3, -1), costs, np.zeros(5, bool), np.ones(3, bool))
     totals = sorted(sum(costs[i, j] for i, j in enumerate(p)) for p in permutations(range(5), 3))
-    best = make_peer('hungarian').decide(inputs.alloc, costs, inputs.done, inputs.available)
+    best = make_peer('hungarian').decide(inputs)
     top = matching_top_actions(inputs, best)
     assert [t for _, t in top[:2]] == pytest.approx(totals[:2])
     assert 2 <= len(top) <= 3 and all(t >= top[1][1] for _, t in top[2:])

@@ -7,14 +7,14 @@
 import numpy as np
 import pytest
 
-from mission_planner.fleet.budget import BUDGET_CLOCK, DecisionBudget
-from mission_planner.fleet.edits import OPERATORS
+from mission_planner.fleet.budget import Deadline
+from mission_planner.fleet.edits import EDITS
 from mission_planner.fleet.policy import (
     FleetPolicy,
     GuidanceLearner,
     load_guidance,
     make_fleet_policy,
-    N_OPERATORS,
+    N_EDITS,
     N_STATES,
     plan_state,
     save_guidance,
@@ -31,7 +31,7 @@ from mission_planner.peers.routes import (
     route_problem,
     route_times,
 )
-from mission_planner.policy.protocol import decide_with_scene, Scene
+from mission_planner.policy.protocol import DecisionInputs, Scene
 from peer_cases import check_allocation, paper_episode, random_decision, run_with_scene
 
 
@@ -53,7 +53,7 @@ def _check_plan(problem, routes, times):
     assert times == pytest.approx(route_times(problem, routes))
 
 
-@pytest.mark.parametrize('op', OPERATORS, ids=lambda op: op.__name__)
+@pytest.mark.parametrize('op', EDITS, ids=lambda op: op.__name__)
 def test_every_operator_proposes_a_valid_plan_and_leaves_its_input_alone(op):
     rng = np.random.default_rng(3)
     proposed = 0
@@ -86,18 +86,17 @@ def test_search_takes_only_strictly_better_plans():
 
 
 def test_an_unmeasured_edit_starts_late_in_a_budget_only_with_an_estimate():
-    # Past REPLAN_SHARE of a budget an edit of unknown cost does not start; with an estimate
-    # of its cost that fits the rest, it does (and is measured from then on).
+    # Past the unknown-work share of its deadline an edit of unknown cost does not start; with
+    # an estimate of its cost that fits the rest, it does (and is measured from then on).
     problem, routes, times = _first_plan(np.random.default_rng(8), 4, 12, p_done=0.0,
                                          p_forbidden=0.0, p_unavailable=0.0)
     tried = {}
     for estimate in (float('nan'), 0.0):
-        budget = DecisionBudget(3600.0)
-        budget.replan_by = BUDGET_CLOCK() - 1.0
-        seconds = np.full(N_OPERATORS, np.nan)
+        deadline = Deadline(3600.0, unknown_share=0.0)
+        seconds = np.full(N_EDITS, np.nan)
         tried[estimate == 0.0] = search_plan(
             problem, routes, times, lambda s: 3, np.random.default_rng(0), edits=4,
-            budget=budget, edit_seconds=seconds, unmeasured_s=estimate)[3]
+            deadline=deadline, edit_seconds=seconds, unmeasured_s=estimate)[3]
         assert np.isnan(seconds[3]) == (not tried[estimate == 0.0])
     assert tried == {False: 0, True: 4}
 
@@ -108,14 +107,14 @@ def _decide_first(policy, n, m, episode):
     tasks = mission.task_arrays()
     costs = np.sqrt(((xy[:, None] - tasks.xy[None]) ** 2).sum(-1))
     scene = Scene(xy, tasks.xy, 0.185)
-    out = decide_with_scene(policy, np.full(n, -1), costs, np.zeros(m, bool), None, scene)
+    out = policy.decide(DecisionInputs(np.full(n, -1), costs, np.zeros(m, bool), None, scene))
     check_allocation(out, costs, np.zeros(m, bool))
     return policy.plan_key
 
 
 @pytest.mark.parametrize('table', [None, 'trained'])
 def test_fleet_plan_is_never_worse_than_auction_ls_and_sometimes_better(table):
-    q = np.zeros((N_STATES, N_OPERATORS)) if table else None
+    q = np.zeros((N_STATES, N_EDITS)) if table else None
     if table:
         q[:, 3] = 1.0       # always ruin_pair
     better = 0
@@ -131,7 +130,7 @@ def test_fleet_plan_is_never_worse_than_auction_ls_and_sometimes_better(table):
 def test_fleet_policy_finishes_episodes_with_online_state_and_a_time_budget():
     for episode in range(3):
         mission, rng = paper_episode(4, episode, 5, 10)
-        policy = FleetPolicy(None, edits=50, budget_s=0.002)
+        policy = FleetPolicy(None, edits=50, bar_s=0.002)
         run_with_scene(policy, mission, rng)
         assert policy.decisions >= 2 and policy.plan is not None
 
@@ -141,7 +140,7 @@ def test_plan_state_is_in_range_and_fleet_independent():
     seen = set()
     for n, m in ((2, 3), (5, 10), (10, 30)):
         problem, _, times = _first_plan(rng, n, m)
-        for stall, failed in ((0, -1), (3, 2), (50, N_OPERATORS - 1)):
+        for stall, failed in ((0, -1), (3, 2), (50, N_EDITS - 1)):
             s = plan_state(problem, times, stall, failed)
             assert 0 <= s < N_STATES
             seen.add(s)
@@ -149,7 +148,7 @@ def test_plan_state_is_in_range_and_fleet_independent():
 
 
 def test_guidance_file_round_trip_and_corruption(tmp_path):
-    q = np.arange(N_STATES * N_OPERATORS, dtype=float).reshape(N_STATES, N_OPERATORS)
+    q = np.arange(N_STATES * N_EDITS, dtype=float).reshape(N_STATES, N_EDITS)
     path = save_guidance(tmp_path / 'g.npz', q, {'rounds': 1})
     loaded, meta = load_guidance(path)
     assert np.array_equal(loaded, q) and meta['training'] == {'rounds': 1}
@@ -175,7 +174,7 @@ def test_the_shipped_table_loads_into_the_fleet_peer():
 
 
 def test_training_prefers_the_operators_that_improve_plans():
-    # A short run in the batched simulator: the table must rank an operator that found
+    # A short run in the batched simulator: the table must rank an edit that found
     # improvements above one that never did, in the states where the search starts.
     config = FleetTrainingConfig(rounds=6, episodes=4, agents=(4, 6), tasks=(12, 16),
                                  edits=6, epsilon=1.0, epsilon_end=1.0)
@@ -191,7 +190,7 @@ def test_the_trained_table_stops_searching_where_random_selection_keeps_trying()
     # What the learning buys (bench/bench_fleet.py: the same steps as random selection at a
     # fraction of the decision time): on plans already searched, the table's values fall below
     # the value of stopping, where uniform selection spends its whole budget.
-    learned, uniform = make_fleet_policy(edits=16, budget_s=None), FleetPolicy(None, edits=16)
+    learned, uniform = make_fleet_policy(edits=16, bar_s=None), FleetPolicy(None, edits=16)
     for episode in range(4):
         for policy in (learned, uniform):
             mission, rng = paper_episode(8, episode, 5, 16)

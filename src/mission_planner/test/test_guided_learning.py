@@ -31,10 +31,9 @@ def pinned(pins=(), forbidden=()):
 
 
 def learned_core(shipped, tmp_path, **kwargs):
-    core = ready_core()
-    core.set_policy(3, shipped, DecidedBy.LEARNED)
-    guided = GuidedLearning(core, 4.0, str(tmp_path), **kwargs)
-    guided.adopt(3, shipped)
+    guided = GuidedLearning(AGENTS, 4.0, str(tmp_path), **kwargs)
+    core = ready_core(guided=guided)
+    core.set_policy(3, shipped, DecidedBy.LEARNED)   # the core hands it to guided learning
     return core, guided
 
 
@@ -49,10 +48,9 @@ def test_a_new_pin_against_the_planner_adapts_costs_and_q(shipped, tmp_path):
     first = core.decide(0.0)
     assert first.alloc.tolist() == [0, 1] and first.decided_by == DecidedBy.LEARNED
     base = core.last.inputs.costs.copy()
-    lines = guided.on_operator(pinned(pins={1: 2}))
+    lines = core.set_operator(pinned(pins={1: 2}))
     assert len(lines) == 1 and 'override robot2 -> task 2' in lines[0]
     assert guided.adapter.overrides == 1 and guided.adapter.q_updates == 1
-    core.set_operator(pinned(pins={1: 2}))
     d = core.decide(0.5)
     assert d.alloc.tolist() == [0, 2]
     assert d.policy is not shipped and not np.array_equal(d.policy.q, shipped.q)
@@ -61,14 +59,13 @@ def test_a_new_pin_against_the_planner_adapts_costs_and_q(shipped, tmp_path):
     assert extra[1, 1] == pytest.approx(0.25) and np.count_nonzero(extra.round(9)) == 1
     # A new pin of a pinned agent: its old task was the operator's choice, not the planner's.
     weights = {f: w.copy() for f, w in guided.adapter.preference.weights.items()}
-    assert guided.on_operator(pinned(pins={1: 1}))
+    assert core.set_operator(pinned(pins={1: 1}))
     assert guided.adapter.overrides == 2
     assert {f: w.tolist() for f, w in guided.adapter.preference.weights.items()} == \
         {f: w.tolist() for f, w in weights.items()}
     # The same state again is no new override; a forbid is a lesson.
-    core.set_operator(pinned(pins={1: 1}))
-    assert guided.on_operator(pinned(pins={1: 1})) == []
-    assert guided.on_operator(pinned(pins={1: 1}, forbidden={(0, 2)}))
+    assert core.set_operator(pinned(pins={1: 1})) == []
+    assert core.set_operator(pinned(pins={1: 1}, forbidden={(0, 2)}))
     assert guided.adapter.forbids == 1 and guided.adapter.overrides == 2
 
 
@@ -76,7 +73,7 @@ def test_saves_write_new_versions_and_shutdown_only_after_learning(shipped, tmp_
     core, guided = learned_core(shipped, tmp_path)
     core.decide(0.0)
     assert guided.save('shutdown') == ([], '')          # nothing learned
-    guided.on_operator(pinned(pins={1: 2}))
+    core.set_operator(pinned(pins={1: 2}))
     paths, line = guided.save('shutdown')
     assert [p.name for p in paths] == ['order_2x3.guided-1.npz'] and 'saved' in line
     assert guided.save('shutdown') == ([], '')          # nothing new since
@@ -92,14 +89,14 @@ def test_saves_write_new_versions_and_shutdown_only_after_learning(shipped, tmp_
 def test_guided_learning_off_learns_nothing(shipped, tmp_path):
     core, guided = learned_core(shipped, tmp_path, enabled=False)
     core.decide(0.0)
-    assert guided.on_operator(pinned(pins={1: 2})) == []
+    assert core.set_operator(pinned(pins={1: 2})) == []
     assert guided.adapter.overrides == 0
 
 
 def test_a_pin_over_topics_adapts_and_a_save_request_writes_a_file(stack, executor, tmp_path):
     planner, fake = stack(policy='learned', guided_policy_dir=str(tmp_path))
     assert spin_until(executor, lambda: fake.last_alloc == [0, 1], 3.0)
-    learning = planner._guided
+    learning = planner.core.guided
     pub = fake.create_publisher(String, 'operator/state', qos.LATCHED)
     pub.publish(String(data=state_message(pinned(pins={1: 2}), AGENTS)))
     assert spin_until(executor, lambda: learning.adapter.overrides == 1, 2.0)

@@ -25,6 +25,7 @@ from mission_planner.learning.policy_file import (
     SHIPPED_DIR,
     shipped_policy_path,
 )
+from mission_planner.policy.protocol import DecisionInputs
 
 # Unit square: task 0 south-west, task 1 north-east, task 2 north-west.
 TASK_XY = np.array([[0.2, 0.2], [0.8, 0.8], [0.2, 0.7]])
@@ -105,7 +106,7 @@ def _free_state(policy):
     rng = np.random.default_rng(5)
     for _ in range(200):
         costs = rng.random((2, 3))
-        chosen = policy.decide(np.full(2, -1), costs, OPEN)
+        chosen = policy.decide(DecisionInputs(np.full(2, -1), costs, OPEN))
         if not policy.last.fallback and (chosen >= 0).all():
             return costs, chosen
     raise AssertionError('no visited state found')
@@ -130,7 +131,7 @@ def test_human_reward_moves_q_by_a_bounded_step(shipped):
     delta = adapted.q[up.row][tried].astype(float) - before[up.row][tried]
     assert np.abs(delta).max() <= 1.0 + 1e-5
     # Two steps apart now: the operator's action decides this state.
-    assert adapted.decide(np.full(2, -1), costs, OPEN)[agent] == task
+    assert adapted.decide(DecisionInputs(np.full(2, -1), costs, OPEN))[agent] == task
     assert np.array_equal(shipped.q, before)                 # the shipped table is untouched
     others = np.ones(len(before), dtype=bool)
     others[up.row] = False

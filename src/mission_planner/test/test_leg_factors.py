@@ -6,7 +6,6 @@
 import numpy as np
 import pytest
 
-from mission_planner.core.snapshot import PolicyInputs
 from mission_planner.experiments.evaluation import episode_mission, wander_rng
 from mission_planner.experiments.mismatch import (
     MismatchSpec,
@@ -20,7 +19,7 @@ from mission_planner.observer.correction import ModelCorrection
 from mission_planner.observer.estimator import ObserverParams
 from mission_planner.peers.registry import make_peer
 from mission_planner.peers.routes import leg_steps, route_problem
-from mission_planner.policy.protocol import DecidedBy, Scene
+from mission_planner.policy.protocol import DecidedBy, DecisionInputs, Scene
 from planner_helpers import ready_core, Stub
 
 AGENTS = np.array([[0.0, 0.0], [1.0, 1.0]])
@@ -95,7 +94,7 @@ def test_model_correction_fills_the_leg_factors_from_a_learned_zone():
     model = ModelCorrection(2, 4.0, 1.0, ObserverParams(grid=2))
     agent_xy = np.array([[0.5, 0.5], [3.5, 3.5]])
     task_xy = np.array([[1.5, 1.0], [1.0, 1.5], [3.0, 3.5]])
-    inputs = PolicyInputs(np.array([-1, -1]), np.ones((2, 3)), np.zeros(3, bool),
+    inputs = DecisionInputs(np.array([-1, -1]), np.ones((2, 3)), np.zeros(3, bool),
                           np.ones(2, bool), Scene(agent_xy, task_xy, 0.5))
     # No sample yet: the scene is as it was (no factors, the planner's old legs).
     fresh = model.correct(inputs, agent_xy, task_xy)
@@ -118,7 +117,7 @@ def test_model_correction_fills_the_leg_factors_from_a_learned_zone():
     assert slow.start_array[0, 0] > plain.start_array[0, 0]
     assert slow.between_array[0][0][1] > plain.between_array[0][0][1]
     # Without a scene (a policy that plans from costs alone) nothing else changes.
-    no_scene = model.correct(PolicyInputs(inputs.alloc, inputs.costs, inputs.done,
+    no_scene = model.correct(DecisionInputs(inputs.alloc, inputs.costs, inputs.done,
                                           inputs.available), agent_xy, task_xy)
     assert no_scene.scene is None
 
@@ -129,7 +128,7 @@ def test_the_oracle_knows_the_zone_and_a_warm_observer_goes_on_learning():
     scale = zone_scale([[0.1, 0.1], [0.1, 0.9]], [[0.4, 0.4], [0.1, 0.1]], zones)
     np.testing.assert_allclose(scale[:, 1], [2.5, 1.75], rtol=0.02)
     oracle = OracleCorrection(MismatchSpec((1.0, 0.5), zones), 2)
-    inputs = PolicyInputs(np.array([-1, -1]), np.ones((2, 1)), np.zeros(1, bool),
+    inputs = DecisionInputs(np.array([-1, -1]), np.ones((2, 1)), np.zeros(1, bool),
                           np.ones(2, bool), Scene(np.array([[0.1, 0.1], [0.9, 0.4]]),
                                                   np.array([[0.4, 0.4]]), 0.185))
     out = oracle.correct(inputs, inputs.scene.agent_xy, inputs.scene.task_xy)
@@ -151,18 +150,18 @@ def test_the_oracle_knows_the_zone_and_a_warm_observer_goes_on_learning():
 class SceneRecorder(Stub):
     """A route-planner stub that keeps the scene it was asked with."""
 
-    uses_scene = True
+    plans_routes = True
 
-    def decide(self, alloc, costs, done, available=None, scene=None):
-        self.scene = scene
-        return super().decide(alloc, costs, done, available)
+    def decide(self, inputs):
+        self.scene = inputs.scene
+        return super().decide(inputs)
 
 
 @pytest.mark.parametrize('correction', [True, False])
 def test_the_planner_core_hands_a_route_planner_the_leg_factors(correction):
     core = ready_core(model_correction=correction)
     policy = SceneRecorder([0, 1])
-    core.set_policy(3, policy, DecidedBy.PEER)
+    core.set_policy(3, policy, DecidedBy.AUCTION_LS)
     core.decide(0.0)
     assert policy.scene.start_factor is None
     _learn_slow_quarter(core.model, np.random.default_rng(5))

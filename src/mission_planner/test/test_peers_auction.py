@@ -21,7 +21,7 @@ from mission_planner.peers.routes import (
     route_problem,
     route_time,
 )
-from mission_planner.policy.protocol import Scene
+from mission_planner.policy.protocol import DecisionInputs, Scene
 from peer_cases import check_allocation, paper_episode, random_decision, run_with_scene
 
 
@@ -156,7 +156,7 @@ def test_auction_decides_validly_across_changing_inputs(local_search):
         done = done | (rng.random(m) < 0.05)
         costs[:, done] = 0.0
         available = rng.random(n) >= 0.2
-        out = policy.decide(None, costs, done, available, scene=scene)
+        out = policy.decide(DecisionInputs(None, costs, done, available, scene))
         check_allocation(out, costs, done, available)
 
 
@@ -190,18 +190,18 @@ def test_online_tasks_join_the_remembered_plan():
     rng = np.random.default_rng(8)
     _, costs, done, _, scene = random_decision(rng, 3, 5, p_done=0.0, p_forbidden=0.0)
     policy = AuctionPolicy(local_search=True)
-    policy.decide(None, costs, done, scene=scene)
+    policy.decide(DecisionInputs(None, costs, done, None, scene))
     first = policy.plan
     xy = np.vstack([scene.task_xy, [[0.5, 0.5]]])
     more = Scene(scene.agent_xy, xy, scene.step)
     costs2 = np.hstack([costs, np.sqrt(((scene.agent_xy - 0.5) ** 2).sum(-1))[:, None]])
-    out = policy.decide(None, costs2, np.zeros(6, bool), scene=more)
+    out = policy.decide(DecisionInputs(None, costs2, np.zeros(6, bool), None, more))
     check_allocation(out, costs2, np.zeros(6, bool))
     assert sorted(j for r in policy.plan for j in r) == list(range(6))
     assert sorted(j for r in first for j in r) == list(range(5))
     # Tasks moved: another mission, the old plan is dropped (no stale continuation).
-    policy.decide(None, costs, done, scene=Scene(scene.agent_xy, scene.task_xy[::-1],
-                                                  scene.step))
+    moved = Scene(scene.agent_xy, scene.task_xy[::-1], scene.step)
+    policy.decide(DecisionInputs(None, costs, done, None, moved))
     assert policy.replanned
 
 
@@ -209,10 +209,10 @@ def test_unavailable_agents_hand_their_route_over():
     rng = np.random.default_rng(12)
     _, costs, done, _, scene = random_decision(rng, 3, 6, p_done=0.0, p_forbidden=0.0)
     policy = AuctionPolicy()
-    policy.decide(None, costs, done, scene=scene)
+    policy.decide(DecisionInputs(None, costs, done, None, scene))
     busy = max(range(3), key=lambda i: len(policy.plan[i]))
     available = np.ones(3, bool)
     available[busy] = False
-    out = policy.decide(None, costs, done, available, scene=scene)
+    out = policy.decide(DecisionInputs(None, costs, done, available, scene))
     check_allocation(out, costs, done, available)
     assert policy.plan[busy] == () and sorted(j for r in policy.plan for j in r) == list(range(6))

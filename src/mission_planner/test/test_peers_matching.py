@@ -12,7 +12,7 @@ import pytest
 from mission_planner.peers.matching import hungarian_allocation, HungarianPolicy
 from mission_planner.peers.registry import FAST_PEER_NAMES, make_peer, PEER_NAMES
 from mission_planner.policy.greedy import GreedyPolicy
-from mission_planner.policy.protocol import decide_with_scene, NO_TRACE, Policy, ScenePolicy
+from mission_planner.policy.protocol import DecisionInputs, NO_TRACE, Policy
 from peer_cases import check_allocation, random_decision
 
 
@@ -57,8 +57,9 @@ def test_hungarian_leaves_agents_beyond_the_tasks_idle():
 def test_greedy_can_be_beaten_by_matching():
     # Greedy takes the closest pair (0.1) and leaves agent 1 the far task: 0.1 + 0.9.
     costs = np.array([[0.1, 0.2], [0.15, 0.9]])
-    assert GreedyPolicy().decide(None, costs, np.zeros(2, bool)).tolist() == [0, 1]
-    assert HungarianPolicy().decide(None, costs, np.zeros(2, bool)).tolist() == [1, 0]
+    inputs = DecisionInputs(None, costs, np.zeros(2, bool))
+    assert GreedyPolicy().decide(inputs).tolist() == [0, 1]
+    assert HungarianPolicy().decide(inputs).tolist() == [1, 0]
 
 
 # ortools (where installed) solves for a second a decision: its own test runs it briefly.
@@ -66,15 +67,16 @@ def test_greedy_can_be_beaten_by_matching():
 def test_every_peer_is_a_policy_and_decides_validly(name):
     policy = make_peer(name)
     assert isinstance(policy, Policy) and policy.enc is None and policy.last == NO_TRACE
-    assert isinstance(policy, ScenePolicy) == bool(getattr(policy, 'uses_scene', False))
+    assert policy.plans_routes == (name not in ('greedy', 'hungarian'))
     rng = np.random.default_rng(11)
     for _ in range(60):
         n, m = int(rng.integers(1, 7)), int(rng.integers(1, 10))
         alloc, costs, done, available, scene = random_decision(rng, n, m)
         # The same instance across unrelated decisions: a remembered plan must not leak.
-        out = decide_with_scene(policy, alloc, costs, done, available, scene)
+        out = policy.decide(DecisionInputs(alloc, costs, done, available, scene))
         check_allocation(out, costs, done, available)
-        check_allocation(policy.decide(alloc, costs, done, available), costs, done, available)
+        out = policy.decide(DecisionInputs(alloc, costs, done, available))
+        check_allocation(out, costs, done, available)
     assert policy.decisions == 120
 
 
@@ -87,14 +89,13 @@ def test_registry_names_and_errors():
         make_peer('simulated_annealing')
 
 
-def test_decide_with_scene_passes_the_scene_only_to_scene_policies():
+def test_only_route_planners_plan_from_the_scene():
     rng = np.random.default_rng(0)
     alloc, costs, done, available, scene = random_decision(rng, 3, 4)
-    # GreedyPolicy.decide takes no scene: a TypeError if it were handed one.
-    check_allocation(decide_with_scene(GreedyPolicy(), alloc, costs, done, available, scene),
+    check_allocation(GreedyPolicy().decide(DecisionInputs(alloc, costs, done, available, scene)),
                      costs, done, available)
     auction = make_peer('auction')
-    decide_with_scene(auction, alloc, costs, done, available, scene)
+    auction.decide(DecisionInputs(alloc, costs, done, available, scene))
     assert auction.without_scene == 0 and auction.plan is not None
-    decide_with_scene(auction, alloc, costs, done, available)
+    auction.decide(DecisionInputs(alloc, costs, done, available))
     assert auction.without_scene == 1 and auction.plan is None

@@ -19,6 +19,7 @@ from mission_planner.peers.optimal import (
     subset_costs,
 )
 from mission_planner.peers.routes import route_problem, route_time
+from mission_planner.policy.protocol import DecisionInputs
 from peer_cases import (
     check_allocation,
     paper_episode,
@@ -88,5 +89,6 @@ def test_where_the_dp_fits():
     policy = OptimalPolicy()
     alloc, costs, done, available, scene = random_decision(rng, 3, 20, p_done=0.0,
                                                            p_unavailable=0.0)
-    check_allocation(policy.decide(alloc, costs, done, available, scene=scene), costs, done)
+    out = policy.decide(DecisionInputs(alloc, costs, done, available, scene))
+    check_allocation(out, costs, done)
     assert not policy.exact and policy.fallbacks == 1

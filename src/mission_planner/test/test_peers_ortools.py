@@ -12,13 +12,14 @@ from mission_planner.peers import ortools_routing
 from mission_planner.peers.auction import AuctionPolicy
 from mission_planner.peers.registry import make_peer, PEER_NAMES
 from mission_planner.peers.routes import auction_plan, plan_key, route_problem, route_times
+from mission_planner.policy.protocol import DecisionInputs
 from peer_cases import check_allocation, paper_episode, random_decision, run_with_scene
 
 
 def test_the_registry_offers_ortools_only_where_it_is_installed():
     assert ('ortools' in PEER_NAMES) == ortools_routing.AVAILABLE
     if not ortools_routing.AVAILABLE:
-        with pytest.raises(ValueError, match='unknown peer'):
+        with pytest.raises(ValueError, match='needs the optional ortools package'):
             make_peer('ortools')
 
 
@@ -50,8 +51,8 @@ def test_ortools_decides_validly_across_changing_inputs():
         done = done | (rng.random(m) < 0.1)
         costs[:, done] = 0.0
         available = rng.random(n) >= 0.2
-        check_allocation(policy.decide(None, costs, done, available, scene=scene), costs, done,
-                         available)
+        out = policy.decide(DecisionInputs(None, costs, done, available, scene))
+        check_allocation(out, costs, done, available)
     assert policy.solves > 1
 
 
@@ -76,13 +77,14 @@ def test_asynchronous_solves_never_delay_a_decision():
                                                    p_unavailable=0.0)
     policy = ortools_routing.OrtoolsPolicy(time_limit=1.0, asynchronous=True)
     try:
+        inputs = DecisionInputs(alloc, costs, done, None, scene)
         before = time.perf_counter()
-        check_allocation(policy.decide(alloc, costs, done, scene=scene), costs, done)
+        check_allocation(policy.decide(inputs), costs, done)
         assert time.perf_counter() - before < 0.5
         future = policy._pending[0]
         future.result(timeout=60)
         key = policy.plan_key
-        check_allocation(policy.decide(alloc, costs, done, scene=scene), costs, done)
+        check_allocation(policy.decide(inputs), costs, done)
         assert policy._pending is None and policy.plan_key <= key
     finally:
         policy.close()

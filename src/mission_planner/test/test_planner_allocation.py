@@ -14,14 +14,13 @@ from mission_planner.core.allocation import (
     checked_allocation,
     PolicyTable,
 )
-from mission_planner.core.snapshot import PolicyInputs
 from mission_planner.policy.greedy import GreedyPolicy
-from mission_planner.policy.protocol import DecidedBy, DecisionTrace, NO_TRACE
+from mission_planner.policy.protocol import DecidedBy, DecisionInputs, DecisionTrace, NO_TRACE
 from planner_helpers import distance_costs, ready_core, Stub
 
 
 def inputs(costs, done=(False, False, False), available=(True, True), alloc=(-1, -1)):
-    return PolicyInputs(np.array(alloc, dtype=np.int64), np.asarray(costs, dtype=float),
+    return DecisionInputs(np.array(alloc, dtype=np.int64), np.asarray(costs, dtype=float),
                         np.array(done), np.array(available))
 
 

@@ -10,6 +10,8 @@ motion, cost and progress functions (the same code the nodes run), so a mission 
 to end in milliseconds.
 """
 
+from dataclasses import FrozenInstanceError, replace
+
 import numpy as np
 import pytest
 
@@ -17,7 +19,7 @@ from mission_common.costs import cost_matrix, coupling_costs
 from mission_common.mission import random_mission
 from mission_common.motion import step_toward, wander
 from mission_common.progress import task_status, update_progress
-from mission_planner.core.planner_core import check_allocation, CoreSettings, PlannerCore
+from mission_planner.core.planner_core import check_allocation, Options, PlannerCore
 from mission_planner.learning.policy_file import DEFAULT_ENCODING, load_policy, shipped_policy_path
 from mission_planner.learning.qlearning import QLearningConfig, train
 from mission_planner.policy.greedy import GreedyPolicy
@@ -88,13 +90,17 @@ def test_policy_labels_say_who_decides_each_task_count():
     assert (core.policy_label(3), core.policy_label(4)) == (DecidedBy.LEARNED, DecidedBy.GREEDY)
 
 
-def test_settings_are_updated_in_place_and_checked():
+def test_options_are_replaced_whole_and_checked():
     core = ready_core(odom_timeout=1.0)
-    core.update_settings(odom_timeout=0.2, events='all')
-    assert core.settings.odom_timeout == 0.2 and core.settings.events == 'all'
+    before = core.options
+    core.set_options(replace(before, odom_timeout=0.2, events='all'))
+    assert core.options.odom_timeout == 0.2 and core.options.events == 'all'
+    assert before.odom_timeout == 1.0 and before.events == 'urgent'  # immutable
     assert core.available(0.3).tolist() == [False, False]
+    with pytest.raises(FrozenInstanceError):
+        core.options.events = 'none'
     with pytest.raises(ValueError):
-        core.update_settings(events='sometimes')
+        replace(before, events='sometimes')
 
 
 class World:
@@ -184,7 +190,7 @@ def learned():
 def test_closed_loop_missions_complete_with_greedy_and_learned(learned, events):
     for policy in (None, learned):
         for seed in range(4):
-            core = PlannerCore(AGENTS, CoreSettings(hold_s=0.5, events=events))
+            core = PlannerCore(AGENTS, options=Options(hold_s=0.5, events=events))
             core.set_policy(3, policy, DecidedBy.GREEDY)
             world = World(seed, core)
             assert world.run(), (policy, seed, core.stats(world.t))
@@ -200,4 +206,4 @@ def test_the_greedy_policy_object_is_shared_by_fallbacks():
     with pytest.raises(ValueError):
         PlannerCore(())
     with pytest.raises(ValueError):
-        CoreSettings(events='sometimes')
+        Options(events='sometimes')

@@ -4,7 +4,7 @@
 """The planner node's graph checks: other allocations publishers, stale latched task data.
 
 The fake task server and agents are planner_stack.py; the pure rules are
-test_planner_topic_watch.py.
+test_graph_sync.py.
 """
 
 from diagnostic_msgs.msg import DiagnosticStatus

@@ -18,9 +18,9 @@ SPEED = 1.48
 class Recorder(Stub):
     """A stub that keeps the costs it was asked with."""
 
-    def decide(self, alloc, costs, done, available=None):
-        self.costs = np.array(costs)
-        return super().decide(alloc, costs, done, available)
+    def decide(self, inputs):
+        self.costs = np.array(inputs.costs)
+        return super().decide(inputs)
 
 
 def drive(core, i, start, goal, speed, t0, seconds, dt=0.05):
@@ -38,7 +38,7 @@ def core_on_task(**settings):
     # robot1 at (0.5, 0.5) goes to task 2 (3, 1): a long leg to learn from.
     core = ready_core(**settings)
     policy = Recorder([2, 1])
-    core.set_policy(3, policy, DecidedBy.PEER)
+    core.set_policy(3, policy, DecidedBy.AUCTION_LS)
     core.decide(0.0)
     assert core.goal_xy(0) == (3.0, 1.0)
     return core, policy

@@ -8,6 +8,7 @@ test_planner_startup.py.
 """
 
 import dataclasses
+from dataclasses import replace
 import math
 from pathlib import Path
 import time
@@ -140,7 +141,7 @@ def test_a_completed_task_is_reallocated_at_the_next_regular_decision(stack, exe
     fast, fake2 = stack(decision_rate=0.2, event_decisions='all')
     assert spin_until(executor, lambda: fake2.last_alloc == [0, 1], 3.0)
     fake2.publish_status([2, 2, 0])
-    fast.core.update_settings(hold_s=0.0)  # the hold is one period (5 s) here
+    fast.core.set_options(replace(fast.core.options, hold_s=0.0))  # the hold is 5 s here
     assert spin_until(executor, lambda: fake2.last_alloc == [2, -1], 2.0), fake2.allocs
     assert fast.core.counters['timer_decisions'] == 0
 
@@ -149,7 +150,7 @@ def test_events_all_decides_on_the_odometry_that_changes_the_state(stack, execut
     planner, fake = stack(decision_rate=0.2, event_decisions='all')
     assert spin_until(executor, lambda: fake.last_alloc == [0, 1], 3.0)
     # The hold is one decision period (5 s here): shorten it instead of waiting it out.
-    planner.core.update_settings(hold_s=0.0)
+    planner.core.set_options(replace(planner.core.options, hold_s=0.0))
     # robot1 now stands next to task 1, robot2 next to task 0: only odometry says so.
     fake.move('robot1', (3.1, 3.1), costs=False)
     fake.move('robot2', (0.9, 0.9), costs=False)
@@ -321,15 +322,15 @@ def test_invalid_parameter_updates_are_refused_with_a_reason(stack):
                                  Parameter('livelock_steps', value=7)])
     assert all(r.successful for r in ok)
     assert planner.config.decision_rate == 5.0
-    assert planner.core.settings.livelock_steps == 7
-    assert planner.core.settings.hold_s == pytest.approx(0.2)
+    assert planner.core.options.livelock_steps == 7
+    assert planner.core.options.hold_s == pytest.approx(0.2)
     # The observer's switch and gains change at run time; a gain out of (0, 1) is refused.
     assert 'model_gain' in refused(planner, 'model_gain', 1.0)
     assert 'model_clip' in refused(planner, 'model_clip', 1.0)
     ok = planner.set_parameters([Parameter('model_correction', value=False),
                                  Parameter('model_gain', value=0.1)])
     assert all(r.successful for r in ok)
-    assert planner.core.settings.model_correction is False
+    assert planner.core.options.model_correction is False
     assert planner.core.model.observer.params.gain == 0.1
 
 

@@ -104,6 +104,7 @@ def test_main_help_needs_no_ros(capsys):
     assert 'decision_rate' in out and 'allocations' in out and '--executor' in out
 
 
+@pytest.mark.slow
 def test_startup_errors_are_one_line_without_traceback(tmp_path):
     missing = tmp_path / 'nope.npz'
     for args, needle in [(['-p', f'policy_file:={missing}'], str(missing)),

@@ -3,15 +3,13 @@
 
 """Event-driven decisions and the hold (mission_planner.core.trigger)."""
 
-import copy
 
 import numpy as np
 
-from mission_planner.core.snapshot import PolicyInputs
 from mission_planner.core.trigger import DecisionTrigger, state_signature
 from mission_planner.peers.registry import make_peer
 from mission_planner.policy.greedy import GreedyPolicy
-from mission_planner.policy.protocol import DecidedBy, Scene
+from mission_planner.policy.protocol import DecidedBy, DecisionInputs, Scene
 from planner_helpers import distance_costs, ready_core, Stub, TASKS
 
 BOTH = np.array([True, True])
@@ -103,7 +101,7 @@ def test_a_new_policy_makes_the_next_input_decide():
 # -- DecisionTrigger -------------------------------------------------------------------------
 
 def inputs(alloc=(0, 1), costs=((0.1, 0.5), (0.5, 0.1)), done=(False, False), available=BOTH):
-    return PolicyInputs(np.array(alloc, dtype=np.int64), np.array(costs), np.array(done),
+    return DecisionInputs(np.array(alloc, dtype=np.int64), np.array(costs), np.array(done),
                         np.asarray(available))
 
 
@@ -119,8 +117,9 @@ def test_only_availability_and_the_task_count_are_urgent():
 def test_which_inputs_may_decide_per_event_mode_and_hold():
     trigger = DecisionTrigger()
     trigger.decided(1.0, GreedyPolicy(), inputs(), changed=True)
+    # (``none`` decides nothing on inputs: the core does not ask, test_planner_core.py.)
     for urgent, events, now, may in [
-            (True, 'none', 1.0, False), (True, 'urgent', 1.0, True), (True, 'all', 1.0, True),
+            (True, 'urgent', 1.0, True), (True, 'all', 1.0, True),
             (False, 'urgent', 5.0, False), (False, 'all', 1.2, False),
             (False, 'all', 1.5, True)]:
         assert trigger.may_decide(now, urgent, events=events, hold_s=0.5) == may
@@ -172,10 +171,10 @@ def test_signing_the_state_leaves_a_route_peers_plan_alone():
     xy = np.array([[0.2, 0.2], [0.8, 0.8]])
     tasks = np.array([[0.3, 0.2], [0.9, 0.8], [0.5, 0.5]])
     scene = Scene(xy, tasks, 0.185)
-    view = PolicyInputs(np.array([-1, -1]), distance_costs(xy, tasks), np.zeros(3, bool), BOTH,
+    view = DecisionInputs(np.array([-1, -1]), distance_costs(xy, tasks), np.zeros(3, bool), BOTH,
                         scene)
-    first = view.ask(peer)
-    plan, decisions = copy.deepcopy(peer.plan), peer.decisions
+    first = peer.decide(view)
+    plan, decisions = peer.plan, peer.decisions
     assert state_signature(peer, view) == state_signature(peer, view)
     assert peer.plan == plan and peer.decisions == decisions
-    assert np.array_equal(view.ask(peer), first)
+    assert np.array_equal(peer.decide(view), first)

@@ -13,7 +13,13 @@ from mission_planner.learning.policy_file import load_policy, shipped_policy_pat
 from mission_planner.learning.qlearning import recipe, train
 from mission_planner.policy.greedy import greedy_allocation, greedy_allocation_batch, GreedyPolicy
 from mission_planner.policy.learned import LearnedPolicy
-from mission_planner.policy.protocol import BatchPolicy, DecisionTrace, NO_TRACE, Policy
+from mission_planner.policy.protocol import (
+    BatchPolicy,
+    DecisionInputs,
+    DecisionTrace,
+    NO_TRACE,
+    Policy,
+)
 from planner_helpers import RoutePolicy
 
 RULES = {'no_done': True, 'no_dual': True, 'work_conserving': True}
@@ -67,7 +73,8 @@ def test_every_shipped_policy_class_implements_the_protocol(learned_2x3):
 
 def test_greedy_policy_reports_like_a_learned_one():
     g = GreedyPolicy()
-    out = g.decide(np.array([-1, -1]), np.array([[0.1, 0.2], [0.3, 0.4]]), np.zeros(2, bool))
+    costs = np.array([[0.1, 0.2], [0.3, 0.4]])
+    out = g.decide(DecisionInputs(np.array([-1, -1]), costs, np.zeros(2, bool)))
     assert out.dtype == np.int64 and g.decisions == 1 and g.fallbacks == 0
     assert g.last.state_index == -1 and math.isnan(g.last.value) and not g.last.fallback
 
@@ -78,7 +85,7 @@ def test_learned_decide_contract(learned_2x3):
     rng = np.random.default_rng(1)
     for _ in range(300):
         alloc, costs, done = _inputs(rng, 2, 3)
-        out = pol.decide(alloc, costs, done)
+        out = pol.decide(DecisionInputs(alloc, costs, done))
         assert out.shape == (2,) and out.dtype == np.int64
         chosen = out[out >= 0]
         assert len(set(chosen.tolist())) == len(chosen)          # no dual allocation
@@ -97,7 +104,7 @@ def test_learned_value_is_max_masked_q(learned_2x3):
     rng = np.random.default_rng(2)
     alloc, costs, done = _inputs(rng, 2, 3)
     done[:] = False
-    out = pol.decide(alloc, costs, done)
+    out = pol.decide(DecisionInputs(alloc, costs, done))
     row = pol._row[pol.last.state_index]
     valid = pol.space.masks(pol.open_bits[row:row + 1], **pol.rules)[0]
     q = np.where(valid, pol.q[row], -np.inf)
@@ -114,13 +121,13 @@ def test_unavailable_agent_gets_none_and_table_decides_the_rest(learned_2x3):
     for _ in range(100):
         alloc, costs, done = _inputs(rng, 2, 3)
         done[:] = False
-        out = pol.decide(alloc, costs, done, available=np.array([False, True]))
+        out = pol.decide(DecisionInputs(alloc, costs, done, np.array([False, True])))
         assert out[0] == -1 and out[1] >= 0
         # A visited state is decided by the table (no fallback) even though training never
         # left an agent idle with several tasks open.
         assert pol.last.fallback == (pol.last.state_index not in pol._row)
         visited += not pol.last.fallback
-        out = pol.decide(alloc, costs, done, available=np.array([False, False]))
+        out = pol.decide(DecisionInputs(alloc, costs, done, np.array([False, False])))
         assert (out == -1).all()
     assert visited > 50
 
@@ -133,7 +140,7 @@ def test_forbidden_pair_never_allocated(learned_2x3):
         costs[0, :] = np.inf
         costs[0, 1] = 0.3
         costs[:, done] = 0.0
-        out = pol.decide(alloc, costs, done)
+        out = pol.decide(DecisionInputs(alloc, costs, done))
         assert out[0] in (-1, 1) or done[out[0]]
 
 
@@ -143,7 +150,7 @@ def test_unvisited_state_falls_back_to_greedy():
     q = np.full((1, 9), -1.0, dtype=np.float32)
     pol = LearnedPolicy(enc, np.array([code]), q, np.array([0b11]), RULES)
     costs = np.array([[0.9, 0.5], [0.3, 0.8]])            # another state
-    out = pol.decide(np.array([-1, -1]), costs, np.zeros(2, bool))
+    out = pol.decide(DecisionInputs(np.array([-1, -1]), costs, np.zeros(2, bool)))
     np.testing.assert_array_equal(out, greedy_allocation(costs, np.zeros(2, bool)))
     assert pol.last.fallback and pol.fallbacks == 1 and pol.decisions == 1
 
@@ -157,7 +164,8 @@ def test_batched_decisions_match_single_ones(learned_2x3):
     alloc = np.full((500, 2), -1)
     batch, fell_back = pol.decide_batch(alloc, costs, done)
     for k in range(500):
-        np.testing.assert_array_equal(batch[k], pol.decide(alloc[k], costs[k], done[k]))
+        one = pol.decide(DecisionInputs(alloc[k], costs[k], done[k]))
+        np.testing.assert_array_equal(batch[k], one)
         assert fell_back[k] == pol.last.fallback
 
 
@@ -182,7 +190,7 @@ def test_cached_decisions_equal_fresh_ones(m):
     for alloc, costs, done in states * 3:           # the cache answers the repeats
         fresh = LearnedPolicy(pol.enc, pol.keys, pol.q, pol.open_bits, pol.rules,
                               best_action=pol.best_action, values=pol.values)
-        np.testing.assert_array_equal(pol.decide(alloc, costs, done),
-                                      fresh.decide(alloc, costs, done))
+        np.testing.assert_array_equal(pol.decide(DecisionInputs(alloc, costs, done)),
+                                      fresh.decide(DecisionInputs(alloc, costs, done)))
         assert pol.last == fresh.last
     assert 0 < len(pol._answers) <= 200

@@ -20,6 +20,7 @@ from mission_planner.learning.policy_file import (
     shipped_policy_path,
 )
 from mission_planner.learning.qlearning import recipe, train
+from mission_planner.policy.protocol import DecisionInputs
 
 
 @pytest.fixture(scope='module')
@@ -40,7 +41,7 @@ def _decisions(policy, n=300):
         costs = rng.random((2, 2))
         done = rng.random(2) < 0.3
         costs[:, done] = 0.0
-        out.append(policy.decide(np.array([-1, -1]), costs, done).tolist())
+        out.append(policy.decide(DecisionInputs(np.array([-1, -1]), costs, done)).tolist())
     return out
 
 

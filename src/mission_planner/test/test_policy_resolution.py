@@ -46,7 +46,7 @@ def test_a_count_no_policy_covers_is_decided_by_the_fleet_layer_or_greedy_with_f
     uncovered = (f'no Q-table policy covers 2 agents x 7 tasks (shipped {DEFAULT_ENCODING} '
                  f'policies for 2 agents: {counts} tasks)')
     assert found.problem is None and not found.fatal
-    assert found.policy.name == 'fleet' and found.policy.uses_scene
+    assert found.policy.name == 'fleet' and found.policy.plans_routes
     assert found.decided_by == DecidedBy.FLEET_NO_POLICY
     assert found.description == f'fleet ({uncovered}; set policy_file to use one)'
     # fallback:=greedy still means greedy, never fatal.

@@ -196,6 +196,7 @@ def test_masks_are_never_violated_by_the_learned_policy():
             assert (alloc >= 0).sum() == min(2, open_tasks)
 
 
+@pytest.mark.slow
 def test_reference_loop_learns_the_same_problem():
     cfg = recipe('order', 2, 1, seed=0, total_steps=30_000)
     out = train_reference(cfg)

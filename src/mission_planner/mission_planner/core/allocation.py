@@ -23,8 +23,7 @@ import math
 import numpy as np
 
 from mission_common.operator_state import pin_allocation
-from mission_planner.core.snapshot import PolicyInputs
-from mission_planner.policy.protocol import DecidedBy, DecisionTrace, NO_TRACE
+from mission_planner.policy.protocol import DecidedBy, DecisionInputs, DecisionTrace, NO_TRACE
 
 
 class AllocationError(AssertionError):
@@ -110,7 +109,7 @@ class CheckedAllocation:
     pinned: np.ndarray | None = None
 
 
-def pinned_view(inputs: PolicyInputs, pinned) -> tuple[PolicyInputs, np.ndarray | None]:
+def pinned_view(inputs: DecisionInputs, pinned) -> tuple[DecisionInputs, np.ndarray | None]:
     """Return the inputs the policy decides the unpinned rest from, and the pins in force.
 
     :param pinned: ``(n,)`` each agent's pinned task (-1 = none), or None.
@@ -135,7 +134,7 @@ def pinned_view(inputs: PolicyInputs, pinned) -> tuple[PolicyInputs, np.ndarray 
                    available=ok & ~agents), active
 
 
-def checked_allocation(policy, label: DecidedBy, greedy, inputs: PolicyInputs,
+def checked_allocation(policy, label: DecidedBy, greedy, inputs: DecisionInputs,
                        pinned=None) -> CheckedAllocation:
     """Ask ``policy`` (reported as ``label``) for the next allocation; never an invalid one.
 
@@ -160,16 +159,16 @@ def checked_allocation(policy, label: DecidedBy, greedy, inputs: PolicyInputs,
     return replace(decided, alloc=new, pinned=active)
 
 
-def _checked(policy, label, greedy, inputs: PolicyInputs) -> CheckedAllocation:
+def _checked(policy, label, greedy, inputs: DecisionInputs) -> CheckedAllocation:
     n = len(inputs.alloc)
-    new = np.asarray(inputs.ask(policy), dtype=np.int64)
+    new = np.asarray(policy.decide(inputs), dtype=np.int64)
     trace = policy.last
     if trace.fallback:
         label = DecidedBy.GREEDY_UNVISITED
     try:
         check_allocation(new, n, inputs.costs, inputs.done, inputs.available)
     except AllocationError:
-        new = np.asarray(inputs.ask(greedy), dtype=np.int64)
+        new = np.asarray(greedy.decide(inputs), dtype=np.int64)
         # Never published otherwise: this raises on a bug in greedy itself.
         check_allocation(new, n, inputs.costs, inputs.done, inputs.available)
         return CheckedAllocation(new, DecidedBy.GREEDY_INVALID, trace, invalid=True)

@@ -22,7 +22,10 @@ itself a short orchestrator over named parts, each in its own pure module with t
   corrected costs, and it predicts the mission's completion;
 - the operator's standing commands (:meth:`PlannerCore.set_operator`, mirrored from
   ``operator/state``): forbids applied to the live costs, pins held in every policy
-  (:func:`~mission_planner.core.allocation.pinned_view`); cancelled tasks are finished.
+  (:func:`~mission_planner.core.allocation.pinned_view`); cancelled tasks are finished;
+- optionally the human-guided reward (:class:`~mission_planner.guided.learning.GuidedLearning`,
+  composed in at construction): it learns from each new operator state, adds its preference
+  term to every policy's costs and hands the core the Q table it adapted.
 
 The core keeps the counters and the record of every decision. Time is passed in explicitly
 (seconds, any monotonic clock), so every behaviour is testable without ROS.
@@ -44,22 +47,21 @@ from mission_planner.core.allocation import (
 from mission_planner.core.goals import GoalTracker
 from mission_planner.core.odometry import FleetOdometry
 from mission_planner.core.pins import PinHold
-from mission_planner.core.settings import CoreSettings, Decision
+from mission_planner.core.settings import Configuration, Decision, Options
 from mission_planner.core.snapshot import (
     decision_scene,
     live_costs,
     policy_inputs,
-    PolicyInputs,
     SnapshotAssembler,
 )
 from mission_planner.core.trigger import DecisionTrigger, EVENT_MODES
 from mission_planner.core.watchdog import LivelockWatchdog
 from mission_planner.observer.correction import ModelCorrection
 from mission_planner.policy.greedy import GreedyPolicy
-from mission_planner.policy.protocol import DecidedBy
+from mission_planner.policy.protocol import DecidedBy, DecisionInputs
 
-__all__ = ('AllocationError', 'check_allocation', 'CoreSettings', 'Decision', 'EVENT_MODES',
-           'PlannerCore')
+__all__ = ('AllocationError', 'check_allocation', 'Configuration', 'Decision', 'EVENT_MODES',
+           'Options', 'PlannerCore')
 
 _COUNTERS = ('decisions', 'timer_decisions', 'event_decisions', 'allocation_changes',
              'greedy_fallbacks', 'invalid_actions', 'watchdog_activations', 'goals_sent',
@@ -70,15 +72,20 @@ class PlannerCore:
     """The planner's state (see the module docstring).
 
     :param agent_names: the agents, in cost-matrix row order.
-    :param settings: :class:`CoreSettings`.
+    :param config: the :class:`Configuration`; :param options: the first :class:`Options`.
     :param greedy: the greedy policy used by the fallbacks and the watchdog.
+    :param guided: a :class:`~mission_planner.guided.learning.GuidedLearning` of these agents,
+        or None (no human-guided reward).
     """
 
-    def __init__(self, agent_names, settings: CoreSettings = CoreSettings(), greedy=None):
+    def __init__(self, agent_names, config: Configuration = Configuration(),
+                 options: Options = Options(), greedy=None, guided=None):
         self.agent_names = tuple(agent_names)
         if not self.agent_names:
             raise ValueError('the planner needs at least one agent')
-        self.settings = settings
+        self.config = config
+        self.options = options
+        self.guided = guided
         self.greedy = greedy if greedy is not None else GreedyPolicy()
         n = self.n_agents
         self._policies = PolicyTable(self.greedy)
@@ -87,13 +94,10 @@ class PlannerCore:
         self._trigger = DecisionTrigger()
         self._goals = GoalTracker(n)
         self._watchdog = LivelockWatchdog(n)
-        self.model = ModelCorrection(n, settings.world_size, settings.speed, settings.observer)
+        self.model = ModelCorrection(n, config.world_size, config.speed, options.observer)
         #: The operator's pins, forbids and priorities (``operator/state``).
         self.operator = OperatorState(n)
         self._pin_hold = PinHold()
-        #: ``cost_hook(costs, snapshot) -> costs``: a term added to every policy's costs
-        #: (unit-square units), e.g. the learned preference of :mod:`.guided.learning`.
-        self.cost_hook = None
         self.alloc = np.full(n, -1, dtype=np.int64)
         self.last = None
         self.counters = dict.fromkeys(_COUNTERS, 0)
@@ -106,9 +110,10 @@ class PlannerCore:
     def n_agents(self) -> int:
         return len(self.agent_names)
 
-    def update_settings(self, **changes) -> None:
-        self.settings = replace(self.settings, **changes)
-        self.model.configure(self.settings.speed, self.settings.observer)
+    def set_options(self, options: Options) -> None:
+        """Decide with ``options`` from now on (the node's parameters changed)."""
+        self.options = options
+        self.model.configure(self.config.speed, options.observer)
 
     def has_policy_for(self, n_tasks: int) -> bool:
         """Whether :meth:`set_policy` was called for ``n_tasks`` (resolved, maybe to greedy)."""
@@ -118,6 +123,8 @@ class PlannerCore:
         """Use ``policy`` for ``n_tasks`` tasks; ``None`` = greedy, reported as ``label``."""
         self._policies.set(n_tasks, policy, label)
         self._trigger.forget()
+        if self.guided is not None and policy is not None:
+            self.guided.adopt(policy)
 
     def policy_label(self, n_tasks=None) -> str:
         """Who decides for ``n_tasks`` (default: the current count) right now."""
@@ -141,19 +148,28 @@ class PlannerCore:
         self._pin_hold.status_arrived()
         self._resized(self._tasks.add_status(status))
 
-    def set_operator(self, state: OperatorState) -> None:
-        """Adopt the operator's state (validated); the next input decides with it."""
+    def set_operator(self, state: OperatorState) -> list[str]:
+        """Adopt the operator's state (validated); the next input decides with it.
+
+        Returns what the human-guided reward learned from it, as log lines.
+        """
+        lines = []
+        if self.guided is not None:
+            lines, adapted = self.guided.learn(self.operator, state, self.snapshot, self.last)
+            if adapted is not None:
+                self._policies.set(self.n_tasks, adapted, DecidedBy.LEARNED)
         finished = None if self.snapshot is None else self.snapshot.done
         self._pin_hold.released(self.operator, state, finished)
         self.operator = state
         self._trigger.forget()
+        return lines
 
     def set_odom(self, i: int, xy, now: float) -> None:
         """Agent ``i`` is at ``xy`` (validated) at time ``now``."""
         if self._odometry.update(i, xy, now):
             # Only a first position is adopted: costs stored later have the agent's position.
             self._tasks.adopt_first_position(i, xy)
-        self.model.observe(i, now, xy, self.goal_xy(i), self.settings.arrive_tol)
+        self.model.observe(i, now, xy, self.goal_xy(i), self.options.arrive_tol)
 
     def _resized(self, changed: bool) -> None:
         if not changed:
@@ -205,14 +221,14 @@ class PlannerCore:
 
     def available(self, now: float) -> np.ndarray:
         """``(n,)`` bool: agents whose odometry is at most ``odom_timeout`` old."""
-        return self._odometry.available(now, self.settings.odom_timeout)
+        return self._odometry.available(now, self.options.odom_timeout)
 
     def availability_news(self, now: float) -> list[tuple[bool, str]]:
         """Agents that dropped out or (re)joined since the last call, as log lines.
 
         ``(dropped, line)`` per agent: a drop-out is a warning, a (re)join information.
         """
-        timeouts = self.settings.odom_timeout
+        timeouts = self.options.odom_timeout
         news = []
         for change in self._odometry.changes(now, timeouts):
             name = self.agent_names[change.agent]
@@ -250,33 +266,34 @@ class PlannerCore:
 
     # -- decisions -------------------------------------------------------------------------
 
-    def _inputs(self, now: float, policy=None) -> PolicyInputs:
-        snap, s, op = self.snapshot, self.settings, self.operator
+    def _inputs(self, now: float, policy=None) -> DecisionInputs:
+        snap, o, op = self.snapshot, self.options, self.operator
         scene = None
-        if getattr(policy, 'uses_scene', False):
-            scene = decision_scene(snap, self.odom_xy, s.step, s.task_radius)
+        if policy is not None and policy.plans_routes:
+            scene = decision_scene(snap, self.odom_xy, o.step, self.config.task_radius)
         priority = op.priority(np.ones(snap.n_tasks)) if op.priorities else None
-        inputs = policy_inputs(snap, self.alloc, self.odom_xy, self.available(now), s.world_size,
-                               forbidden=op.forbidden, priority=priority, scene=scene)
-        if s.model_correction:
+        inputs = policy_inputs(snap, self.alloc, self.odom_xy, self.available(now),
+                               self.config.world_size, forbidden=op.forbidden, priority=priority,
+                               scene=scene)
+        if o.model_correction:
             inputs = self.model.correct(inputs, self.odom_xy, snap.xy)
-        if self.cost_hook is not None:
-            inputs = replace(inputs, costs=self.cost_hook(inputs.costs, snap))
+        if self.guided is not None:
+            inputs = replace(inputs, costs=self.guided.adjust_costs(inputs.costs, snap))
         return inputs
 
     def poll(self, now: float, trigger: str = 'input'):
         """Decide now if the reduced state changed since the last decision, else None."""
         if self.snapshot is None:
             return None
-        s = self.settings
-        if s.events == 'none':  # (what may_decide says) before the work of every message
+        o = self.options
+        if not o.decides_on_events:  # before the work of every message
             return None
         # This runs on every odometry message: the availability as bytes, without numpy.
         policy, label = self._policies.select(self.n_tasks, self.watchdog_active)
-        done = self.snapshot.done.tobytes() if getattr(policy, 'uses_scene', False) else None
+        done = self.snapshot.done.tobytes() if policy.plans_routes else None
         urgent = self._trigger.is_urgent(self.n_tasks,
-                                         self._odometry.available_key(now, s.odom_timeout), done)
-        if not self._trigger.may_decide(now, urgent, events=s.events, hold_s=s.hold_s):
+                                         self._odometry.available_key(now, o.odom_timeout), done)
+        if not self._trigger.may_decide(now, urgent, events=o.events, hold_s=o.hold_s):
             return None
         inputs = self._inputs(now, policy)
         if not urgent and not self._trigger.state_changed(policy, inputs):
@@ -292,11 +309,11 @@ class PlannerCore:
         policy, label = self._policies.select(self.n_tasks, self.watchdog_active)
         return self._decide(now, trigger, policy, label, self._inputs(now, policy))
 
-    def _decide(self, now, trigger, policy, label, inputs: PolicyInputs) -> Decision:
+    def _decide(self, now, trigger, policy, label, inputs: DecisionInputs) -> Decision:
         pins = self.operator.pinned(self.n_tasks) if self.operator.pins else None
         if self._pin_hold:
             pins = self._pin_hold.pins(pins, self.operator, self.snapshot.done, now,
-                                       self.settings.hold_s)
+                                       self.options.hold_s)
         checked = checked_allocation(policy, label, self.greedy, inputs, pins)
         new, previous = checked.alloc, self.alloc
         goals = self._goals.assign(new, previous, self.agent_task_distance, now)
@@ -331,7 +348,7 @@ class PlannerCore:
             c['mission_steps'] += 1
 
     def _watch(self, now: float) -> None:
-        s = self.settings
+        s = self.options
         if self._watchdog.update(self.snapshot.done, self.alloc, self.available(now),
                                  self.agent_task_distance, limit=s.livelock_steps,
                                  progress_eps=s.progress_eps):
@@ -349,7 +366,7 @@ class PlannerCore:
         """
         if self.snapshot is None:
             return []
-        s = self.settings
+        s = self.options
         due = self._goals.due(now, self.available(now), self.agent_task_distance,
                               retry_s=s.goal_retry_s, progress_eps=s.progress_eps,
                               arrive_tol=s.arrive_tol)
@@ -372,17 +389,17 @@ class PlannerCore:
         task done decides at once); any other policy's later leg waits half a decision period
         on average; ``ready_in``: seconds until each task's window opens (None: all open).
         """
-        snap, s = self.snapshot, self.settings
+        snap, o = self.snapshot, self.options
         if snap is None:
             return None
         allowed = np.isfinite(self._inputs(now).costs)
         policy = self.last.policy if self.last is not None else None
-        routes = getattr(policy, 'plan', None)
-        on_arrival = getattr(policy, 'uses_scene', False) and s.events != 'none'
+        routes = None if policy is None else policy.plan
+        on_arrival = policy is not None and policy.plans_routes and o.decides_on_events
+        overhead = 0.0 if on_arrival else 0.5 * o.step / self.config.speed
         return self.model.forecast(self.odom_xy, snap.xy, self.alloc, snap.done,
                                    self.available(now), allowed, routes=routes,
-                                   leg_overhead=0.0 if on_arrival else 0.5 * s.step / s.speed,
-                                   ready_in=ready_in)
+                                   leg_overhead=overhead, ready_in=ready_in)
 
     def stats(self, now: float) -> dict:
         """Plain values for ``/diagnostics`` and the mission summary."""
@@ -405,7 +422,7 @@ class PlannerCore:
             'available': ' '.join(a for a, ok in zip(self.agent_names, available) if ok),
             'unavailable': ' '.join(a for a, ok in zip(self.agent_names, available) if not ok),
             'odom_received': int(self.odom_count.sum()),
-            'model_correction': self.settings.model_correction,
+            'model_correction': self.options.model_correction,
         })
         out.update(self.model.stats(self.agent_names))
         forecast = self.forecast(now)

@@ -1,26 +1,41 @@
 # Copyright 2026 Mission Planner Maintainers
 # SPDX-License-Identifier: Apache-2.0
 
-"""The planner core's settings and the record of one decision (pure: numpy only).
+"""The planner core's configuration and options, and the record of one decision.
 
-Re-exported by :mod:`mission_planner.core.planner_core`.
+:class:`Configuration` is what a core is built with and keeps for its life (the planner node's
+read-only parameters); :class:`Options` are the tunables every decision reads, replaced as a
+whole (:meth:`~.planner_core.PlannerCore.set_options`) when the node's parameters change.
+Pure: numpy only.
 """
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from mission_planner.core.snapshot import PolicyInputs
 from mission_planner.core.trigger import EVENT_MODES
 from mission_planner.observer.estimator import ObserverParams
-from mission_planner.policy.protocol import DecidedBy
+from mission_planner.policy.protocol import DecidedBy, DecisionInputs
 
 
 @dataclass(frozen=True)
-class CoreSettings:
-    """The tunables of the planner core (a subset of the node's parameters).
+class Configuration:
+    """What a planner core is built with (fixed for its life).
 
     :ivar world_size: costs are divided by it before the policy sees them (unit-square units).
+    :ivar speed: the modelled (nominal) agent speed (m/s) the observer's factors are relative to.
+    :ivar task_radius: a task's completion radius (m), for the route planners.
+    """
+
+    world_size: float = 4.0
+    speed: float = 1.48
+    task_radius: float = 0.05
+
+
+@dataclass(frozen=True)
+class Options:
+    """The tunables of the planner core's decisions (a subset of the node's parameters).
+
     :ivar odom_timeout: an agent whose last pose is older (s) is unavailable: one value, or one
         per agent (an agent localised by AMCL has a timeout of its own).
     :ivar goal_retry_s: a goal is sent again when its agent made no progress toward it for this
@@ -34,14 +49,11 @@ class CoreSettings:
     :ivar events: which input changes decide at once: ``urgent``, ``all`` or ``none``.
     :ivar step: how far an agent moves in one decision period (m): speed / decision rate (the
         route planners' :class:`~mission_planner.policy.protocol.Scene`).
-    :ivar task_radius: a task's completion radius (m), for the route planners.
     :ivar model_correction: every policy decides from the observer's corrected costs
         (:mod:`mission_planner.observer.correction`); off, the observer still estimates.
-    :ivar speed: the modelled (nominal) agent speed (m/s) the observer's factors are relative to.
     :ivar observer: the observer's gains (:class:`~.estimator.ObserverParams`).
     """
 
-    world_size: float = 4.0
     odom_timeout: float | tuple[float, ...] = 1.0
     goal_retry_s: float = 1.0
     livelock_steps: int = 20
@@ -50,15 +62,18 @@ class CoreSettings:
     hold_s: float = 0.0
     events: str = 'urgent'
     step: float = 0.74
-    task_radius: float = 0.05
     model_correction: bool = True
-    speed: float = 1.48
     observer: ObserverParams = ObserverParams()
 
     def __post_init__(self):
         if self.events not in EVENT_MODES:
             raise ValueError(f'events must be one of {", ".join(EVENT_MODES)}, got '
                              f'{self.events!r}')
+
+    @property
+    def decides_on_events(self) -> bool:
+        """Whether any input may decide at once (``events`` is not ``none``)."""
+        return self.events != 'none'
 
 
 @dataclass(frozen=True)
@@ -89,7 +104,7 @@ class Decision:
     time: float
     trace: object = None
     pinned: np.ndarray | None = None
-    inputs: PolicyInputs | None = None
+    inputs: DecisionInputs | None = None
     policy: object = None
 
     @property

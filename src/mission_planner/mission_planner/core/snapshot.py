@@ -35,7 +35,7 @@ import math
 import numpy as np
 
 from mission_common.operator_state import finished
-from mission_planner.policy.protocol import decide_with_scene, Scene
+from mission_planner.policy.protocol import DecisionInputs, Scene
 
 #: How many task counts per topic are remembered for the consistent snapshot.
 KEEP_SIZES = 8
@@ -183,27 +183,6 @@ def live_costs(snap: Snapshot, agent_xy, scale: float = 1.0, priority=None) -> n
     return np.array(out)
 
 
-@dataclass(frozen=True, slots=True)
-class PolicyInputs:
-    """What a policy decides from (see :mod:`mission_planner.policy.protocol`).
-
-    ``alloc (n,)`` is the current allocation with unavailable agents and finished tasks masked
-    to -1, ``costs (n, m)`` are live and in unit-square units (``inf`` = forbidden), ``done
-    (m,)`` (finished), ``available (n,)``; ``scene`` the geometry for route planners, or None.
-    """
-
-    alloc: np.ndarray
-    costs: np.ndarray
-    done: np.ndarray
-    available: np.ndarray
-    scene: Scene | None = None
-
-    def ask(self, policy):
-        """Return ``policy``'s next allocation for these inputs."""
-        return decide_with_scene(policy, self.alloc, self.costs, self.done, self.available,
-                                 self.scene)
-
-
 def decision_scene(snap: Snapshot, agent_xy, step: float, radius: float) -> Scene:
     """Return the :class:`Scene` of a decision, in world units (an unseen agent at its task 0)."""
     xy = np.array(agent_xy, dtype=float)
@@ -214,7 +193,7 @@ def decision_scene(snap: Snapshot, agent_xy, step: float, radius: float) -> Scen
 
 
 def policy_inputs(snap: Snapshot, alloc, agent_xy, available, world_size: float, *,
-                  forbidden=(), priority=None, scene=None) -> PolicyInputs:
+                  forbidden=(), priority=None, scene=None) -> DecisionInputs:
     """Build the inputs of a decision from the snapshot, the allocation and the odometry.
 
     :param forbidden: the operator's forbidden ``(agent, task)`` pairs: their cost is ``inf``.
@@ -231,4 +210,4 @@ def policy_inputs(snap: Snapshot, alloc, agent_xy, available, world_size: float,
             costs[i, j] = math.inf
             if masked[i] == j:
                 masked[i] = -1
-    return PolicyInputs(masked, costs, snap.done, available, scene)
+    return DecisionInputs(masked, costs, snap.done, available, scene)

@@ -34,31 +34,29 @@ the odometry rate.
 Pure: numpy only, no rclpy.
 """
 
-import copy
 import math
 
 import numpy as np
 
-from mission_planner.core.snapshot import PolicyInputs
+from mission_planner.policy.protocol import DecisionInputs
 
-#: Which input changes trigger an immediate decision (``CoreSettings.events``).
+#: Which input changes trigger an immediate decision (``Options.events``).
 EVENT_MODES = ('urgent', 'all', 'none')
 
 
-def state_signature(policy, inputs: PolicyInputs) -> tuple:
+def state_signature(policy, inputs: DecisionInputs) -> tuple:
     """Return what must change for ``events='all'`` to decide: the reduced state of ``inputs``.
 
     The task count, done tasks, available agents and the policy's state code; a policy without
-    an encoding (greedy, the peers) is asked for the allocation it would pick, which is its
-    state. A route peer keeps its plan between decisions (the commit rule), so it is asked as
-    a copy: signing an input must not change what the next decision starts from.
+    an encoding (greedy, the peers) is asked for the allocation it would pick
+    (:meth:`~.protocol.Policy.preview`, which changes nothing: signing an input must not change
+    what the next decision starts from), which is its state.
     """
     if policy.enc is not None:
         code, _ = policy.enc.encode(inputs.alloc.tolist(), inputs.costs.tolist(),
                                     inputs.done.tolist())
     else:
-        asked = copy.deepcopy(policy) if getattr(policy, 'uses_scene', False) else policy
-        code = tuple(np.asarray(inputs.ask(asked)).tolist())
+        code = tuple(np.asarray(policy.preview(inputs)).tolist())
     done = inputs.done
     return (len(done), done.tobytes(), inputs.available.tobytes(), code)
 
@@ -99,16 +97,17 @@ class DecisionTrigger:
         return now - self._changed_at < hold_s
 
     def may_decide(self, now: float, urgent: bool, *, events: str, hold_s: float) -> bool:
-        """Whether an input may decide at all under ``events`` (urgent, or ``all`` not held)."""
-        if events == 'none':
-            return False
+        """Whether an input may decide under ``events`` (urgent, or ``all`` not held).
+
+        Asked only where events decide at all (not under ``none``: the core asks first).
+        """
         return urgent or (events == 'all' and not self.holding(now, hold_s))
 
-    def state_changed(self, policy, inputs: PolicyInputs) -> bool:
+    def state_changed(self, policy, inputs: DecisionInputs) -> bool:
         """Whether the reduced state of ``inputs`` differs from the one the last decision left."""
         return state_signature(policy, inputs) != self._last_signature()
 
-    def decided(self, now: float, policy, left: PolicyInputs, changed: bool) -> None:
+    def decided(self, now: float, policy, left: DecisionInputs, changed: bool) -> None:
         """Record a decision: ``left`` holds its new allocation, ``changed`` whether it moved."""
         if changed:
             self._changed_at = now

@@ -26,12 +26,11 @@ import math
 
 import numpy as np
 
-from mission_planner.core.snapshot import PolicyInputs
 from mission_planner.experiments.evaluation import episode_mission, PolicyResult, wander_rng
 from mission_planner.learning.simulator import MissionSim
 from mission_planner.observer.correction import ModelCorrection
 from mission_planner.observer.estimator import ObserverParams
-from mission_planner.policy.protocol import Scene
+from mission_planner.policy.protocol import DecisionInputs, Scene
 
 #: Step cap of a mismatch episode (slow agents take longer than the paper's 100).
 MISMATCH_MAX_STEPS = 200
@@ -101,7 +100,7 @@ class OracleCorrection:
         self.speeds = spec.speeds(n_agents)
         self.zones = spec.zones
 
-    def correct(self, inputs: PolicyInputs, agent_xy, task_xy) -> PolicyInputs:
+    def correct(self, inputs: DecisionInputs, agent_xy, task_xy) -> DecisionInputs:
         start = zone_scale(agent_xy, task_xy, self.zones)
         costs = inputs.costs * (start / self.speeds[:, None]) if inputs.costs.size \
             else inputs.costs
@@ -167,17 +166,17 @@ def run_episode(policy, mission, rng, spec: MismatchSpec, correction,
     while not sim.finished and sim.steps < max_steps:
         alloc, costs, done = sim.observe()
         xy, task_xy = sim.xy[0], sim.task_xy[0]
-        inputs = PolicyInputs(alloc, costs, done, np.ones(n, dtype=bool),
-                              Scene(xy.copy(), task_xy, modelled.copy(), radius,
-                                    tasks.dwell - sim.dwell_done[0], sim.dt))
+        inputs = DecisionInputs(alloc, costs, done, np.ones(n, dtype=bool),
+                                Scene(xy.copy(), task_xy, modelled.copy(), radius,
+                                      tasks.dwell - sim.dwell_done[0], sim.dt))
         if oracle is not None:
             inputs = oracle.correct(inputs, xy, task_xy)
         elif correction:
             inputs = model.correct(inputs, xy, task_xy)
-        action = np.asarray(inputs.ask(policy), dtype=np.int64).reshape(n)
+        action = np.asarray(policy.decide(inputs), dtype=np.int64).reshape(n)
         if forecasts is not None and 2 * done.sum() >= len(done) and not done.all():
             f = model.forecast(xy, task_xy, action, done, np.ones(n, dtype=bool),
-                               np.isfinite(costs), routes=getattr(policy, 'plan', None),
+                               np.isfinite(costs), routes=policy.plan,
                                leg_overhead=leg_overhead * sim.dt,
                                current_overhead=leg_overhead * sim.dt)
             forecasts.append((float(sim.t[0]), float(sim.t[0]) + f.remaining))

@@ -30,7 +30,7 @@ from mission_planner.fleet.budget import decision_bar_s
 from mission_planner.learning.simulator import count_dual, PAPER_SPEED
 from mission_planner.peers.optimal import fits
 from mission_planner.peers.registry import FAST_PEER_NAMES, make_peer
-from mission_planner.policy.protocol import decide_with_scene, Scene
+from mission_planner.policy.protocol import DecisionInputs, Scene
 
 #: Step cap of a scale episode: one that reaches it is a live-lock.
 SCALE_MAX_STEPS = 200
@@ -82,7 +82,8 @@ def run_cell(policy, n_agents, n_tasks, episodes, seed, *, max_steps=SCALE_MAX_S
         for r, e in enumerate(idx.tolist()):
             scene = Scene(xy[e], task_xy[e], step, tasks.radius, tasks.dwell - dwell[e])
             before = clock()
-            action[r] = decide_with_scene(policies[e], alloc[r], costs[r], done[r], None, scene)
+            inputs = DecisionInputs(alloc[r], costs[r], done[r], None, scene)
+            action[r] = policies[e].decide(inputs)
             seconds.append(clock() - before)
         dual += int(count_dual(action).sum())
         return action

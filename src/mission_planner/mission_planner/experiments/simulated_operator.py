@@ -19,18 +19,17 @@ the number of overrides it learned from, and its mission steps against the uncon
 decided before any override of that step): the share the preference allows. Pure: numpy only.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 
 import numpy as np
 
 from mission_common.mission import random_mission
 from mission_planner.core.allocation import checked_allocation
-from mission_planner.core.snapshot import PolicyInputs
 from mission_planner.guided.reward import GuidedAdapter, GuidedParams
 from mission_planner.learning.simulator import DEFAULT_MAX_STEPS, MissionSim
 from mission_planner.policy.greedy import GreedyPolicy
-from mission_planner.policy.protocol import DecidedBy
+from mission_planner.policy.protocol import DecidedBy, DecisionInputs, PolicyBase
 
 #: The hidden preferences the benchmark knows.
 PREFERENCE_KINDS = ('north', 'type', 'corner')
@@ -132,7 +131,7 @@ def _decide(policy, greedy, adapter, alloc, costs, done, task_xy, tags, pins):
     if adapter is not None:
         costs = adapter.costs(costs, task_xy, done, tags)
     n = len(alloc)
-    inputs = PolicyInputs(np.array(alloc, dtype=np.int64), costs, done, np.ones(n, dtype=bool))
+    inputs = DecisionInputs(np.array(alloc, dtype=np.int64), costs, done, np.ones(n, dtype=bool))
     pinned = None
     if pins:
         pinned = np.full(n, -1, dtype=np.int64)
@@ -218,7 +217,7 @@ def evaluate(policy, preference, n_agents, n_tasks, episodes, seed, *, adapter=N
     return Evaluation(agree / max(total, 1), float(steps.mean()), steps)
 
 
-class _Forbidding:
+class _Forbidding(PolicyBase):
     """``policy`` with the preference's ruled-out pairs forbidden (cost ``inf``)."""
 
     def __init__(self, policy, preference, mission, tags):
@@ -232,9 +231,9 @@ class _Forbidding:
     def last(self):
         return self.policy.last
 
-    def decide(self, alloc, costs, done, available=None):
-        costs = np.where(self.ban & ~np.asarray(done)[None, :], np.inf, costs)
-        return self.policy.decide(alloc, costs, done, available)
+    def decide(self, inputs: DecisionInputs) -> np.ndarray:
+        costs = np.where(self.ban & ~np.asarray(inputs.done)[None, :], np.inf, inputs.costs)
+        return self.policy.decide(replace(inputs, costs=costs))
 
 
 @dataclass

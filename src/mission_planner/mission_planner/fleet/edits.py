@@ -3,10 +3,10 @@
 
 """Plan edits for the learned fleet layer: ruin-and-recreate, cross-exchange, segment moves.
 
-Each operator takes a plan ``(routes, times)`` of a :class:`~.routes.RouteProblem` (local
+Each edit takes a plan ``(routes, times)`` of a :class:`~.routes.RouteProblem` (local
 task indices) and a :class:`numpy.random.Generator`, and returns a **new** plan ``(routes,
 times)`` (the input is never changed), or None when it has nothing to propose. The routes an
-operator changed are 2-opted (:func:`~.local_search.two_opt`) before they are returned;
+edit changed are 2-opted (:func:`~.local_search.two_opt`) before they are returned;
 whether the proposal is taken is the caller's business (:mod:`~.fleet.policy`: only if its
 :func:`~mission_planner.peers.routes.plan_key` is strictly smaller).
 
@@ -223,6 +223,6 @@ def ruin_three(problem, routes, times, rng):
     return _ruin(problem, routes, times, victims, pick(rng, ('regret', 'cheapest')))
 
 
-#: The operators, in the order of the guidance table's actions.
-OPERATORS = (ruin_tail, ruin_near, ruin_near_cheapest, ruin_pair, cross_exchange, ruin_three)
-OPERATOR_NAMES = tuple(op.__name__ for op in OPERATORS)
+#: The edits, in the order of the guidance table's actions.
+EDITS = (ruin_tail, ruin_near, ruin_near_cheapest, ruin_pair, cross_exchange, ruin_three)
+EDIT_NAMES = tuple(op.__name__ for op in EDITS)

@@ -5,28 +5,28 @@
 
 :class:`FleetPolicy` is ``auction_ls`` (the auction, local search and the commit rule of
 :class:`~.auction.AuctionPolicy`) plus, at every decision, a short large-neighbourhood
-search on the plan the commit rule chose: up to ``edits`` proposals, each made by one operator
+search on the plan the commit rule chose: up to ``edits`` proposals, each made by one edit
 of :mod:`~mission_planner.fleet.edits`, and taken only if it is strictly better by
 :func:`~.routes.plan_key` (makespan, then routes at it, then total). Without a time budget
 its plan is therefore never worse than the one ``auction_ls`` would follow from the same state;
-within one (``budget_s``, :mod:`~.fleet.budget`: the planner's default) it does what fits,
+within one (``bar_s``, :mod:`~.fleet.budget`: the planner's default) it does what fits,
 continuation first, the work of ``auction_ls`` before the edits, and what it took is
 remembered: the commit rule carries it to the next decision.
 
-Which operator to try is a tabular Q-learning policy over a reduced state of the plan that
+Which edit to try is a tabular Q-learning policy over a reduced state of the plan that
 grows with neither the fleet nor the world (:func:`plan_state`: bins of the makespan's lead
 over the next route, of the open tasks per agent, of the edits tried since the last improvement,
-and which operator failed last; :data:`N_STATES` states; the stall count carries over to the
+and which edit failed last; :data:`N_STATES` states; the stall count carries over to the
 next decision when the commit rule kept the plan). Reward is the makespan drop of the edit, plus
 0.1 for any key improvement, minus :data:`EDIT_COST` per edit; stopping is always allowed and
-worth 0, so the table also learns where searching no longer pays (every operator's Q below 0:
+worth 0, so the table also learns where searching no longer pays (every edit's Q below 0:
 stop). :mod:`~.fleet.training` learns the table in the batched simulator over random fleet
-shapes. With ``table=None`` the operator is drawn uniformly at random and the search never
+shapes. With ``table=None`` the edit is drawn uniformly at random and the search never
 stops early (the yardstick that shows what the learning adds).
 
 One policy file holds the table (:func:`save_guidance` / :func:`load_guidance`; ``.npz`` with
 JSON metadata and a checksum, read with ``allow_pickle=False``), shipped as
-``policies/fleet_guidance.npz`` (:func:`shipped_guidance_path`).
+``shipped_policies/fleet_guidance.npz`` (:func:`shipped_guidance_path`).
 """
 
 import hashlib
@@ -38,16 +38,16 @@ import numpy as np
 
 from mission_planner.fleet.budget import (
     BUDGET_CLOCK,
+    decision_bar_s,
     DecisionBudget,
-    fleet_budget_s,
-    fleet_deadlines_s,
     moving_average,
 )
-from mission_planner.fleet.edits import OPERATOR_NAMES, OPERATORS, pick
+from mission_planner.fleet.edits import EDIT_NAMES, EDITS, pick
 from mission_planner.learning.policy_file import SHIPPED_DIR
 from mission_planner.peers.auction import AuctionPolicy
 from mission_planner.peers.local_search import improve
 from mission_planner.peers.routes import plan_key
+from mission_planner.policy.protocol import DecisionInputs
 
 FORMAT = 'mission-planner-fleet-guidance'
 FORMAT_VERSION = 1
@@ -60,18 +60,12 @@ LOAD_EDGES = (1.0, 2.0, 4.0)
 STALL_EDGES = (0, 2, 6, 16)
 #: What an edit costs, in makespan steps: stop where the expected gain is below it.
 EDIT_COST = 0.005
-N_OPERATORS = len(OPERATORS)
-#: Lead, load and stall bins, and the operator that failed last (N_OPERATORS: none failed).
-_SIZES = (len(LEAD_EDGES) + 1, len(LOAD_EDGES) + 1, len(STALL_EDGES) + 1, N_OPERATORS + 1)
+N_EDITS = len(EDITS)
+#: Lead, load and stall bins, and the edit that failed last (N_EDITS: none failed).
+_SIZES = (len(LEAD_EDGES) + 1, len(LOAD_EDGES) + 1, len(STALL_EDGES) + 1, N_EDITS + 1)
 N_STATES = int(np.prod(_SIZES))
 #: Edits per decision (at most; the table may stop sooner).
 DEFAULT_EDITS = 32
-#: What an edit not measured yet is taken to cost, as a share of what a fresh plan took (a
-#: ruin and recreate re-plans part of a plan). Unknown, an edit could start only before
-#: :data:`~.budget.REPLAN_SHARE` of the budget, which an episode's first decisions
-#: (the most tasks, the most to gain) spend on the plans: at 30 tasks fleet then tried 0.7 edits
-#: a decision instead of 1.4-1.7 (seed 3031, 5 and 8 x 30: 0.06-0.08 steps more).
-UNMEASURED_EDIT_SHARE = 0.5
 
 
 def _bin(value, edges) -> int:
@@ -85,7 +79,7 @@ def plan_state(problem, times, stall: int, failed: int = -1) -> int:
     """Return the reduced state of a plan: one index below :data:`N_STATES`.
 
     :param stall: edits tried since the last improvement.
-    :param failed: the operator of the last edit if it failed, else -1.
+    :param failed: the last edit if it failed, else -1.
     """
     spans = sorted((times[i] for i, ok in enumerate(problem.planning) if ok), reverse=True)
     span = spans[0] if spans else 0.0
@@ -95,7 +89,7 @@ def plan_state(problem, times, stall: int, failed: int = -1) -> int:
     load = problem.n_tasks / max(len(spans), 1)
     index = 0
     for b, size in zip((_bin(lead, LEAD_EDGES), _bin(load, LOAD_EDGES),
-                        _bin(stall, STALL_EDGES), N_OPERATORS if failed < 0 else failed),
+                        _bin(stall, STALL_EDGES), N_EDITS if failed < 0 else failed),
                        _SIZES):
         index = index * size + b
     return index
@@ -108,20 +102,20 @@ def edit_reward(old_key, new_key) -> float:
     return float(old_key[0] - new_key[0]) + 0.1 - EDIT_COST
 
 
-def greedy_operator(row, rng) -> int:
-    """Return the operator of highest Q in ``row``, ties broken at random (unvisited state).
+def greedy_edit(row, rng) -> int:
+    """Return the edit of highest Q in ``row``, ties broken at random (unvisited state).
 
-    -1 (stop searching) when every operator's value is below 0, the value of stopping.
+    -1 (stop searching) when every edit's value is below 0, the value of stopping.
     """
     top = row.max()
     if top < 0:
         return -1
-    best = [a for a in range(N_OPERATORS) if row[a] == top]
+    best = [a for a in range(N_EDITS) if row[a] == top]
     return best[0] if len(best) == 1 else pick(rng, best)
 
 
 class GuidanceLearner:
-    """Q-learning of the operator table along the edits of a decision (``gamma`` per edit).
+    """Q-learning of the edit table along the edits of a decision (``gamma`` per edit).
 
     The step size is ``max(1 / visits, alpha)``: a sample average until ``1 / alpha`` visits
     (successful edits are rare, a few in a hundred: a fixed small step size would leave the
@@ -129,16 +123,16 @@ class GuidanceLearner:
     """
 
     def __init__(self, table=None, *, alpha=0.002, gamma=0.3, epsilon=0.2, seed=0):
-        self.q = np.zeros((N_STATES, N_OPERATORS)) if table is None else np.array(table, float)
-        self.visits = np.zeros((N_STATES, N_OPERATORS), dtype=np.int64)
+        self.q = np.zeros((N_STATES, N_EDITS)) if table is None else np.array(table, float)
+        self.visits = np.zeros((N_STATES, N_EDITS), dtype=np.int64)
         self.alpha, self.gamma, self.epsilon = alpha, gamma, epsilon
         self.rng = np.random.default_rng(seed)
         self.updates = 0
 
     def choose(self, state: int) -> int:
         if self.rng.random() < self.epsilon:
-            return int(self.rng.integers(N_OPERATORS))
-        return greedy_operator(self.q[state], self.rng)
+            return int(self.rng.integers(N_EDITS))
+        return greedy_edit(self.q[state], self.rng)
 
     def update(self, state, action, reward, next_state, terminal) -> None:
         # Stopping is always allowed and worth 0.
@@ -150,25 +144,25 @@ class GuidanceLearner:
         self.updates += 1
 
 
-def search_plan(problem, routes, times, choose, rng, *, edits=DEFAULT_EDITS, budget=None,
+def search_plan(problem, routes, times, choose, rng, *, edits=DEFAULT_EDITS, deadline=None,
                 edit_seconds=None, learner=None, polish=True, stall=0, unmeasured_s=math.nan):
     """Improve ``(routes, times)`` by guided edits.
 
-    :param choose: ``state -> operator index``, or -1 to stop.
+    :param choose: ``state -> edit index``, or -1 to stop.
     :param stall: edits already tried on this plan without improvement (earlier decisions).
-    :param budget: a :class:`DecisionBudget` (None: none): the search ends before an edit the
-        rest of it does not afford, or a local-search round past it.
-    :param edit_seconds: ``(N_OPERATORS,)`` what each edit took lately (updated in place: a
-        moving average, NaN before its first use; needed with ``budget``).
+    :param deadline: the edits' :class:`~.budget.Deadline` (None: none): the search ends
+        before an edit the rest of it does not afford, or a local-search round past it.
+    :param edit_seconds: ``(N_EDITS,)`` what each edit took lately (updated in place: a
+        moving average, NaN before its first use; needed with ``deadline``).
     :param unmeasured_s: what an edit of NaN ``edit_seconds`` is taken to cost (NaN: unknown,
-        :meth:`~mission_planner.fleet.budget.DecisionBudget.affords`).
+        :meth:`~.budget.Deadline.affords`).
     :returns: ``(routes, times, edits taken, edits tried, edits tried since the last
         improvement)``.
     :param learner: a :class:`GuidanceLearner` to update after every edit (training).
     :param polish: run the local search of ``auction_ls`` on every plan taken.
     """
-    in_time = None if budget is None else budget.in_time
-    out_of_time = budget is not None and not budget.in_time()
+    in_time = None if deadline is None else deadline.in_time
+    out_of_time = deadline is not None and not deadline.in_time()
     if problem.n_tasks < 2 or sum(problem.planning) < 2 or out_of_time:
         return routes, times, 0, 0, stall
     key = plan_key(times)
@@ -178,13 +172,13 @@ def search_plan(problem, routes, times, choose, rng, *, edits=DEFAULT_EDITS, bud
         action = choose(state)
         if action < 0:
             break
-        if budget is not None:
+        if deadline is not None:
             cost = edit_seconds[action]
-            if not budget.affords(unmeasured_s if math.isnan(cost) else cost):
+            if not deadline.affords(unmeasured_s if math.isnan(cost) else cost):
                 break
         tried += 1
         began = BUDGET_CLOCK()
-        proposal = OPERATORS[action](problem, routes, times, rng)
+        proposal = EDITS[action](problem, routes, times, rng)
         reward, failed = 0.0, action
         if proposal is not None:
             new_routes, new_times = proposal
@@ -200,7 +194,7 @@ def search_plan(problem, routes, times, choose, rng, *, edits=DEFAULT_EDITS, bud
         if edit_seconds is not None:
             edit_seconds[action] = moving_average(edit_seconds[action], BUDGET_CLOCK() - began)
         next_state = plan_state(problem, times, stall, failed)
-        last = k + 1 == edits or (budget is not None and not budget.in_time())
+        last = k + 1 == edits or (deadline is not None and not deadline.in_time())
         if learner is not None:
             learner.update(state, action, reward, next_state, last)
         state = next_state
@@ -212,24 +206,23 @@ def search_plan(problem, routes, times, choose, rng, *, edits=DEFAULT_EDITS, bud
 class FleetPolicy(AuctionPolicy):
     """``auction_ls`` plus learned (or random) plan edits on the chosen plan (see module).
 
-    :param table: ``(N_STATES, N_OPERATORS)`` Q table; None: operators drawn uniformly.
+    :param table: ``(N_STATES, N_EDITS)`` Q table; None: edits drawn uniformly.
     :param edits: proposals per decision.
-    :param budget_s: the bar of a decision in seconds, or ``(n_agents, n_tasks) -> seconds``
-        (None: no cap; :func:`make_fleet_policy`: :func:`~.budget.fleet_budget_s`).
-        The continuation of the kept plan is always made; a fresh plan starts only when what it
-        took lately still fits in the part of the bar for ``auction_ls``'s work, an edit in
-        the part for the edits (:func:`~mission_planner.fleet.budget.fleet_deadlines_s`,
-        :meth:`~mission_planner.fleet.budget.DecisionBudget.affords`; an edit not measured yet:
-        :data:`UNMEASURED_EDIT_SHARE` of a fresh plan), a local-search move only before the
-        deadline of its part; the next decision goes on from the plan.
+    :param bar_s: the bar of a decision in seconds, or ``n_tasks -> seconds`` (None: no cap;
+        :func:`make_fleet_policy`: :func:`~.budget.decision_bar_s`). Each decision asks its
+        :class:`~.budget.DecisionBudget`: the continuation of the kept plan is always made; a
+        fresh plan starts only when what it took lately still fits the plan deadline, an edit
+        only when what it took lately (not measured yet: an estimate from a fresh plan's) fits
+        the edits' deadline, a local-search move only before the deadline of its part; the
+        next decision goes on from the plan.
     :param learner: a :class:`GuidanceLearner` choosing (epsilon-greedy) and learning instead.
-    :param seed: of the operators' random choices (reseeded by :meth:`reset`: reproducible).
+    :param seed: of the edits' random choices (reseeded by :meth:`reset`: reproducible).
     """
 
-    def __init__(self, table=None, *, edits=DEFAULT_EDITS, budget_s=None, learner=None, seed=0,
+    def __init__(self, table=None, *, edits=DEFAULT_EDITS, bar_s=None, learner=None, seed=0,
                  name=None):
         self.table = None if table is None else np.asarray(table, float)
-        self.edits, self.budget_s, self.learner, self.seed = edits, budget_s, learner, seed
+        self.edits, self.bar_s, self.learner, self.seed = edits, bar_s, learner, seed
         self.taken = self.tried = 0
         super().__init__(local_search=True)
         self.name = name or ('fleet' if table is not None or learner else 'fleet_random')
@@ -238,25 +231,22 @@ class FleetPolicy(AuctionPolicy):
         super().reset()
         self.rng = np.random.default_rng(self.seed)
         self._stall = 0
-        self._budget = self._edit_budget = None
-        self.edit_seconds = np.full(N_OPERATORS, np.nan)
+        self._budget = None
+        self.edit_seconds = np.full(N_EDITS, np.nan)
         self.fresh_seconds = math.nan
 
-    def decide(self, alloc, costs, done, available=None, scene=None) -> np.ndarray:
-        n, m = np.shape(costs)
-        bar = self.budget_s(n, m) if callable(self.budget_s) else self.budget_s
-        self._budget = self._edit_budget = None
-        if bar is not None:
-            plan_s, edit_s = fleet_deadlines_s(bar)
-            self._budget, self._edit_budget = DecisionBudget(plan_s), DecisionBudget(edit_s)
-        return super().decide(alloc, costs, done, available, scene)
+    def decide(self, inputs: DecisionInputs) -> np.ndarray:
+        m = np.shape(inputs.costs)[1]
+        bar = self.bar_s(m) if callable(self.bar_s) else self.bar_s
+        self._budget = None if bar is None else DecisionBudget(bar)
+        return super().decide(inputs)
 
     @property
     def in_time(self):
-        return None if self._budget is None else self._budget.in_time
+        return None if self._budget is None else self._budget.plan.in_time
 
     def _may_replan(self) -> bool:
-        return self._budget is None or self._budget.affords(self.fresh_seconds)
+        return self._budget is None or self._budget.plan.affords(self.fresh_seconds)
 
     def _fresh_plan(self, problem, order):
         began = BUDGET_CLOCK()
@@ -268,16 +258,19 @@ class FleetPolicy(AuctionPolicy):
         if self.learner is not None:
             return self.learner.choose(state)
         if self.table is None:
-            return int(self.rng.integers(N_OPERATORS))
-        return greedy_operator(self.table[state], self.rng)
+            return int(self.rng.integers(N_EDITS))
+        return greedy_edit(self.table[state], self.rng)
 
     def _offer(self, problem, routes, times):
         # The kept continuation was searched before: its stall count carries over.
         stall = 0 if self.replanned else self._stall
+        budget = self._budget
         routes, times, taken, tried, self._stall = search_plan(
             problem, routes, times, self._choose, self.rng, edits=self.edits,
-            budget=self._edit_budget, edit_seconds=self.edit_seconds, learner=self.learner,
-            stall=stall, unmeasured_s=UNMEASURED_EDIT_SHARE * self.fresh_seconds)
+            deadline=None if budget is None else budget.edits, edit_seconds=self.edit_seconds,
+            learner=self.learner, stall=stall,
+            unmeasured_s=math.nan if budget is None else budget.edit_estimate_s(
+                self.fresh_seconds))
         self.taken += taken
         self.tried += tried
         return routes, times
@@ -288,11 +281,12 @@ def _checksum(q: np.ndarray) -> str:
 
 
 def save_guidance(path, q, training: dict) -> Path:
-    """Write the operator table ``q`` and its training metadata to ``path`` (``.npz``)."""
+    """Write the edit table ``q`` and its training metadata to ``path`` (``.npz``)."""
     path = Path(path)
     q = np.asarray(q, dtype='<f4')
+    # 'operators' is the file format's (version 1) name of the edits.
     meta = {'format': FORMAT, 'format_version': FORMAT_VERSION, 'n_states': N_STATES,
-            'operators': list(OPERATOR_NAMES), 'bins': {
+            'operators': list(EDIT_NAMES), 'bins': {
                 'lead': LEAD_EDGES, 'load': LOAD_EDGES,
                 'stall': STALL_EDGES}, 'edit_cost': EDIT_COST, 'training': training,
             'checksum': _checksum(q)}
@@ -313,8 +307,8 @@ def load_guidance(path):
         raise ValueError(f'{path}: not a fleet guidance file ({exc})') from None
     if meta.get('format') != FORMAT or meta.get('format_version') != FORMAT_VERSION:
         raise ValueError(f'{path}: not a fleet guidance file of version {FORMAT_VERSION}')
-    if meta.get('operators') != list(OPERATOR_NAMES) or q.shape != (N_STATES, N_OPERATORS):
-        raise ValueError(f'{path}: made for other operators or states ({q.shape})')
+    if meta.get('operators') != list(EDIT_NAMES) or q.shape != (N_STATES, N_EDITS):
+        raise ValueError(f'{path}: made for other edits or states ({q.shape})')
     if meta.get('checksum') != _checksum(q):
         raise ValueError(f'{path}: checksum mismatch: the table is corrupt')
     return q.astype(float), meta
@@ -327,12 +321,12 @@ def shipped_guidance_path():
 
 
 def make_fleet_policy(**kwargs) -> FleetPolicy:
-    """Build the ``fleet`` peer: the shipped table (random operators if it is missing).
+    """Build the ``fleet`` peer: the shipped table (random edits if it is missing).
 
-    Its decisions keep to the bar of :func:`~mission_planner.fleet.budget.fleet_budget_s` unless
-    ``budget_s`` says otherwise.
+    Its decisions keep to the bar of :func:`~.budget.decision_bar_s` unless ``bar_s`` says
+    otherwise.
     """
     path = shipped_guidance_path()
     table = load_guidance(path)[0] if path is not None else None
-    kwargs.setdefault('budget_s', fleet_budget_s)
+    kwargs.setdefault('bar_s', decision_bar_s)
     return FleetPolicy(table, name='fleet', **kwargs)

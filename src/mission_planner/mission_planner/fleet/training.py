@@ -1,13 +1,13 @@
 # Copyright 2026 Mission Planner Maintainers
 # SPDX-License-Identifier: Apache-2.0
 
-"""Train the fleet layer's operator table in the batched simulator over random fleet shapes.
+"""Train the fleet layer's edit table in the batched simulator over random fleet shapes.
 
 Every round draws a fleet shape (``n`` agents in ``agents``, ``m`` tasks in ``tasks``, uniform)
 and runs ``episodes`` paired episodes of it through
 :func:`~.evaluation.run_paired_batch` (seed ``seed_base + round``: the training seeds, far from
 the benchmark's), every episode decided by a :class:`~.policy.FleetPolicy` whose
-operator choice and updates go through one shared :class:`~.policy.GuidanceLearner`
+edit choice and updates go through one shared :class:`~.policy.GuidanceLearner`
 (epsilon-greedy, epsilon decaying linearly to ``epsilon_end``). The table is the learner's Q;
 :func:`main` writes it as the shipped policy file::
 
@@ -23,7 +23,7 @@ import time
 import numpy as np
 
 from mission_planner.experiments.evaluation import episode_mission, run_paired_batch
-from mission_planner.fleet.edits import OPERATOR_NAMES
+from mission_planner.fleet.edits import EDIT_NAMES
 from mission_planner.fleet.policy import (
     DEFAULT_EDITS,
     FleetPolicy,
@@ -31,7 +31,7 @@ from mission_planner.fleet.policy import (
     save_guidance,
 )
 from mission_planner.learning.simulator import PAPER_SPEED
-from mission_planner.policy.protocol import Scene
+from mission_planner.policy.protocol import DecisionInputs, Scene
 
 #: Step cap of a training episode (the plans finish far below it).
 _MAX_STEPS = 120
@@ -65,7 +65,8 @@ def _run_round(learner, n, m, episodes, seed, edits):
         action = np.empty((idx.size, n), dtype=np.int64)
         for r, e in enumerate(idx.tolist()):
             scene = Scene(xy[e], task_xy[e], step, tasks.radius, tasks.dwell - dwell[e])
-            action[r] = policies[e].decide(alloc[r], costs[r], done[r], None, scene=scene)
+            inputs = DecisionInputs(alloc[r], costs[r], done[r], None, scene)
+            action[r] = policies[e].decide(inputs)
         return action
 
     steps, _ = run_paired_batch(decide, n, m, episodes, seed, max_steps=_MAX_STEPS)
@@ -73,7 +74,7 @@ def _run_round(learner, n, m, episodes, seed, edits):
 
 
 def train_guidance(config: FleetTrainingConfig, progress=None):
-    """Learn the operator table; return ``(q, training metadata)``."""
+    """Learn the edit table; return ``(q, training metadata)``."""
     start = time.perf_counter()
     shapes = np.random.default_rng(config.seed)
     learner = GuidanceLearner(alpha=config.alpha, gamma=config.gamma,
@@ -101,7 +102,7 @@ def train_guidance(config: FleetTrainingConfig, progress=None):
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
         prog='python -m mission_planner.fleet.training',
-        description="train the fleet layer's operator table (one policy file for 2-10 agents "
+        description="train the fleet layer's edit table (one policy file for 2-10 agents "
                     'x 1-30 tasks)')
     parser.add_argument('--out', required=True, help='policy file to write (.npz)')
     parser.add_argument('--rounds', type=int, default=FleetTrainingConfig.rounds)
@@ -120,11 +121,11 @@ def main(argv=None) -> int:
 
     q, training = train_guidance(config, progress)
     path = save_guidance(args.out, q, training)
-    best = np.bincount(np.argmax(q, 1), minlength=len(OPERATOR_NAMES))
+    best = np.bincount(np.argmax(q, 1), minlength=len(EDIT_NAMES))
     print(f'{path}: {training["updates"]} updates, {training["edits_taken"]} edits taken, '
           f'{training["states_visited"]} states visited, {training["train_seconds"]} s; '
-          'states preferring each operator: '
-          + ', '.join(f'{name} {c}' for name, c in zip(OPERATOR_NAMES, best)))
+          'states preferring each edit: '
+          + ', '.join(f'{name} {c}' for name, c in zip(EDIT_NAMES, best)))
     return 0
 
 

@@ -1,15 +1,17 @@
 # Copyright 2026 Mission Planner Maintainers
 # SPDX-License-Identifier: Apache-2.0
 
-"""The planner's human-guided reward: a :class:`~.reward.GuidedAdapter` wired to the core.
+"""The planner's human-guided reward: a :class:`~.reward.GuidedAdapter` composed into the core.
 
-The planner mirrors ``operator/state``; :meth:`GuidedLearning.on_operator` sees every new
-state before the core adopts it. A new pin ``[i, k]`` whose agent the planner's last decision
-had elsewhere is an override: the adapter learns the preference term from it and, when the
-last decision was the learned policy's own (every agent available, no pin in force), updates
+The planner core (:class:`~mission_planner.core.planner_core.PlannerCore`, built with a
+:class:`GuidedLearning`) mirrors ``operator/state`` and asks :meth:`GuidedLearning.learn` with
+every new state before it adopts it. A new pin ``[i, k]`` whose agent the planner's last
+decision had elsewhere is an override: the adapter learns the preference term from it and, when
+the last decision was the learned policy's own (every agent available, no pin in force), updates
 that state's Q values with the human reward; a new forbid is a lesson with a loser only. The
-core's costs get the preference term (:meth:`GuidedLearning.adjust_costs`, the core's
-``cost_hook``) for every policy, and an updated Q table replaces the policy of its task count.
+core adds the preference term to every policy's costs (:meth:`GuidedLearning.adjust_costs`), and
+the updated Q table :meth:`~GuidedLearning.learn` returns replaces the policy of its task count
+(the core is the one writer of its policy table).
 :meth:`GuidedLearning.save` writes every adapted learned policy as a new versioned file
 (:func:`~mission_planner.learning.policy_file.save_versioned`), on ``operator/save_policy`` and at
 shutdown (then only when something was learned since the last save). Pure: numpy only.
@@ -41,27 +43,31 @@ def default_policy_dir(environ=None) -> Path:
 class GuidedLearning:
     """The human-guided reward of one planner (module docstring).
 
-    :param core: the :class:`~mission_planner.core.planner_core.PlannerCore` (its ``cost_hook`` is
-        set); :param world_size: side of the world (task poses' units).
+    :param agent_names: the agents, in the core's order; :param world_size: side of the world
+        (task poses' units).
     :param directory: where versioned policies are written ('' = :func:`default_policy_dir`).
     :param enabled: learn and apply the preference term (the ``guided_learning`` parameter).
     """
 
-    def __init__(self, core, world_size: float, directory: str = '', enabled: bool = True,
-                 params: GuidedParams = GuidedParams()):
-        self.core = core
-        self.adapter = GuidedAdapter(core.n_agents, world_size, params)
+    def __init__(self, agent_names, world_size: float, directory: str = '',
+                 enabled: bool = True, params: GuidedParams = GuidedParams()):
+        self.agent_names = tuple(agent_names)
+        self.adapter = GuidedAdapter(len(self.agent_names), world_size, params)
         self.set_directory(directory)
         self.enabled = bool(enabled)
         self.dirty = False
         self.saves = 0
         self.requests = 0
         self.last_saved = ''
-        core.cost_hook = self.adjust_costs
 
     def set_directory(self, directory: str) -> None:
         """Write versioned policies to ``directory`` ('' = :func:`default_policy_dir`)."""
         self.directory = Path(directory).expanduser() if directory else default_policy_dir()
+
+    def configure(self, enabled: bool, directory: str) -> None:
+        """Follow the node's ``guided_learning`` and ``guided_policy_dir`` parameters."""
+        self.enabled = bool(enabled)
+        self.set_directory(directory)
 
     # -- what the core asks ------------------------------------------------------------------
 
@@ -71,23 +77,27 @@ class GuidedLearning:
             return costs
         return self.adapter.costs(costs, snapshot.xy, snapshot.done)
 
-    def adopt(self, n_tasks: int, policy) -> None:
-        """Adapt ``policy`` from now on: the node resolved it for ``n_tasks`` tasks."""
+    def adopt(self, policy) -> None:
+        """Adapt ``policy`` from now on: the core decides its task count with it."""
         self.adapter.adopt(policy)
 
     # -- the operator ------------------------------------------------------------------------
 
-    def on_operator(self, state) -> list[str]:
-        """Learn from ``state`` (validated) against the core's current one; return log lines."""
-        core, snap, last = self.core, self.core.snapshot, self.core.last
-        if not self.enabled or snap is None or last is None or len(last.alloc) != core.n_agents:
-            return []
+    def learn(self, old, state, snap, last) -> tuple[list[str], object]:
+        """Learn from ``state`` (validated) against ``old``, the core's current one.
+
+        :param snap: the core's task snapshot (None before one); :param last: its last
+            :class:`~mission_planner.core.settings.Decision` (None before one).
+        :returns: ``(log lines, the adapted policy of the snapshot's task count or None)``.
+        """
+        n = len(self.agent_names)
+        if not self.enabled or snap is None or last is None or len(last.alloc) != n:
+            return [], None
         m = snap.n_tasks
         if int(last.alloc.max(initial=-1)) >= m:   # decided for another task count
-            return []
-        old = core.operator
+            return [], None
         inputs = self._free_inputs(last, m)
-        names = core.agent_names
+        names = self.agent_names
         before = self.adapter.q_updates
         lines = []
         # The planner's own choices: a pinned agent's task was the operator's.
@@ -106,9 +116,7 @@ class GuidedLearning:
                 lines.append(f'guided: forbid {names[i]} task {k}; learned from it')
         if lines:
             self.dirty = True
-        if self.adapter.q_updates != before:
-            core.set_policy(m, self.adapter.policy(m), DecidedBy.LEARNED)
-        return lines
+        return lines, self.adapter.policy(m) if self.adapter.q_updates != before else None
 
     @staticmethod
     def _free_inputs(last, m: int):
@@ -149,7 +157,7 @@ class GuidedLearning:
     def stats(self) -> dict:
         """Plain values for ``/diagnostics``."""
         effective = self.adapter.preference.effective()
-        names = self.core.agent_names
+        names = self.agent_names
         pref = ' '.join(f'{names[i]}@{f}={w[i]:.2f}' for f, w in sorted(effective.items())
                         for i in range(len(names)) if w[i] > 0)
         return {'guided_learning': self.enabled, 'guided_overrides': self.adapter.overrides,

@@ -250,7 +250,7 @@ def train(cfg: QLearningConfig, progress=None) -> TrainResult:
                else relabel_table(space) if space.m ** space.m * n_act <= 1 << 22 else None)
     finite = sim.finite_costs
     # The order encoder's fused path: pair-major costs straight from the sim's rows.
-    pair_rows = finite and hasattr(enc, 'encode_pair_rows') and enc.takes_pair_rows(num_envs)
+    pair_rows = finite and enc.takes_pair_rows(num_envs)
 
     def observe(which=None):
         """Rows and perm ids of all envs (or of the envs ``which``), open bits."""

@@ -28,6 +28,7 @@ from mission_common.costs import cost_matrix, CostWeights, coupling_costs, DISTA
 from mission_common.mission import Mission, TaskArrays
 from mission_common.motion import move_agents
 from mission_common.progress import update_progress
+from mission_planner.policy.protocol import DecisionInputs
 
 
 def squared_bound(limit):
@@ -194,8 +195,8 @@ class MissionSim:
                     max_steps: int = DEFAULT_MAX_STEPS) -> EpisodeResult:
         """Run ``policy`` on ``mission`` until every task is done or ``max_steps`` steps.
 
-        ``policy.decide(alloc, costs, done)`` (a :class:`~.protocol.Policy`) is called once
-        per step with the current allocation, the normalised costs and the done flags; its
+        ``policy.decide(inputs)`` (a :class:`~.protocol.Policy`) is called once per step with
+        the current allocation, the normalised costs and the done flags (no scene); its
         ``last.fallback`` counts the decisions that fell back to greedy.
         """
         self.reset(mission, rng)
@@ -206,7 +207,8 @@ class MissionSim:
         completed_by = np.full(m, -1, dtype=np.int64)
         dual = fallbacks = 0
         while not self.finished and self.steps < max_steps:
-            action = np.asarray(policy.decide(*self.observe()), dtype=np.int64).reshape(n)
+            inputs = DecisionInputs(*self.observe())
+            action = np.asarray(policy.decide(inputs), dtype=np.int64).reshape(n)
             fallbacks += policy.last.fallback
             dual += int(count_dual(action))
             allocations.append(action.copy())

@@ -18,11 +18,11 @@ from mission_common.pose_sources import (
     pose_sources_param,
     pose_timeouts,
 )
-from mission_planner.core.planner_core import CoreSettings, EVENT_MODES
+from mission_planner.core.planner_core import Configuration, EVENT_MODES, Options
 from mission_planner.learning.encoding import make_encoding
 from mission_planner.learning.policy_file import DEFAULT_ENCODING
 from mission_planner.observer.estimator import ObserverParams
-from mission_planner.peers.registry import PEER_NAMES
+from mission_planner.peers.registry import ALL_PEER_NAMES, MISSING_ORTOOLS, ORTOOLS, PEER_NAMES
 from mission_planner.policy.resolution import POLICY_CHOICES
 
 
@@ -37,7 +37,8 @@ class PlannerParams:
         2.0, 'regular decisions per second (inputs that change the reduced state also decide)')
     policy: str = param(
         'learned', "'learned' (policy_file or the shipped policy; the learned fleet layer where "
-        "none covers the fleet shape), or a peer planner: " + ', '.join(PEER_NAMES),
+        "none covers the fleet shape), or a peer planner: " + ', '.join(ALL_PEER_NAMES)
+        + f' ({ORTOOLS}: with the optional ortools package)',
         read_only=True)
     policy_file: str = param(
         '', 'policy file (.npz); empty = the shipped policy for the agent and task count',
@@ -109,6 +110,8 @@ class PlannerParams:
         if self.policy not in POLICY_CHOICES:
             raise ValueError(f'policy must be one of {", ".join(POLICY_CHOICES)}, got '
                              f'{self.policy!r}')
+        if self.policy == ORTOOLS and ORTOOLS not in PEER_NAMES:
+            raise ValueError(MISSING_ORTOOLS)
         if self.fallback not in ('none', 'greedy'):
             raise ValueError(f"fallback must be 'none' or 'greedy', got {self.fallback!r}")
         make_encoding(self.encoding, 1, 1)  # ValueError naming the known encodings
@@ -134,12 +137,16 @@ class PlannerParams:
         return ObserverParams(gain=self.model_gain, region_prior=self.model_region_prior,
                               clip=math.log(self.model_clip), grid=self.model_grid)
 
-    def core_settings(self) -> CoreSettings:
+    def core_configuration(self) -> Configuration:
+        """Return the planner core's :class:`~.settings.Configuration` (start-up parameters)."""
+        return Configuration(world_size=self.world_size, speed=self.agent_speed,
+                             task_radius=self.task_radius)
+
+    def core_options(self) -> Options:
+        """Return the planner core's :class:`~.settings.Options` (the parameters in force)."""
         timeouts = pose_timeouts(pose_sources(self.pose_sources, len(self.agents)),
                                  self.odom_timeout, self.amcl_pose_timeout)
-        return CoreSettings(world_size=self.world_size, odom_timeout=tuple(timeouts.tolist()),
-                            goal_retry_s=self.goal_retry_s, livelock_steps=self.livelock_steps,
-                            hold_s=1.0 / self.decision_rate, events=self.event_decisions,
-                            step=self.agent_speed / self.decision_rate,
-                            task_radius=self.task_radius, model_correction=self.model_correction,
-                            speed=self.agent_speed, observer=self.observer_params())
+        return Options(odom_timeout=tuple(timeouts.tolist()), goal_retry_s=self.goal_retry_s,
+                       livelock_steps=self.livelock_steps, hold_s=1.0 / self.decision_rate,
+                       events=self.event_decisions, step=self.agent_speed / self.decision_rate,
+                       model_correction=self.model_correction, observer=self.observer_params())

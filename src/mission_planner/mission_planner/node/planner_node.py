@@ -38,8 +38,9 @@ with one line naming the file and problem (exit code 2), unless ``fallback:=gree
 
 The operator (``operator/state``, latched JSON from the task server) is honoured in every
 policy: pins held, forbidden pairs never allocated, cancelled tasks finished; with
-``guided_learning`` its overrides adapt the policy (:mod:`mission_planner.node.guided_planner`),
-written as a new versioned file on ``operator/save_policy`` and at shutdown. Every decision
+``guided_learning`` its overrides adapt the policy (:mod:`mission_planner.guided.learning`,
+composed into the core), written as a new versioned file on ``operator/save_policy`` and at
+shutdown. Every decision
 publishes ``mission/explanation`` (latched JSON, :mod:`mission_planner.core.explanation`).
 """
 
@@ -97,7 +98,7 @@ from mission_planner.node.params import PlannerParams
 from mission_planner.observer.deadlines import DeadlineMonitor, with_late
 from mission_planner.observer.store import ModelFile
 from mission_planner.policy.protocol import DecidedBy
-from mission_planner.policy.resolution import load_policy_file, resolve_policy
+from mission_planner.policy.resolution import PolicyResolver
 
 PUBLISHES = (ALLOCATIONS, GOAL_POSE, EXPLANATION, MARKERS, DIAGNOSTICS)
 SUBSCRIBES = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_WINDOWS, OPERATOR_STATE, SAVE_POLICY,
@@ -123,6 +124,7 @@ class Planner(Node):
 
     def __init__(self, **kwargs):
         super().__init__('planner', **kwargs)
+        self._started = False
         configure(self, PlannerParams, self._setup)
 
     def _setup(self, cfg: PlannerParams):
@@ -137,22 +139,22 @@ class Planner(Node):
         self.finished = Future()
         self._failed = False
         self._failure = ''
-        self._explicit = None
-        self._explicit_error = ''
         self._policy_desc = {}
-        if cfg.policy == 'learned' and cfg.policy_file:
-            try:
-                self._explicit = load_policy_file(cfg.policy_file, len(self._names),
-                                                  cfg.encoding)
-            except PolicyFileError as exc:
-                if cfg.fallback != 'greedy':
-                    raise PlannerStartupError(str(exc)) from None
-                self._explicit_error = str(exc)
-                self.get_logger().warning(f'{exc}; deciding greedy (fallback:=greedy)')
-        self.core = PlannerCore(self._names, cfg.core_settings())
-        # The operator's overrides adapt the policy; operator/save_policy writes it.
-        self._guided = GuidedLearning(self.core, cfg.world_size, cfg.guided_policy_dir,
+        try:
+            self._resolver = PolicyResolver(len(self._names), policy=cfg.policy,
+                                            policy_file=cfg.policy_file, encoding=cfg.encoding,
+                                            fallback=cfg.fallback, live=True)
+        except PolicyFileError as exc:
+            raise PlannerStartupError(str(exc)) from None
+        if self._resolver.explicit_error:
+            self.get_logger().warning(f'{self._resolver.explicit_error}; deciding greedy '
+                                      '(fallback:=greedy)')
+        # The operator's overrides adapt the policy (composed into the core);
+        # operator/save_policy writes it.
+        self._guided = GuidedLearning(self._names, cfg.world_size, cfg.guided_policy_dir,
                                       cfg.guided_learning)
+        self.core = PlannerCore(self._names, cfg.core_configuration(), cfg.core_options(),
+                                guided=self._guided)
         self._save_limiter = RateLimiter(SAVE_RATE, 1.0)
         self._sub_save = self.create_subscription(SAVE_POLICY.msg_type, SAVE_POLICY.name,
                                                   self._on_save_policy, SAVE_POLICY.qos)
@@ -185,16 +187,18 @@ class Planner(Node):
         self._decision_timer = self.create_timer(1.0 / cfg.decision_rate, self._on_tick)
         guard_updates(self, PlannerParams, self._on_config)
         what = (cfg.policy if cfg.policy != 'learned' else
-                f'policy file {cfg.policy_file}' if self._explicit is not None else
+                f'policy file {cfg.policy_file}' if self._resolver.explicit is not None else
                 f'shipped {cfg.encoding} policies' if not cfg.policy_file else 'greedy')
         self.get_logger().info(
             f'planner for agents {list(self._names)}: {what}, {cfg.decision_rate} Hz, '
             f'odom timeout {cfg.odom_timeout} s, fallback {cfg.fallback}')
+        self._started = True
 
     def destroy_node(self):
-        if hasattr(self, '_guided'):  # not when the setup failed before it
+        if self._started:  # not when the setup failed before it was done
             self._save_guided('shutdown')  # the adapted policy, as a new file (never a shipped)
             self._model_file.save_or_warn(self.core.model.observer, self.get_logger(), 'shutdown')
+            self._resolver.close()
         return super().destroy_node()
 
     # -- public state ----------------------------------------------------------------------
@@ -227,10 +231,7 @@ class Planner(Node):
     def _resolve_policy(self, m: int) -> bool:
         """Pick the policy for ``m`` tasks; False after a fatal startup error."""
         cfg = self._cfg
-        found = resolve_policy(
-            len(self._names), m, policy=cfg.policy, policy_file=cfg.policy_file,
-            encoding=cfg.encoding, fallback=cfg.fallback, explicit=self._explicit,
-            explicit_error=self._explicit_error, mission_started=self.core.last is not None)
+        found = self._resolver.resolve(m, mission_started=self.core.last is not None)
         self._policy_desc[m] = found.description
         log = self.get_logger()
         if found.fatal:
@@ -245,7 +246,6 @@ class Planner(Node):
             # Mid-mission (a task was added): stopping would strand the robots.
             log.error(f'{m} tasks decided greedy until the count is covered: {found.problem}')
         self.core.set_policy(m, found.policy, found.decided_by)
-        self._guided.adopt(m, found.policy)
         return True
 
     def _fail(self, problem: str) -> None:
@@ -390,9 +390,8 @@ class Planner(Node):
         state = self._admit(OPERATOR_STATE.name, messages.operator_state_from_msg, msg,
                             n_agents=len(self._names))
         if state is not None:
-            for line in self._guided.on_operator(state):  # before the core adopts it
+            for line in self.core.set_operator(state):  # what guided learning learned
                 self.get_logger().info(line)
-            self.core.set_operator(state)
             self._poll(OPERATOR_STATE.name)
 
     def _on_windows(self, msg):
@@ -423,20 +422,13 @@ class Planner(Node):
 
     def _on_config(self, cfg: PlannerParams) -> None:
         old, self._cfg = self._cfg, cfg
-        settings = cfg.core_settings()
-        self.core.update_settings(odom_timeout=settings.odom_timeout,
-                                  goal_retry_s=settings.goal_retry_s,
-                                  livelock_steps=settings.livelock_steps, hold_s=settings.hold_s,
-                                  events=settings.events, step=settings.step,
-                                  model_correction=settings.model_correction,
-                                  speed=settings.speed, observer=settings.observer)
+        self.core.set_options(cfg.core_options())
         if cfg.decision_rate != old.decision_rate:
             self._start_timer()
         if cfg.max_input_rate != old.max_input_rate:
             self._limiter = RateLimiter(cfg.max_input_rate, cfg.max_input_rate)
         self._graph.sync.timeout = cfg.resync_timeout
-        self._guided.enabled = bool(cfg.guided_learning)
-        self._guided.set_directory(cfg.guided_policy_dir)
+        self._guided.configure(cfg.guided_learning, cfg.guided_policy_dir)
 
     # -- outputs ---------------------------------------------------------------------------
 

@@ -21,7 +21,7 @@
   are dealt out greedily, each to the agent that reaches it first (list scheduling on
   corrected travel times, from where that agent's last task is). Every leg after the current
   one starts ``leg_overhead`` later (the planner: half a decision period, the mean wait for
-  the decision that starts it; without it the forecast ran about 10% short), and a task is
+  the decision that starts it; without it the forecast runs short), and a task is
   not finished before its window opens. Dwell times are not known to the planner and count
   0; a task no available agent may do (forbidden, every agent out) gets no time and is not in
   the mission's prediction.
@@ -34,8 +34,8 @@ import math
 
 import numpy as np
 
-from mission_planner.core.snapshot import PolicyInputs
 from mission_planner.observer.estimator import ObserverParams, ProgressObserver
+from mission_planner.policy.protocol import DecisionInputs
 
 
 @dataclass(frozen=True)
@@ -91,7 +91,7 @@ class ModelCorrection:
         self.observer.reset_agent(i)
         self._goal[i] = None
 
-    def correct(self, inputs: PolicyInputs, agent_xy, task_xy) -> PolicyInputs:
+    def correct(self, inputs: DecisionInputs, agent_xy, task_xy) -> DecisionInputs:
         """Return ``inputs`` with corrected costs (and a route planner's scene corrected).
 
         The scene gets the per-agent step ``step * f[i]`` and the region factors' share of
@@ -119,9 +119,9 @@ class ModelCorrection:
         """Return the region scale of every task-to-task segment, cached.
 
         Every sample moves every region's factor a little: the cache keys on the tasks and the
-        region log factors rounded to 0.01 (1%), so the ``(m, m)`` table is computed again only
-        when a region's factor changed by about 1% (it is the costliest part of a decision's
-        inputs at 30 tasks).
+        region log factors rounded to 0.01, so the ``(m, m)`` table is computed again only when
+        a region's factor changed by about that much (it is the costliest part of a decision's
+        inputs at many tasks).
         """
         obs, cached = self.observer, self._between_cache
         tasks = np.asarray(task_xy, dtype=float).tobytes()

@@ -140,8 +140,8 @@ def improve(problem, routes, times, max_rounds=None, use_two_opt=True, in_time=N
             route_a = routes[a]
             start_a = start[a]
             for p, t in enumerate(route_a):
-                # One round takes 0.3 ms at 10 x 16 and 0.5 ms at 5 x 30 (median on auction
-                # plans): out of time, the search ends with the best move found so far.
+                # A round is long next to a decision's bar: out of time, the search ends
+                # with the best move found so far.
                 if in_time is not None and p and not in_time():
                     late = True
                     break

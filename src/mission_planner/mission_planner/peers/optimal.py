@@ -29,7 +29,7 @@ import numpy as np
 from mission_common.costs import coupling_costs
 from mission_planner.peers.auction import AuctionPolicy, same_tasks
 from mission_planner.peers.routes import first_tasks, route_problem, to_global, to_local
-from mission_planner.policy.protocol import NO_TRACE, Scene
+from mission_planner.policy.protocol import DecisionInputs, NO_TRACE, PolicyBase, Scene
 
 #: Open tasks the DP takes with one or two planning agents; with more agents.
 MAX_TASKS_TWO_AGENTS = 16
@@ -207,13 +207,12 @@ def optimal_steps_dp(mission, dt: float = 1.0) -> int:
     return int(found[0])
 
 
-class OptimalPolicy:
+class OptimalPolicy(PolicyBase):
     """Plan the exact optimum once and follow it (see the module docstring)."""
 
     name = 'optimal'
-    enc = None
     encoding = 'none'
-    uses_scene = True
+    plans_routes = True
 
     def __init__(self):
         self.last = NO_TRACE
@@ -231,27 +230,48 @@ class OptimalPolicy:
         self._task_xy = None
         self.beyond.reset()
 
-    def decide(self, alloc, costs, done, available=None, scene=None) -> np.ndarray:
+    def _kept(self, problem):
+        """Return the exact plan's routes on ``problem`` if it still holds, else None."""
+        if self.plan is None or not self.exact or not same_tasks(self._task_xy, problem.task_xy):
+            return None
+        kept = to_local(problem, self.plan)
+        doable = np.isfinite(problem.start_array[problem.planning]).any(0)
+        if kept is None or any(doable[j] for j in kept[1]):
+            return None
+        return kept[0]
+
+    def decide(self, inputs: DecisionInputs) -> np.ndarray:
         self.decisions += 1
-        if scene is None:
+        if inputs.scene is None:
             self.reset()
-            return self.beyond.decide(alloc, costs, done, available)
-        problem = route_problem(costs, done, available, scene)
-        if self.plan is not None and self.exact and same_tasks(self._task_xy, problem.task_xy):
-            kept = to_local(problem, self.plan)
-            doable = np.isfinite(problem.start_array[problem.planning]).any(0)
-            if kept is not None and not any(doable[j] for j in kept[1]):
-                return first_tasks(problem, kept[0])
+            return self.beyond.decide(inputs)
+        problem = route_problem(inputs.costs, inputs.done, inputs.available, inputs.scene)
+        kept = self._kept(problem)
+        if kept is not None:
+            return first_tasks(problem, kept)
         found = optimal_routes(problem)
         if found is None:
             self.exact = False
             self.fallbacks += 1
-            return self.beyond.decide(alloc, costs, done, available, scene=scene)
+            return self.beyond.decide(inputs)
         self.exact = True
         self.makespan, routes = found
         self.plan = to_global(problem, routes)
         self._task_xy = problem.task_xy.copy()
         return first_tasks(problem, routes)
+
+    def preview(self, inputs: DecisionInputs) -> np.ndarray:
+        """Return the exact plan's next tasks while it holds, else what ``auction_ls`` would."""
+        if inputs.scene is not None:
+            problem = route_problem(inputs.costs, inputs.done, inputs.available, inputs.scene)
+            kept = self._kept(problem)
+            if kept is not None:
+                return first_tasks(problem, kept)
+        return self.beyond.preview(inputs)
+
+    def alternatives(self, inputs: DecisionInputs, alloc) -> tuple:
+        """Return ``auction_ls``'s plans where it decided (the exact plan has no rivals)."""
+        return (None, []) if self.exact else self.beyond.alternatives(inputs, alloc)
 
 
 # --- the exhaustive search of small missions (dwell, windows and radius simulated) ---------

@@ -13,14 +13,15 @@ CLI's ``--policies``:
 * ``auction_ls``: the auction plus local search on the plan;
 * ``optimal``: the exact optimum where the DP fits (:func:`~.optimal.fits`), else
   ``auction_ls``;
-* ``ortools`` (only where the optional ``ortools`` package is installed): min-max routing by
-  OR-Tools, warm-started from ``auction_ls`` (:mod:`~mission_planner.peers.ortools_routing`);
+* ``ortools`` (where the optional ``ortools`` package is installed): min-max routing by
+  OR-Tools, warm-started from ``auction_ls`` (:mod:`~mission_planner.peers.ortools_routing`;
+  live, its solve runs in a worker process, so no decision waits for it);
 * ``fleet``: ``auction_ls`` plus learned plan edits (:mod:`~.fleet.policy`, the shipped
-  operator table), within the decision budget of :mod:`~mission_planner.fleet.budget` (without one,
+  edit table), within the decision budget of :mod:`~mission_planner.fleet.budget` (without one,
   never a worse plan than ``auction_ls`` from the same state).
 
-The route planners (``uses_scene``) need the decision's
-:class:`~.protocol.Scene`; pass it with :func:`~.protocol.decide_with_scene`.
+The route planners (``plans_routes``) plan from the decision inputs'
+:class:`~.protocol.Scene`.
 """
 
 from mission_planner.fleet.policy import make_fleet_policy
@@ -38,22 +39,33 @@ _FACTORIES = {
     'optimal': OptimalPolicy,
     'fleet': make_fleet_policy,
 }
+#: The peer of the optional ``ortools`` extra.
+ORTOOLS = 'ortools'
 if ortools_routing.AVAILABLE:
-    # The optional extra: OR-Tools routing, 1 s per solve, solved in the decision (the
-    # planner builds OrtoolsPolicy(asynchronous=True) so that no decision waits for it).
-    _FACTORIES['ortools'] = ortools_routing.OrtoolsPolicy
+    _FACTORIES[ORTOOLS] = ortools_routing.OrtoolsPolicy
 
-#: Every peer's name.
+#: Every peer's name here (``ortools`` only where its package is installed).
 PEER_NAMES = tuple(_FACTORIES)
+#: Every peer's name, whether its package is installed or not.
+ALL_PEER_NAMES = PEER_NAMES if ORTOOLS in PEER_NAMES else (*PEER_NAMES, ORTOOLS)
+#: The line that says what a missing extra needs.
+MISSING_ORTOOLS = ("policy 'ortools' needs the optional ortools package "
+                   '(pip install ortools)')
 #: The peers that fit a live decision budget (``optimal`` is exponential in the task count).
 FAST_PEER_NAMES = ('greedy', 'hungarian', 'auction', 'auction_ls')
 
 
-def make_peer(name: str):
+def make_peer(name: str, *, live: bool = False):
     """Build a fresh policy of the peer ``name`` (one of :data:`PEER_NAMES`).
 
-    :raises ValueError: for an unknown name.
+    :param live: for the planner node: a solve that takes longer than a decision (``ortools``)
+        runs beside the decisions; otherwise (the benchmarks: reproducible) in the decision.
+    :raises ValueError: for an unknown name, or ``ortools`` without its package.
     """
+    if name == ORTOOLS and ORTOOLS not in _FACTORIES:
+        raise ValueError(MISSING_ORTOOLS)
+    if name == ORTOOLS:
+        return ortools_routing.OrtoolsPolicy(asynchronous=live)
     try:
         factory = _FACTORIES[name]
     except KeyError:

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from mission_planner.policy.protocol import NO_TRACE
+from mission_planner.policy.protocol import DecisionInputs, NO_TRACE, PolicyBase
 
 
 def greedy_allocation(costs, done, available=None) -> np.ndarray:
@@ -62,7 +62,7 @@ def greedy_allocation_batch(costs, done) -> np.ndarray:
     return alloc
 
 
-class CostFunctionPolicy:
+class CostFunctionPolicy(PolicyBase):
     """A policy that is a function of the live costs alone (no states, no memory).
 
     Subclasses set ``name`` and ``allocate(costs, done, available) -> (n,) allocation``.
@@ -76,9 +76,12 @@ class CostFunctionPolicy:
         self.decisions = 0
         self.fallbacks = 0
 
-    def decide(self, alloc, costs, done, available=None) -> np.ndarray:
+    def decide(self, inputs: DecisionInputs) -> np.ndarray:
         self.decisions += 1
-        return self.allocate(costs, done, available)
+        return self.allocate(inputs.costs, inputs.done, inputs.available)
+
+    def preview(self, inputs: DecisionInputs) -> np.ndarray:
+        return self.allocate(inputs.costs, inputs.done, inputs.available)
 
 
 class GreedyPolicy(CostFunctionPolicy):

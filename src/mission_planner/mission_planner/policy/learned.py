@@ -12,10 +12,10 @@ import numpy as np
 
 from mission_planner.learning.action_space import ActionSpace, canonical_to_real
 from mission_planner.policy.greedy import greedy_allocation, greedy_allocation_batch
-from mission_planner.policy.protocol import DecisionTrace, NO_TRACE
+from mission_planner.policy.protocol import DecisionInputs, DecisionTrace, NO_TRACE, PolicyBase
 
 
-class LearnedPolicy:
+class LearnedPolicy(PolicyBase):
     """Masked argmax of a learned Q table; greedy in states never visited in training.
 
     The Q table holds only visited states (``keys``, sorted or not) with their Q rows. For the
@@ -80,8 +80,9 @@ class LearnedPolicy:
     def n_states_visited(self) -> int:
         return int(self.keys.size)
 
-    def decide(self, alloc, costs, done, available=None) -> np.ndarray:
+    def decide(self, inputs: DecisionInputs) -> np.ndarray:
         """Next allocation ``(n,)`` int64 (-1 none); sets :attr:`last`."""
+        alloc, costs, done, available = inputs.alloc, inputs.costs, inputs.done, inputs.available
         # The usual case (every agent available, no forbidden pair) decided before for an
         # equivalent input is one lookup: under the encoding's decision key (it fixes the
         # state and relabelling, and is cheaper than the code) or else under both.
@@ -140,6 +141,33 @@ class LearnedPolicy:
         if len(self._answers) < 100_000:
             self._answers[key] = (out, trace)
         return out.copy()
+
+    def preview(self, inputs: DecisionInputs) -> np.ndarray:
+        last, decisions, fallbacks = self.last, self.decisions, self.fallbacks
+        try:
+            return self.decide(inputs)
+        finally:
+            self.last, self.decisions, self.fallbacks = last, decisions, fallbacks
+
+    def alternatives(self, inputs: DecisionInputs, alloc, k: int = 3) -> tuple:
+        """Return ``('q', [(alloc, Q), ...])``: the ``k`` best allowed joint actions of the table.
+
+        Empty in a state the table never visited. ``inputs`` are those the policy decided from.
+        """
+        costs, done = inputs.costs.tolist(), inputs.done.tolist()
+        code, perm = self.enc.encode(inputs.alloc.tolist() if self._uses_alloc else None,
+                                     costs, done)
+        row = self._row.get(code)
+        if row is None:
+            return 'q', []
+        ok = [True] * self.n_agents if inputs.available is None else inputs.available.tolist()
+        avail_bits = sum(1 << i for i, a in enumerate(ok) if a)
+        allowed = np.isfinite(np.asarray(inputs.costs)[:, list(perm)])
+        valid = self.space.mask_one(int(self.open_bits[row]), avail_bits, allowed, **self.rules)
+        q = np.where(valid, np.asarray(self.q[row], dtype=float), -np.inf)
+        order = np.argsort(-q, kind='stable')[:k]
+        return 'q', [([perm[j] if j >= 0 else -1 for j in self.space.allocs[a]], float(q[a]))
+                     for a in order.tolist() if q[a] > -np.inf]
 
     def decide_batch(self, alloc, costs, done):
         """Decisions for a batch (every agent available): ``((B, n) alloc, (B,) fallback)``.

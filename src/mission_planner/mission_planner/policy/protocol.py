@@ -3,22 +3,24 @@
 
 """The one interface every allocation policy implements, and who-decided labels.
 
-A policy maps the live reduced inputs to the next joint allocation::
+A policy maps the inputs of one decision to the next joint allocation::
 
-    decide(alloc, costs, done, available=None) -> next alloc
+    decide(inputs: DecisionInputs) -> next alloc
 
-``alloc`` is ``(n,)`` int (-1 = none), ``costs`` ``(n, m)`` float in unit-square units (``inf`` =
-forbidden pair, 0 for a done task), ``done`` ``(m,)`` bool, ``available`` ``(n,)`` bool (agents
-with fresh odometry). A policy never allocates two agents to one task, a done task, a forbidden
-pair or an unavailable agent. Every policy also has ``enc`` (its reduced-state encoding, or None
-for a policy without states) and ``last`` (the :class:`DecisionTrace` of its last decision).
+:class:`DecisionInputs` carries ``alloc`` ``(n,)`` int (-1 = none), ``costs`` ``(n, m)`` float
+in unit-square units (``inf`` = forbidden pair, 0 for a done task), ``done`` ``(m,)`` bool,
+``available`` ``(n,)`` bool (agents with fresh odometry; None: all) and, when the caller has
+one, the ``scene`` (where the agents and tasks are, the step length): the route planners (the
+auction peers, the exact optimum, the fleet layer) plan with it; every other policy ignores it.
+A policy never allocates two agents to one task, a done task, a forbidden pair or an
+unavailable agent.
 
-Planners of routes (the auction peers, the exact optimum) also need task-task distances, which
-``costs`` does not carry. They declare ``uses_scene = True`` and take one more keyword,
-``decide(alloc, costs, done, available=None, scene=None)``, where ``scene`` is a
-:class:`Scene` (where the agents and tasks are, the step length). Callers hand it over through
-:func:`decide_with_scene`, which passes it only to a policy that declares it, so every other
-policy and every existing caller stays unchanged.
+Every policy also has ``enc`` (its reduced-state encoding, or None for a policy without
+states), ``last`` (the :class:`DecisionTrace` of its last decision), ``plans_routes`` (it plans
+routes from the scene and keeps them in ``plan``), and answers :meth:`Policy.preview` (the
+allocation it would pick, changing nothing: what event triggering compares) and
+:meth:`Policy.alternatives` (its scores of the best joint actions, for the explanation).
+:class:`PolicyBase` gives the defaults of a memoryless policy without scores.
 """
 
 from dataclasses import dataclass
@@ -36,9 +38,8 @@ class DecisionTrace:
     :ivar state_index: state code of the decision (-1 for policies without states).
     :ivar value: V(s) = max over allowed actions of Q(s, a) (nan without a Q table).
     :ivar fallback: True when the state was never visited in training and greedy decided.
-    :ivar top_actions: optional ``((alloc tuple, score), ...)``, best first: the Q-values (or a
-        peer's scores) of the best joint actions, for the decision's explanation. Empty when
-        the policy does not report them (the explanation then reads a Q table itself).
+    :ivar top_actions: optional ``((alloc tuple, score), ...)``, best first: the plans a route
+        planner compared (the followed one first), for its :meth:`Policy.alternatives`.
     """
 
     state_index: int = -1
@@ -81,11 +82,19 @@ class Scene:
     between_factor: object = None
 
 
-def decide_with_scene(policy, alloc, costs, done, available=None, scene=None) -> np.ndarray:
-    """Call ``policy.decide``, handing ``scene`` over only to a policy that uses one."""
-    if scene is not None and getattr(policy, 'uses_scene', False):
-        return policy.decide(alloc, costs, done, available, scene=scene)
-    return policy.decide(alloc, costs, done, available)
+@dataclass(frozen=True, slots=True)
+class DecisionInputs:
+    """What a policy decides from (see the module docstring).
+
+    In the planner, ``alloc`` is the current allocation with unavailable agents and finished
+    tasks masked to -1 and ``costs`` are live (:func:`~.snapshot.policy_inputs`).
+    """
+
+    alloc: np.ndarray
+    costs: np.ndarray
+    done: np.ndarray
+    available: np.ndarray | None = None
+    scene: Scene | None = None
 
 
 @runtime_checkable
@@ -96,18 +105,28 @@ class Policy(Protocol):
     #: The reduced-state encoding the policy decides from; None for a policy without states.
     enc: object | None
     last: DecisionTrace
+    #: Whether it plans routes from ``inputs.scene`` (kept in :attr:`plan`).
+    plans_routes: bool
+    #: The standing routes (task indices per agent) of a route planner, else None.
+    plan: list | None
 
-    def decide(self, alloc, costs, done, available=None) -> np.ndarray:
+    def decide(self, inputs: DecisionInputs) -> np.ndarray:
         ...
 
+    def preview(self, inputs: DecisionInputs) -> np.ndarray:
+        """Return the allocation :meth:`decide` would pick now, changing nothing."""
+        ...
 
-@runtime_checkable
-class ScenePolicy(Policy, Protocol):
-    """A policy that plans with the decision's :class:`Scene` (``uses_scene`` is True)."""
+    def alternatives(self, inputs: DecisionInputs, alloc) -> tuple:
+        """Return ``(score kind, [(alloc, score), ...])`` of this decision's best actions.
 
-    uses_scene: bool
+        ``alloc`` is what the policy decided from ``inputs``; ``(None, [])`` when it scores
+        nothing. The kinds are the explanation's ``score_kind``.
+        """
+        ...
 
-    def decide(self, alloc, costs, done, available=None, scene=None) -> np.ndarray:
+    def close(self) -> None:
+        """Release what the policy holds beyond itself (a worker process)."""
         ...
 
 
@@ -120,12 +139,31 @@ class BatchPolicy(Policy, Protocol):
         ...
 
 
+class PolicyBase:
+    """The defaults of a memoryless policy that plans no routes and scores nothing."""
+
+    enc = None
+    plans_routes = False
+    plan = None
+    last = NO_TRACE
+
+    def decide(self, inputs: DecisionInputs) -> np.ndarray:
+        raise NotImplementedError
+
+    def preview(self, inputs: DecisionInputs) -> np.ndarray:
+        return self.decide(inputs)
+
+    def alternatives(self, inputs: DecisionInputs, alloc) -> tuple:
+        return None, []
+
+    def close(self) -> None:
+        return None
+
+
 class DecidedBy(StrEnum):
     """Who decided an allocation (the planner's decisions, ``/diagnostics``, the summary)."""
 
     LEARNED = 'learned'
-    #: A non-learned peer planner decides (``policy:=auction_ls`` etc.; the description names it).
-    PEER = 'peer'
     #: The configured policy is greedy (``policy:=greedy``, or ``fallback:=greedy`` in use).
     GREEDY = 'greedy'
     #: No policy covers the agent and task count: greedy decides instead.
@@ -145,6 +183,7 @@ class DecidedBy(StrEnum):
     AUCTION = 'auction'
     AUCTION_LS = 'auction_ls'
     OPTIMAL = 'optimal'
+    ORTOOLS = 'ortools'
     #: The learned fleet layer on top of auction_ls (``policy:=fleet``).
     FLEET = 'fleet'
     #: No Q-table policy covers the fleet shape: the learned fleet layer (auction_ls plus the

@@ -13,9 +13,9 @@ both methods then also return ``perm`` with ``perm[c]`` = the real task in canon
 open tasks come first. Q-table actions are in canonical labels; :func:`canonical_to_real`
 converts them back.
 
-The encodings live in ``encoding_paper``, ``encoding_rank``, ``encoding_relative`` and
-``encoding_order`` (base class in ``encoding_base``), the joint actions and masks in
-``action_space``; this module is where the rest of the code imports them from.
+The encodings live in this package's ``paper``, ``rank``, ``relative`` and ``order`` modules
+(base class in ``base``), the joint actions and masks in :mod:`~.learning.action_space`; this
+module is where the rest of the code imports them from.
 """
 
 from mission_planner.learning.action_space import (

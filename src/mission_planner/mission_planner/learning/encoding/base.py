@@ -40,6 +40,14 @@ class Encoding:
         """``(codes (B,) int64, perm (B, m) int64)`` for a batch."""
         raise NotImplementedError
 
+    def takes_pair_rows(self, batch) -> bool:
+        """Whether ``encode_pair_rows`` (the trainer's pair-major path) serves ``batch`` envs."""
+        return False
+
+    def encode_pair_rows(self, flat, done_t):
+        """Return the codes, relabellings and open bits of pair-major costs (``flat``)."""
+        raise NotImplementedError
+
     def open_bits_batch(self, done) -> np.ndarray:
         """``(B,)`` int64 bitmask of the open tasks in the slot order of :meth:`encode_batch`."""
         done = np.asarray(done, dtype=bool)
