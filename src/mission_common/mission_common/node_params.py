@@ -5,9 +5,9 @@
 
 Each node describes its parameters once, as a frozen dataclass whose fields carry a default and a
 ``metadata={'description': ...}``. :func:`declare_config` declares them all (with descriptions
-and explicit types, so empty lists work), :func:`read_config` freezes the current values into the
-dataclass for the core, and :func:`guard_updates` refuses an update that the dataclass's
-``validate()`` rejects, with the reason.
+and explicit types, so empty lists work and have a value), :func:`read_config` freezes the
+current values into the dataclass for the core, and :func:`guard_updates` refuses an update
+that the dataclass's ``validate()`` rejects, with the reason.
 """
 
 import dataclasses
@@ -56,25 +56,34 @@ def _default(field):
 
 
 def declare_config(node, cls) -> None:
-    """Declare every field of ``cls`` as a parameter of ``node``."""
+    """Declare every field of ``cls`` as a parameter of ``node``, each with a value.
+
+    An empty list (a default, or an override ``-p NAME:=[]``) has no type of its own in rclpy
+    (it would become a byte array, or stay unset): such a parameter is declared by type, set
+    to the empty array of that type, and only then made read-only if it is, so that
+    GetParameters (``ros2 param get``, ``dump``) answers a value for it as for every other one.
+    """
     for field in dataclasses.fields(cls):
         descriptor = ParameterDescriptor(
             name=field.name, type=_param_type(cls, field),
             description=field.metadata.get('description', ''),
             read_only=field.metadata.get('read_only', False))
         default = _default(field)
-        if isinstance(default, list) and not default:
-            # rclpy infers the type from the value (an empty list would become a byte array):
-            # declare by type; an override still sets it, else read_config uses the default.
-            node.declare_parameter(field.name, Parameter.Type(descriptor.type), descriptor)
-        else:
-            try:
-                node.declare_parameter(field.name, default, descriptor)
-            except ParameterUninitializedException:
-                # An override that is an empty list (`-p agents:=[]`) has no type: the
-                # parameter is declared but not set, and read_config reads it as ().
-                if not isinstance(default, list):
-                    raise
+        if not isinstance(default, list):
+            node.declare_parameter(field.name, default, descriptor)
+            continue
+        kind = Parameter.Type(descriptor.type)
+        writable = ParameterDescriptor(name=descriptor.name, type=descriptor.type,
+                                       description=descriptor.description)
+        try:
+            node.declare_parameter(field.name, default if default else kind, writable)
+        except ParameterUninitializedException:
+            pass    # an empty-list override of a non-empty default: declared, not set yet
+        if node.get_parameter_or(field.name).type_ == Parameter.Type.NOT_SET:
+            # Before any on-set callback of the node's: nothing else sees this first value.
+            node.set_parameters([Parameter(field.name, kind, [])])
+        if descriptor.read_only:
+            node.set_descriptor(field.name, descriptor)
 
 
 def _coerce(cls, field, value):
@@ -105,9 +114,8 @@ def read_config(node, cls, overrides=None):
     for field in dataclasses.fields(cls):
         current = node.get_parameter_or(field.name)
         if current.type_ == Parameter.Type.NOT_SET:
-            # Only an array can be declared and not set: its default is empty, or an empty
-            # list was given (see declare_config).
-            value = () if _param_type(cls, field) in _ARRAY_TYPES.values() else _default(field)
+            # declare_config gives every parameter a value: this one was not declared here.
+            value = _default(field)
         else:
             value = current.value
         if overrides and field.name in overrides:
