@@ -70,6 +70,8 @@ from task_server.task_server_params import (  # noqa: F401 (build_mission: used 
 
 DIAGNOSTICS_PERIOD = 1.0
 PUBLISHES = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_WINDOWS, OPERATOR_STATE, DIAGNOSTICS)
+#: The publishers the node makes itself (operator/state is OperatorTopics').
+OWN_PUBLISHES = tuple(topic for topic in PUBLISHES if topic is not OPERATOR_STATE)
 SUBSCRIBES = (ODOM, AMCL_POSE, ALLOCATIONS, TASK_ADD, *(topic for topic, _ in COMMAND_TOPICS))
 SUMMARY = """
 Task server: publishes the tasks, the agents x tasks cost matrix and the task
@@ -122,7 +124,7 @@ class TaskServer(Node):
                                       if problem.reason != 'unknown_agent' else str(problem))
 
         self._pubs = {topic: self.create_publisher(topic.msg_type, topic.name, topic.qos)
-                      for topic in PUBLISHES}
+                      for topic in OWN_PUBLISHES}
         self._sources = pose_sources(cfg.pose_sources, len(cfg.agents))
         self._timeouts = cfg.pose_timeouts()
         self._odom_topics = subscribe_poses(self, cfg.agents, self._sources, self._on_odom)

@@ -22,7 +22,7 @@ from mission_common.costs import CostWeights
 from mission_common.messages import RejectedInput
 from mission_common.mission import AgentSpec, load_mission, Mission, TaskSpec
 from mission_common.operator_state import CANCELLED, OperatorState
-from mission_common.testing import overrides, send_until_counted, spin_for
+from mission_common.testing import overrides, send_until_counted, spin_for, spin_until
 from task_server.operator_topics import command_from_msg
 from task_server.task_board import TaskBoard
 from task_server.task_server_node import TaskServer
@@ -58,6 +58,18 @@ def test_the_state_is_latched_from_the_start_with_the_agent_names(stack, executo
     assert operator_state(executor, operator) == {
         'agents': ['robot1', 'robot2'], 'cancelled': [], 'pins': [], 'forbidden': [],
         'priorities': [], 'last': None}
+
+
+def test_one_publisher_of_the_state(stack, executor):
+    """``ros2 topic info operator/state`` shows the task server's one publisher."""
+    _, server, operator = stack
+    # The state and the diagnostics publishers are made in one start-up: once the graph has
+    # both, it has every one of the server's.
+    assert spin_until(executor, lambda: all(
+        operator.get_publishers_info_by_topic(f'/{name}') for name in ('operator/state',
+                                                                       'diagnostics')))
+    infos = operator.get_publishers_info_by_topic('/operator/state')
+    assert [(i.node_namespace, i.node_name) for i in infos] == [('/', server.get_name())], infos
 
 
 def test_cancel_publishes_status_3_zero_costs_and_the_state(stack, executor):
