@@ -7,6 +7,9 @@
     ros2 launch mission_planner mission.launch.py params_file:=/path/to/my_mission.yaml
     ros2 launch mission_planner mission.launch.py rviz:=true    # and RViz 2 (rviz/mission.rviz)
 
+With ``rviz:=true`` and no ``rviz2`` installed it starts nothing and says in one line how to
+install it (:func:`mission_common.launch_checks.launch_problem`).
+
 Every node reads the same params file as the one-process ``mission`` (default: this package's
 ``config/mission.yaml``). The agents are started in their namespaces (``/robot1/agent``, ...)
 with ``allocations`` remapped to the planner's ``/allocations``, at the start poses of the task
@@ -22,12 +25,18 @@ from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+from mission_common.launch_checks import launch_flag, launch_problem
 from mission_common.node_params import agent_names
 from mission_planner.node.mission_main import agent_parameters, task_server_config_from_file
 from task_server.task_server_node import build_mission
 
 
 def _stack(context, *args, **kwargs):
+    # Refuse before any node starts: a missing package would fail only after the others run.
+    rviz = launch_flag('rviz', LaunchConfiguration('rviz').perform(context))
+    problem = launch_problem(rviz, os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep))
+    if problem is not None:
+        raise RuntimeError(problem)
     params_file = LaunchConfiguration('params_file').perform(context)
     server = task_server_config_from_file(params_file)
     mission = build_mission(server)
@@ -41,7 +50,7 @@ def _stack(context, *args, **kwargs):
                       parameters=[params_file],
                       arguments=['--executor', LaunchConfiguration('executor')],
                       output='screen'))
-    if LaunchConfiguration('rviz').perform(context).lower() in ('true', '1'):
+    if rviz:
         config = os.path.join(get_package_share_directory('mission_planner'), 'rviz',
                               'mission.rviz')
         nodes.append(Node(package='rviz2', executable='rviz2', name='rviz2',
