@@ -33,10 +33,11 @@ from mission_common.progress import CANCELLED
 KINDS = ('cancel', 'assign', 'forbid', 'allow', 'priority')
 #: Largest priority accepted: beyond it a cost would round to zero against the others.
 MAX_PRIORITY = 1e3
-#: Why a command is rejected: the /diagnostics counter names (``<topic>:<reason>``).
+#: Why a command is rejected: the /diagnostics counter names (``<topic>:<reason>``);
+#: ``forbidden_for_all`` is the task board's (it knows the mission's coupling too).
 REASONS = ('unknown_command', 'unknown_agent', 'no_pin', 'unknown_task', 'task_done',
            'task_cancelled', 'forbidden_pair', 'task_pinned', 'pair_pinned',
-           'priority_out_of_range')
+           'priority_out_of_range', 'forbidden_for_all')
 
 
 @dataclass(frozen=True)

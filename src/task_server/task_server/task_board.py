@@ -16,7 +16,9 @@ The board also holds the operator's standing commands
 against the current status and applies it. A cancelled task has status
 :data:`~mission_common.progress.CANCELLED`, earns no progress and counts as finished like a done
 one; forbidden pairs cost ``inf`` and the operator's priorities replace the tasks' own in
-:meth:`TaskBoard.costs`; a pin is released when its task finishes.
+:meth:`TaskBoard.costs`; a pin is released when its task finishes. A forbid that would leave an
+unfinished task to no agent (the operator's forbids with the mission's coupling) is refused as
+``forbidden_for_all``: the mission could never complete, and a cancel says what is meant.
 
 Every change returns a :class:`BoardChange` naming the tasks to persist and whether the status
 (and so the costs) or the operator state must be republished. Times are seconds since the
@@ -271,12 +273,28 @@ class TaskBoard:
             :meth:`~mission_common.operator_state.OperatorState.refusal` and no change, or
             None and the change (a cancelled task's status).
         """
-        refusal = self._operator.refusal(cmd, self.status)
+        refusal = self._operator.refusal(cmd, self.status) or self._last_agent_refusal(cmd)
         if refusal is not None:
             return refusal, NO_CHANGE
         self._operator.apply(cmd, self.status)
         self._cost_cache = None
         return None, BoardChange(status_changed=self._refresh_status(), operator_changed=True)
+
+    def _last_agent_refusal(self, cmd: Command) -> tuple[str, str] | None:
+        """Refuse a forbid that leaves an unfinished task no allowed agent.
+
+        Such a task would never be done and the mission never complete: the operator cancels
+        it instead.
+        """
+        if cmd.kind != 'forbid' or self.finished[cmd.task]:
+            return None
+        allowed = np.isfinite(self._cost_inputs().coupling[:, cmd.task])
+        allowed[cmd.agent] = False
+        if allowed.any():
+            return None
+        return 'forbidden_for_all', (
+            f'forbidding task {cmd.task} to agent {cmd.agent} leaves no agent allowed it: '
+            f'cancel the task instead, or allow another agent first')
 
     def replay(self, entries) -> list[tuple[float, Command, str]]:
         """Re-apply stored accepted commands, once, on a new board (after a restart).

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from mission_common.costs import CostWeights
-from mission_common.mission import AgentSpec, Mission, TaskSpec
+from mission_common.mission import AgentSpec, Coupling, Mission, TaskSpec
 from mission_common.operator_state import Command
 from mission_common.progress import CANCELLED, DONE, IN_PROGRESS, OPEN
 from task_server.store import MissionStore, StoreError
@@ -167,3 +167,35 @@ def test_a_corrupt_stored_command_is_a_store_error(tmp_path):
     with MissionStore(path) as store, pytest.raises(StoreError, match='operator command 1 is '
                                                                        'corrupt'):
         store.commands()
+
+
+def test_the_forbid_that_would_leave_a_task_to_nobody_is_refused_with_the_reason():
+    """Forbidding an open task to its last allowed agent is refused.
+
+    The mission could never complete; the operator cancels the task instead (or allows someone
+    first).
+    """
+    coupled = Mission(AGENTS, TASKS[:2] + (TaskSpec('c', 2.0, 0.5, radius=0.1,
+                                                    coupling=Coupling(forbidden=('robot1',))),),
+                      world_size=4.0)
+    board = TaskBoard(coupled)
+    accepted(board, Command('forbid', agent=0, task=0))
+    refusal, change = board.command(Command('forbid', agent=1, task=0))
+    assert change == NO_CHANGE and refusal is not None
+    reason, detail = refusal
+    assert reason == 'forbidden_for_all'
+    assert 'task 0' in detail and 'cancel' in detail, detail
+    assert board.operator.forbidden == {(0, 0)}
+    assert np.isfinite(board.costs(XY, 0.0, CostWeights())[1, 0])
+    # The mission's coupling already forbids robot1 task 2: robot2 is its last agent.
+    assert board.command(Command('forbid', agent=1, task=2))[0][0] == 'forbidden_for_all'
+    # Allowing someone first, or a finished task: accepted.
+    accepted(board, Command('allow', agent=0, task=0))
+    accepted(board, Command('forbid', agent=1, task=0))
+    board.set_allocation([-1, 1])
+    board.advance(1.0, 1.0, np.array([FAR, (3.0, 3.0)]), [-1, 1])
+    assert board.status[1] == DONE
+    accepted(board, Command('forbid', agent=0, task=1))
+    accepted(board, Command('forbid', agent=1, task=1))
+    accepted(board, Command('cancel', task=0))
+    accepted(board, Command('forbid', agent=0, task=0))
