@@ -230,6 +230,31 @@ class OperatorState:
         return state
 
 
+def essential_commands(entries, state: OperatorState) -> list:
+    """Return the fewest of ``entries`` whose replay gives ``state``, in their order.
+
+    The mission log needs only what stands: the cancel of each cancelled task, the last forbid
+    of each forbidden pair, the last pin of each pinned agent and the last priority of each
+    task with one; allows, releases and everything superseded go. Each kept command keeps its
+    mission time, and at that time the state its replay meets holds at most what the full
+    replay met then (a kept forbid or pin stood from then on), so every one applies again.
+
+    :param entries: ``(mission time, Command)`` accepted commands in order (the log).
+    :param state: the state they led to (pins of finished tasks released).
+    """
+    keep = {}
+    for k, (_, cmd) in enumerate(entries):
+        if cmd.kind == 'cancel' and cmd.task in state.cancelled:
+            keep.setdefault(('cancel', cmd.task), k)
+        elif cmd.kind == 'forbid' and (cmd.agent, cmd.task) in state.forbidden:
+            keep[('forbid', cmd.agent, cmd.task)] = k
+        elif cmd.kind == 'assign' and cmd.task >= 0 and state.pins.get(cmd.agent) == cmd.task:
+            keep[('assign', cmd.agent)] = k
+        elif cmd.kind == 'priority' and state.priorities.get(cmd.task) == cmd.value:
+            keep[('priority', cmd.task)] = k
+    return [entries[k] for k in sorted(keep.values())]
+
+
 def pin_allocation(alloc, pinned) -> np.ndarray:
     """Return ``alloc`` with every pinned agent on its pinned task and nobody else on it.
 
@@ -262,10 +287,27 @@ class CommandResult:
                 'accepted': not self.reason, 'reason': self.reason}
 
 
-def state_message(state: OperatorState, agents, last: CommandResult | None = None) -> str:
-    """Return the ``operator/state`` JSON: the state, the agent names, the latest command."""
+@dataclass(frozen=True)
+class FloodReport:
+    """Commands the task server refused as floods, published with the state.
+
+    :ivar count: refused since the server started.
+    :ivar commands: the latest ones refused since the state message before (a bounded few).
+    """
+
+    count: int = 0
+    commands: tuple = ()
+
+
+def state_message(state: OperatorState, agents, last: CommandResult | None = None,
+                  floods: FloodReport = FloodReport()) -> str:
+    """Return the ``operator/state`` JSON: the state, the agent names, the latest command.
+
+    ``floods`` and ``flooded`` say which commands were refused as floods (:class:`FloodReport`).
+    """
     body = {'agents': list(agents), **state.to_dict(),
-            'last': None if last is None else last.to_dict()}
+            'last': None if last is None else last.to_dict(), 'floods': floods.count,
+            'flooded': [cmd.to_dict() for cmd in floods.commands]}
     return json.dumps(body, separators=(',', ':'))
 
 

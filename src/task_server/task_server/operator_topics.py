@@ -10,8 +10,12 @@
 it against the task board and applies it. Every command that is not a flood, accepted or not,
 counts in ``seq`` and republishes ``operator/state`` with its
 :class:`~mission_common.operator_state.CommandResult`, so a sender (``mission-planner op``)
-learns what became of it. Rejections are counted per ``<topic>:<reason>`` by the node's
-:class:`~mission_common.input_guard.InputGuard` (throttled WARN line, ``/diagnostics``).
+learns what became of it. A command refused as a flood is counted in ``floods`` and listed in
+the next state's ``flooded`` (at most :data:`FLOODED_SHOWN`); during a flood the state goes
+out at most every :data:`FLOOD_REPORT_PERIOD` for them, so a flood is not echoed message for
+message, and its sender still learns that it was refused. Rejections are counted per
+``<topic>:<reason>`` by the node's :class:`~mission_common.input_guard.InputGuard` (throttled
+WARN line, ``/diagnostics``).
 """
 
 import math
@@ -19,7 +23,7 @@ import math
 from std_msgs.msg import String
 
 from mission_common.messages import RejectedInput
-from mission_common.operator_state import Command, CommandResult, state_message
+from mission_common.operator_state import Command, CommandResult, FloodReport, state_message
 from mission_common.topics import (
     OPERATOR_ALLOW,
     OPERATOR_ASSIGN,
@@ -33,6 +37,10 @@ from mission_common.topics import (
 COMMAND_TOPICS = ((TASK_CANCEL, 'cancel'), (OPERATOR_ASSIGN, 'assign'),
                   (OPERATOR_FORBID, 'forbid'), (OPERATOR_ALLOW, 'allow'),
                   (OPERATOR_PRIORITY, 'priority'))
+#: Most commands refused as floods one state message lists (the latest ones).
+FLOODED_SHOWN = 16
+#: Seconds between two state messages that report floods only.
+FLOOD_REPORT_PERIOD = 0.2
 #: What the two values of a ``[a, b]`` command message are, per kind.
 PAIRS = {'assign': '[agent, task]', 'forbid': '[agent, task]', 'allow': '[agent, task]',
          'priority': '[task, priority]'}
@@ -72,6 +80,7 @@ class OperatorTopics:
     :param state: returns the operator state to publish.
     :param agents: the agent names (index = agent index), published with the state.
     :ivar seq: commands received since start (accepted or not; floods not).
+    :ivar floods: commands refused as floods since start.
     """
 
     def __init__(self, node, guard, limiter, handle, state, agents):
@@ -82,18 +91,33 @@ class OperatorTopics:
         self._agents = tuple(agents)
         self.seq = 0
         self.last = None
+        self.floods = 0
+        self._flooded = []
         self._pub = node.create_publisher(OPERATOR_STATE.msg_type, OPERATOR_STATE.name,
                                           OPERATOR_STATE.qos)
         self._subs = [node.create_subscription(
             topic.msg_type, topic.name, lambda msg, topic=topic, kind=kind:
             self._on_command(topic, kind, msg), topic.qos) for topic, kind in COMMAND_TOPICS]
+        self._flood_timer = node.create_timer(FLOOD_REPORT_PERIOD, self._report_floods)
 
     def publish(self) -> None:
         """Publish the operator state with the latest command's result (latched)."""
-        self._pub.publish(String(data=state_message(self._state(), self._agents, self.last)))
+        self._pub.publish(String(data=state_message(
+            self._state(), self._agents, self.last, FloodReport(self.floods, self._flooded))))
+        self._flooded = []
+
+    def _report_floods(self) -> None:
+        if self._flooded:
+            self.publish()
 
     def _on_command(self, topic, kind: str, msg) -> None:
         if not self._guard.admit(topic.name, self._limiter()):
+            self.floods += 1
+            try:
+                refused = command_from_msg(kind, msg)
+            except RejectedInput:
+                refused = Command(kind)
+            self._flooded = [*self._flooded[1 - FLOODED_SHOWN:], refused]
             return
         try:
             cmd = command_from_msg(kind, msg)

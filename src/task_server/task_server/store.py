@@ -9,7 +9,9 @@ nothing that was published. Tasks are keyed by their index: inserting a mission'
 (a restart on the same database) is a no-op, so nothing is ever duplicated and the stored
 progress wins over the mission file. Every accepted operator command is appended to
 ``operator_commands`` with its mission time (:meth:`MissionStore.append_command`), in the same
-transaction as the task records it changed; a restarted server replays them in order.
+transaction as the task records it changed; a restarted server replays them in order. The
+server compacts the log to the commands that still stand (:meth:`MissionStore.replace_commands`),
+so it stays as small as the operator state.
 
 A path of ``''`` or ``':memory:'`` keeps the database in memory (nothing survives the process).
 
@@ -287,6 +289,23 @@ class MissionStore:
             self._conn.execute('INSERT INTO operator_commands (at, command) VALUES (?, ?)',
                                (float(at), json.dumps(command.to_dict(), sort_keys=True)))
             self._write_progress(records)
+
+    def replace_commands(self, entries) -> None:
+        """Replace the whole operator log by ``entries`` (``(mission time, Command)``), at once.
+
+        The compaction of the log (the task server keeps only the commands that still stand,
+        :func:`~mission_common.operator_state.essential_commands`): one transaction, so a
+        crash leaves the old log or the new one.
+        """
+        with self._conn:
+            self._conn.execute('DELETE FROM operator_commands')
+            self._conn.executemany(
+                'INSERT INTO operator_commands (at, command) VALUES (?, ?)',
+                [(float(at), json.dumps(cmd.to_dict(), sort_keys=True)) for at, cmd in entries])
+
+    def command_count(self) -> int:
+        """Return how many operator commands the log holds."""
+        return self._conn.execute('SELECT COUNT(*) FROM operator_commands').fetchone()[0]
 
     def commands(self) -> list[tuple[float, Command]]:
         """Every stored operator command, ``(mission time, Command)`` in the order accepted."""

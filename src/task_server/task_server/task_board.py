@@ -25,6 +25,7 @@ Every change returns a :class:`BoardChange` naming the tasks to persist and whet
 mission start.
 """
 
+import bisect
 from dataclasses import dataclass, replace
 import math
 
@@ -309,11 +310,17 @@ class TaskBoard:
         """
         done_at = np.array([r.completed_at if r.done and r.completed_at is not None
                             else math.inf for r in self._records], dtype=float)
-        skipped = []
+        # The status changes only when a completion time passes or a task is cancelled: built
+        # again only then (a long log replays in linear time).
+        completions = sorted(done_at[np.isfinite(done_at)].tolist())
+        skipped, status, key = [], None, None
         for at, cmd in entries:
-            status = np.where(done_at <= at, DONE, OPEN).astype(np.uint8)
-            status[[j for j in self._operator.cancelled if j < len(status)]] = CANCELLED
-            self._operator.release_finished(status)
+            now = (bisect.bisect_right(completions, at), len(self._operator.cancelled))
+            if now != key:
+                key = now
+                status = np.where(done_at <= at, DONE, OPEN).astype(np.uint8)
+                status[[j for j in self._operator.cancelled if j < len(status)]] = CANCELLED
+                self._operator.release_finished(status)
             reason = self._operator.apply(cmd, status)
             if reason is not None:
                 skipped.append((float(at), cmd, reason))

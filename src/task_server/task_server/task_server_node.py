@@ -20,7 +20,9 @@ subscribed. A ``tasks/add`` outside the world or beyond ``max_tasks`` is rejecte
 
 Operator commands (:mod:`task_server.operator_topics`) are validated by the board against the
 current status; an accepted one is applied, appended to the mission log and replayed after a
-restart; every one is reported on the latched ``operator/state``.
+restart; every one is reported on the latched ``operator/state``. The log is compacted to the
+commands that still stand (:func:`~mission_common.operator_state.essential_commands`) at start
+and whenever it has grown past twice that plus :data:`LOG_SLACK`.
 """
 
 import math
@@ -44,7 +46,7 @@ from mission_common.input_guard import (
 from mission_common.mission import Mission, MissionError, TaskSpec
 from mission_common.node_main import help_text, run_node
 from mission_common.node_params import configure, guard_updates
-from mission_common.operator_state import Command
+from mission_common.operator_state import Command, essential_commands
 from mission_common.pose_sources import pose_sources, subscribe_poses
 from mission_common.task_windows import windows_msg
 from mission_common.topics import (
@@ -69,6 +71,9 @@ from task_server.task_server_params import (  # noqa: F401 (build_mission: used 
 )
 
 DIAGNOSTICS_PERIOD = 1.0
+#: The operator log is compacted when it holds this many commands more than twice the ones
+#: that stood at the last compaction (bounded by the state's size, linear time overall).
+LOG_SLACK = 64
 PUBLISHES = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_WINDOWS, OPERATOR_STATE, DIAGNOSTICS)
 #: The publishers the node makes itself (operator/state is OperatorTopics').
 OWN_PUBLISHES = tuple(topic for topic in PUBLISHES if topic is not OPERATOR_STATE)
@@ -111,6 +116,10 @@ class TaskServer(Node):
         for at, cmd, reason in self._board.replay(commands):
             self.get_logger().warning(f'stored operator command {cmd.to_dict()} (t={at:.2f} s) '
                                       f'no longer applies: {reason}')
+        # The operator log as stored, compacted to what still stands (the state is what
+        # matters; a long log would make every start slow).
+        self._log = list(commands)
+        self._compact_log()
         # A task in progress when the server stopped is open until it is allocated again.
         self._persist(self._board.changed_since(records))
         self._xy = mission.agent_xy()
@@ -210,6 +219,18 @@ class TaskServer(Node):
         except sqlite3.Error as exc:
             self._db_failure(exc)
 
+    def _compact_log(self) -> None:
+        """Keep only the stored commands that still stand; compact again at twice as many."""
+        essential = essential_commands(self._log, self._board.operator)
+        if len(essential) < len(self._log):
+            try:
+                self._store.replace_commands(essential)
+            except sqlite3.Error as exc:
+                self._db_failure(exc)
+            else:
+                self._log = essential
+        self._compact_at = 2 * len(self._log) + LOG_SLACK
+
     def _db_failure(self, exc):
         # Keep serving the mission from memory; a throttled log line and a diagnostics counter.
         self._guard.reject('database', 'write_failed', str(exc))
@@ -278,6 +299,8 @@ class TaskServer(Node):
             'database': self._store.path,
             'infeasible_tasks': ' '.join(f'{p.index}:{p.reason}' for p in self._problems),
             'operator_commands': str(self._operator.seq),
+            'operator_log': str(len(self._log)),
+            'operator_floods': str(self._operator.floods),
             'pins': ' '.join(f'{i}:{j}' for i, j in sorted(operator.pins.items())),
             'forbidden': ' '.join(f'{i}:{j}' for i, j in sorted(operator.forbidden)),
         }
@@ -373,6 +396,10 @@ class TaskServer(Node):
                                        self._board.records(change.changed))
         except sqlite3.Error as exc:
             self._db_failure(exc)
+        else:
+            self._log.append((now - self._t0, cmd))
+            if len(self._log) >= self._compact_at:
+                self._compact_log()
         self.get_logger().info(f'operator command on {topic.name} applied: {cmd.to_dict()}')
         if change.status_changed:
             self._publish_status()

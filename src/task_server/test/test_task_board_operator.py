@@ -6,12 +6,14 @@
 import math
 import sqlite3
 
+from hypothesis import given, settings
+from hypothesis import strategies as st
 import numpy as np
 import pytest
 
 from mission_common.costs import CostWeights
 from mission_common.mission import AgentSpec, Coupling, Mission, TaskSpec
-from mission_common.operator_state import Command
+from mission_common.operator_state import Command, essential_commands
 from mission_common.progress import CANCELLED, DONE, IN_PROGRESS, OPEN
 from task_server.store import MissionStore, StoreError
 from task_server.task_board import BoardChange, Completion, NO_CHANGE, TaskBoard
@@ -199,3 +201,44 @@ def test_the_forbid_that_would_leave_a_task_to_nobody_is_refused_with_the_reason
     accepted(board, Command('forbid', agent=1, task=1))
     accepted(board, Command('cancel', task=0))
     accepted(board, Command('forbid', agent=0, task=0))
+
+
+COMMANDS = st.one_of(
+    st.builds(Command, st.just('cancel'), st.just(-1), st.integers(0, 2)),
+    st.builds(Command, st.sampled_from(['assign', 'forbid', 'allow']), st.integers(0, 1),
+              st.integers(-1, 2)),
+    st.builds(Command, st.just('priority'), st.just(-1), st.integers(0, 2),
+              st.sampled_from([0.5, 2.0, 4.0])))
+#: A step of a mission: an operator command, or an agent completing a task.
+STEPS = st.lists(st.one_of(COMMANDS, st.tuples(st.integers(0, 1), st.integers(0, 2))),
+                 max_size=60)
+
+
+@settings(max_examples=150, deadline=None, database=None)
+@given(STEPS)
+def test_the_essential_commands_replay_to_the_same_state_as_the_whole_log(steps):
+    board = TaskBoard(MISSION)
+    log, t = [], 0.0
+    for step in steps:
+        t += 0.5
+        if isinstance(step, Command):
+            if board.command(step)[0] is None:
+                log.append((t, step))
+            continue
+        agent, task = step
+        alloc = [-1, -1]
+        alloc[agent] = task
+        xy = np.array([FAR, (4.0, 4.0)])
+        xy[agent] = TASKS[task].x, TASKS[task].y
+        board.set_allocation(alloc)
+        board.advance(t, 2.0, xy, alloc)
+        board.set_allocation([-1, -1])
+    essential = essential_commands(log, board.operator)
+    assert len(essential) <= (len(board.operator.cancelled) + len(board.operator.forbidden)
+                              + len(board.operator.pins) + len(board.operator.priorities))
+    assert all(entry in log for entry in essential)
+    records = board.records()
+    whole, compact = TaskBoard(MISSION, records), TaskBoard(MISSION, records)
+    assert whole.replay(log) == [] and compact.replay(essential) == []
+    assert compact.operator.to_json() == whole.operator.to_json() == board.operator.to_json()
+    assert list(compact.status) == list(whole.status)

@@ -57,7 +57,7 @@ def test_the_state_is_latched_from_the_start_with_the_agent_names(stack, executo
     _, _, operator = stack
     assert operator_state(executor, operator) == {
         'agents': ['robot1', 'robot2'], 'cancelled': [], 'pins': [], 'forbidden': [],
-        'priorities': [], 'last': None}
+        'priorities': [], 'last': None, 'floods': 0, 'flooded': []}
 
 
 def test_one_publisher_of_the_state(stack, executor):

@@ -18,10 +18,10 @@ from std_msgs.msg import Float32MultiArray, UInt8MultiArray
 
 from mission_common import messages
 from mission_common.mission import load_mission
-from mission_common.operator_state import CANCELLED
+from mission_common.operator_state import CANCELLED, Command
 from mission_common.testing import child_env, NODE_MODULES, overrides, spin_until
 from task_server.store import MissionStore
-from task_server.task_server_node import TaskServer
+from task_server.task_server_node import LOG_SLACK, TaskServer
 from task_server_support import (
     costs_of,
     expected_costs,
@@ -202,4 +202,57 @@ def test_operator_commands_survive_a_sigkill(spawn, executor, make_node, plain_m
     assert costs[1, 2] == pytest.approx(plain[1, 2] / 3.0, rel=1e-6)
     with MissionStore(db) as store:
         assert [r.status for r in store.tasks()] == [2, CANCELLED, 0]
-        assert len(store.commands()) == 6
+        # Compacted at the restart: the pin of the task done since is no longer in the log.
+        assert [cmd for _, cmd in store.commands()] == [
+            Command('forbid', 0, 0), Command('cancel', task=1), Command('assign', 1, 2),
+            Command('forbid', 0, 2), Command('priority', task=2, value=3.0)]
+
+
+def test_the_operator_log_is_compacted_at_start_and_stays_bounded(spawn, executor,
+                                                                  plain_mission, tmp_path):
+    """A flood of forbid / allow cycles leaves a log as small as the state, across restarts."""
+    db = str(tmp_path / 'mission.db')
+    cycles = 2000
+    with MissionStore(db) as store:
+        store.add_tasks(enumerate(load_mission(plain_mission).tasks))
+        store.replace_commands(
+            [(0.1, Command('cancel', task=2))]
+            + [(0.2 + k * 1e-3, Command('forbid' if k % 2 == 0 else 'allow', 1, 0))
+               for k in range(2 * cycles + 1)])
+    server = spawn(TaskServer, parameter_overrides=overrides(
+        mission_file=plain_mission, database=db, max_command_rate=1e6))
+    operator = spawn(Operator)
+    state = operator_state(executor, operator)
+    assert (state['cancelled'], state['forbidden']) == ([2], [[1, 0]])
+    with MissionStore(db) as store:
+        assert store.commands() == [(0.1, Command('cancel', task=2)),
+                                    (0.2 + 2 * cycles * 1e-3, Command('forbid', 1, 0))]
+    # Running: more cycles over the topics than the slack; the log never holds more than twice
+    # what stands plus the slack, and a restart resumes the same state from it.
+    for _ in range(LOG_SLACK // 2 + 8):
+        operator.send(executor, 'allow', 1, 0)
+        state = operator.send(executor, 'forbid', 1, 0)
+    with MissionStore(db) as store:
+        assert store.command_count() <= 2 * 2 + LOG_SLACK
+    spawn.stop(server)
+    spawn(TaskServer, parameter_overrides=overrides(mission_file=plain_mission, database=db))
+    late = operator_state(executor, operator, lambda s: s['last'] is None)
+    assert {k: late[k] for k in ('cancelled', 'forbidden', 'pins', 'priorities')} == {
+        k: state[k] for k in ('cancelled', 'forbidden', 'pins', 'priorities')}
+
+
+def test_a_command_refused_as_a_flood_is_reported_with_the_state(spawn, executor,
+                                                                  plain_mission, tmp_path):
+    spawn(TaskServer, parameter_overrides=overrides(
+        mission_file=plain_mission, database=str(tmp_path / 'm.db'), max_command_rate=2.0))
+    operator = spawn(Operator)
+    pub = operator.pubs['priority']
+    assert spin_until(executor, lambda: pub.get_subscription_count() > 0)
+    # Fewer than the publisher's history (reliable, depth 10): none is lost on the way.
+    for k in range(8):
+        pub.publish(operator.message('priority', 0, 1.0 + k))
+    # The burst of 2 is accepted; the rest are floods, reported (the latest last) without a
+    # state message each.
+    state = operator_state(executor, operator, lambda s: s['floods'] >= 6)
+    assert state['flooded'][-1] == {'kind': 'priority', 'agent': -1, 'task': 0, 'value': 8.0}
+    assert state['last']['seq'] <= 3
