@@ -309,14 +309,18 @@ class MissionStore:
 
     def commands(self) -> list[tuple[float, Command]]:
         """Every stored operator command, ``(mission time, Command)`` in the order accepted."""
-        out = []
+        out, parsed = [], {}
         for seq, at, text in self._conn.execute(
                 'SELECT seq, at, command FROM operator_commands ORDER BY seq'):
-            try:
-                out.append((float(at), Command.from_dict(json.loads(text))))
-            except (TypeError, ValueError) as exc:
-                raise StoreError(f'{self.path}: operator command {seq} is corrupt: {exc}'
-                                 ) from exc
+            cmd = parsed.get(text)
+            if cmd is None:
+                # Commands are frozen: a log that repeats one (a flood) parses it once.
+                try:
+                    cmd = parsed[text] = Command.from_dict(json.loads(text))
+                except (TypeError, ValueError) as exc:
+                    raise StoreError(f'{self.path}: operator command {seq} is corrupt: {exc}'
+                                     ) from exc
+            out.append((float(at), cmd))
         return out
 
     def tasks(self) -> list[TaskRecord]:
