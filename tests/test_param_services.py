@@ -17,7 +17,7 @@ from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.parameter import Parameter
 
 from agent_sim.agent_node import Agent
-from mission_planner.planner_node import Planner
+from mission_planner.node.planner_node import Planner
 from ros_helpers import overrides
 from task_server.task_server_node import TaskServer
 
