@@ -302,8 +302,10 @@ def describe(prog: str) -> str:
                      ros_args=ROS_ARGS)
 
 
-def main(args=None):
-    return run_node('agent', Agent, describe, (ParameterException, ValueError), args)
+def main(args=None, stop=None):
+    """Run one agent (``stop``: the entry point's StopSignals, see node_main)."""
+    return run_node('agent', Agent, describe, (ParameterException, ValueError), args,
+                    stop=stop)
 
 
 if __name__ == '__main__':

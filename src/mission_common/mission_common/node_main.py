@@ -11,23 +11,25 @@ constants, so it cannot drift from what the node declares. The one-process ``mis
 same pieces: :func:`parse_command_line`, :class:`StopSignals`, :func:`init_without_signals`,
 :func:`spin_until_done` and :func:`empty_list_overrides`.
 
-**Signals.** SIGINT and SIGTERM, once or repeated, end every executable with exit code 0 and no
-traceback. rclpy's own handlers (what ``rclpy.init`` installs by default) shut the context down
-from the signal handler while the node still runs, so a timer's publish can fail ("publisher's
+**Signals.** SIGINT, SIGTERM and SIGHUP, once or repeated, at any moment (start-up included:
+the entry points install :class:`~mission_common.stop_signals.StopSignals` before they import
+the node), end every executable with exit code 0, its summary line and no traceback. rclpy's
+own handlers (what ``rclpy.init`` installs by default) shut the context down from the signal
+handler while the node still runs, so a timer's publish can fail ("publisher's
 context is invalid"), and chain to Python's handler, so a second signal raises
 ``KeyboardInterrupt`` wherever the process is (inside ``destroy_node()``; inside a callback of
 the C++ EventsExecutor, which aborts). Here rclpy installs none; :class:`StopSignals` only
-records a signal, the spin loop sees it within :data:`STOP_LATENCY`, and the node is then torn
-down in order (executor, node, context) with further signals absorbed.
+records a signal, the spin loop sees it within :data:`STOP_LATENCY` (one that came while the
+node was being built: at once), and the node is then torn down in order (executor, node,
+context) with further signals absorbed.
 """
 
 import argparse
+import contextlib
 from dataclasses import dataclass
 from pathlib import Path
 import re
-import signal
 import sys
-import threading
 import time
 
 import rclpy
@@ -40,6 +42,7 @@ from rclpy.task import Future
 from rclpy.utilities import remove_ros_args
 
 from mission_common.node_params import usage_lines
+from mission_common.stop_signals import StopSignals
 
 #: Exit code of a node that cannot start (bad parameters, mission, policy or database).
 EXIT_STARTUP = 2
@@ -154,51 +157,6 @@ def spin_until_done(executor, future, context=None, deadline=None, stop=None) ->
     return future.done()
 
 
-class StopSignals:
-    """SIGINT and SIGTERM as a request to stop, while in a ``with`` block (see the module doc).
-
-    The handlers are installed explicitly, so an inherited SIG_IGN (``cmd &`` in a script) is
-    replaced; they only record the signal (no lock, no rclpy call: a handler may run between
-    any two bytecodes of the main thread). Leaving the block restores the previous handlers,
-    unless a signal came: the process is then on its way out and ignores any further one
-    (SIG_IGN, which interpreter finalisation keeps). Outside the main thread it installs
-    nothing (Python allows handlers only there).
-
-    :ivar received: the signal numbers received, in order.
-    """
-
-    SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
-    def __init__(self):
-        self.received = []
-        self._previous = {}
-
-    @property
-    def requested(self) -> bool:
-        return bool(self.received)
-
-    @property
-    def name(self) -> str:
-        """The first signal's name (``SIGINT``), or '' if none came."""
-        return signal.Signals(self.received[0]).name if self.received else ''
-
-    def _record(self, signum, frame):
-        self.received.append(signum)
-
-    def __enter__(self) -> 'StopSignals':
-        if threading.current_thread() is threading.main_thread():
-            for signum in self.SIGNALS:
-                self._previous[signum] = signal.signal(signum, self._record)
-        return self
-
-    def __exit__(self, *exc_info) -> None:
-        for signum, previous in self._previous.items():
-            if self.requested:
-                previous = signal.SIG_IGN
-            signal.signal(signum, signal.SIG_DFL if previous is None else previous)
-        self._previous = {}
-
-
 def init_without_signals(args, context=None) -> None:
     """``rclpy.init`` installing no signal handler of rclpy's (:class:`StopSignals` has them)."""
     rclpy.init(args=args, context=context, signal_handler_options=SignalHandlerOptions.NO)
@@ -281,7 +239,7 @@ def parse_command_line(args, default_prog: str, describe, add_options=None):
 
 
 def run_node(default_prog: str, make_node, describe, startup_errors=(ValueError,), args=None,
-             *, add_options=None, executor: str = 'single') -> int:
+             *, add_options=None, executor: str = 'single', stop=None) -> int:
     """Run one node until shutdown, a stop signal or its ``finished`` Future; return the exit code.
 
     :param make_node: ``make_node(**kwargs)`` builds the node (``parameter_overrides`` when the
@@ -291,33 +249,45 @@ def run_node(default_prog: str, make_node, describe, startup_errors=(ValueError,
     :param describe: ``describe(prog)`` is the ``--help`` text (printed without rclpy.init).
     :param add_options: adds the executable's own options to the argparse parser; an option
         named ``executor`` chooses the executor (else ``executor``).
-    :returns: 0 after SIGINT / SIGTERM or a plain shutdown, else the ``finished`` result.
+    :param stop: the entry point's :class:`StopSignals`, installed before the node's module was
+        imported (None: installed here).
+    :returns: 0 after SIGINT / SIGTERM / SIGHUP (``<prog>: stopped by <signal>`` printed) or a
+        plain shutdown, else the ``finished`` result.
     """
-    parsed = parse_command_line(args, default_prog, describe, add_options)
-    if not isinstance(parsed, CommandLine):
-        return parsed
+    with contextlib.nullcontext(stop) if stop is not None else StopSignals() as stop:
+        parsed = parse_command_line(args, default_prog, describe, add_options)
+        if not isinstance(parsed, CommandLine):
+            return parsed
+        code = _run_parsed(parsed, default_prog, make_node, startup_errors, executor, stop)
+        if stop.requested and code == 0:
+            print(f'{parsed.prog}: stopped by {stop.name}', flush=True)
+        return code
+
+
+def _run_parsed(parsed, default_prog, make_node, startup_errors, executor, stop) -> int:
+    if stop.requested:
+        return 0    # before anything started
     code = 0
-    with StopSignals() as stop:
-        init_without_signals(parsed.argv)
+    init_without_signals(parsed.argv)
+    try:
+        overrides = empty_list_overrides(parsed.argv, default_prog)
         try:
-            overrides = empty_list_overrides(parsed.argv, default_prog)
-            try:
-                node = make_node(**({'parameter_overrides': overrides} if overrides else {}))
-            except startup_errors as exc:
-                print(f'{parsed.prog}: {exc}', file=sys.stderr)
-                return EXIT_STARTUP
-            spinner = make_executor(getattr(parsed.options, 'executor', executor))
-            spinner.add_node(node)
-            finished = getattr(node, 'finished', None) or Future()
-            try:
-                if spin_until_done(spinner, finished, stop=stop):
-                    code = finished.result()
-            except ExternalShutdownException:
-                pass
-            finally:
-                # The executor first: no callback runs (or is registered) once the node goes.
-                spinner.shutdown()
-                node.destroy_node()
+            node = make_node(**({'parameter_overrides': overrides} if overrides else {}))
+        except startup_errors as exc:
+            print(f'{parsed.prog}: {exc}', file=sys.stderr)
+            return EXIT_STARTUP
+        spinner = make_executor(getattr(parsed.options, 'executor', executor))
+        spinner.add_node(node)
+        finished = getattr(node, 'finished', None) or Future()
+        try:
+            if spin_until_done(spinner, finished, stop=stop):
+                code = finished.result()
+        except ExternalShutdownException:
+            pass
         finally:
-            rclpy.try_shutdown()
+            # The executor first: no callback runs (or is registered) once the node goes.
+            spinner.shutdown()
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
     return code

@@ -431,9 +431,10 @@ def describe(prog: str) -> str:
     return help_text(prog, SUMMARY, TaskServerConfig, publishes=PUBLISHES, subscribes=SUBSCRIBES)
 
 
-def main(args=None):
+def main(args=None, stop=None):
+    """Run the task server (``stop``: the entry point's StopSignals, see node_main)."""
     return run_node('task_server', TaskServer, describe,
-                    (MissionError, StoreError, ParameterException, ValueError), args)
+                    (MissionError, StoreError, ParameterException, ValueError), args, stop=stop)
 
 
 if __name__ == '__main__':

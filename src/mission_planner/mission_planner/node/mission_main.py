@@ -21,6 +21,7 @@ start where the task server's mission puts them (:func:`agent_overrides`, also u
 launch file). :func:`run_mission` is the same run as a function (tests, benchmarks).
 """
 
+import contextlib
 from contextlib import contextmanager
 from dataclasses import dataclass, field, fields
 import math
@@ -417,24 +418,29 @@ def _add_options(parser) -> None:
     parser.add_argument('--verbose', action='store_true')
 
 
-def main(args=None):
-    parsed = parse_command_line(args, 'mission', usage, _add_options)
-    if not isinstance(parsed, CommandLine):
-        return parsed
+def main(args=None, stop=None):
+    """Run ``mission`` (``stop``: the entry point's StopSignals, see mission_common.node_main)."""
+    with contextlib.nullcontext(stop) if stop is not None else StopSignals() as stop:
+        parsed = parse_command_line(args, 'mission', usage, _add_options)
+        if not isinstance(parsed, CommandLine):
+            return parsed
+        return _main(parsed, stop)
+
+
+def _main(parsed, stop) -> int:
     opts = parsed.options
     os.environ.setdefault('MPLBACKEND', 'Agg')
-    with StopSignals() as stop:
-        result = run_mission(parsed.ros_args, timeout=opts.timeout, executor=opts.executor,
-                             echo=None if opts.quiet else lambda line: print(line, flush=True),
-                             verbose=opts.verbose, stop=stop)
-        if result.exit_code == EXIT_STARTUP:
-            if result.error:
-                print(f'{parsed.prog}: {result.error}', file=sys.stderr)
-            return EXIT_STARTUP
-        for line in summary_lines(result):
-            print(line, flush=True)
-        if opts.png:
-            print(f'trajectories: {write_png(result, opts.png)}', flush=True)
+    result = run_mission(parsed.ros_args, timeout=opts.timeout, executor=opts.executor,
+                         echo=None if opts.quiet else lambda line: print(line, flush=True),
+                         verbose=opts.verbose, stop=stop)
+    if result.exit_code == EXIT_STARTUP:
+        if result.error:
+            print(f'{parsed.prog}: {result.error}', file=sys.stderr)
+        return EXIT_STARTUP
+    for line in summary_lines(result):
+        print(line, flush=True)
+    if opts.png:
+        print(f'trajectories: {write_png(result, opts.png)}', flush=True)
     return result.exit_code
 
 

@@ -518,10 +518,11 @@ def allocation_report(core, now: float, *, policy: str, decision_rate: float, ev
 
 # -- running ---------------------------------------------------------------------------------
 
-def main(args=None):
+def main(args=None, stop=None):
+    """Run the planner (``stop``: the entry point's StopSignals, see node_main)."""
     return run_node('planner', Planner, describe,
                     (PlannerStartupError, ParameterException, ValueError), args,
-                    add_options=add_options)
+                    add_options=add_options, stop=stop)
 
 
 if __name__ == '__main__':
