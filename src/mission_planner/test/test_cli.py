@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from mission_planner.cli.commands import _train_many, main
+from mission_planner.cli.operator import WORDS as OPERATOR_WORDS
 from mission_planner.experiments.evaluation import PolicyResult  # noqa: F401  (import check)
 from mission_planner.learning.qlearning import recipe
 
@@ -26,6 +27,15 @@ def test_help_exits_zero(capsys):
         with pytest.raises(SystemExit) as info:
             main([command, '--help'])
         assert info.value.code == 0
+
+
+def test_the_op_summary_names_every_operator_command(capsys):
+    """``mission-planner --help`` lists every word ``mission-planner op`` takes."""
+    with pytest.raises(SystemExit):
+        main(['--help'])
+    out = ' '.join(capsys.readouterr().out.split())
+    summary = out.split(' op ', 1)[1].split('options:')[0]
+    assert [w for w in OPERATOR_WORDS if w not in summary] == [], summary
 
 
 def test_train_then_evaluate(tmp_path, capsys):

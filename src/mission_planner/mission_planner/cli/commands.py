@@ -430,7 +430,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--json', default=None)
     p.set_defaults(func=cmd_mismatch)
     sub.add_parser('op', help='send an operator command to the running task server '
-                              '(cancel, assign, release, forbid, allow, priority, state; '
+                              '(cancel, assign, release, forbid, allow, priority, state, '
+                              'save-policy; '
                               'mission-planner op --help; run by mission_planner.cli.console)')
     return parser
 

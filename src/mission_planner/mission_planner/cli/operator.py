@@ -48,6 +48,10 @@ COMMANDS = {
 }
 
 
+#: Every word ``mission-planner op`` takes (the commands, ``state``, ``save-policy``).
+WORDS = (*COMMANDS, 'state', 'save-policy')
+
+
 class OperatorError(Exception):
     """A command that cannot be sent (bad arguments, no task server)."""
 
@@ -74,7 +78,7 @@ def main(argv=None) -> int:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the ``op`` arguments to ``parser``."""
-    parser.add_argument('command', choices=[*COMMANDS, 'state', 'save-policy'])
+    parser.add_argument('command', choices=WORDS)
     parser.add_argument('args', nargs='*', help='; '.join(
         f'{name} {what}' for name, (_, what) in COMMANDS.items()))
     parser.add_argument('--timeout', type=float, default=5.0,
