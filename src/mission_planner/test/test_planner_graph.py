@@ -7,6 +7,8 @@ The fake task server and agents are planner_stack.py; the pure rules are
 test_planner_topic_watch.py.
 """
 
+import time
+
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseArray
 import numpy as np
@@ -22,8 +24,16 @@ from planner_stack import stack_factory, stamp
 # The fake stack of planner_stack.py, as this module's fixture.
 stack = pytest.fixture(stack_factory, name='stack')
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
-#: What a graph check must see within (the issue's bound; checks run once a second).
+#: What a graph check must see within (the issue's bound; checks run once a second), and the
+#: bound of every other wait here: on a loaded machine the one executor runs late.
 WITHIN_S = 10.0
+#: Odometry timeout of the tests that follow one publisher's allocations: longer than any gap
+#: a loaded machine puts between two odometry callbacks, so no agent goes stale and the
+#: planner never publishes an allocation of its own that the test did not ask for.
+STEADY_ODOM_TIMEOUT = 5.0
+#: Seconds the executor stalls in the test of another allocations publisher (a loaded machine:
+#: longer than the odometry timeout of planner_stack's FAST settings).
+STALL_S = 1.0
 #: Another mission's tasks: five of them.
 OTHER_TASKS = np.array([[0.2, 0.2], [0.4, 3.8], [3.8, 0.4], [2.0, 2.0], [1.0, 3.0]])
 
@@ -54,26 +64,28 @@ def level_is(fake, level, text=''):
 
 
 def test_another_allocations_publisher_is_an_error_until_it_goes(stack, executor, capfd):
-    planner, fake = stack(livelock_steps=0)
-    assert spin_until(executor, lambda: fake.last_alloc == [0, 1] and level_is(fake, OK), 3.0)
+    planner, fake = stack(livelock_steps=0, odom_timeout=STEADY_ODOM_TIMEOUT)
+    assert spin_until(executor, lambda: fake.last_alloc == [0, 1] and level_is(fake, OK), WITHIN_S)
     # A node with the planner's own name: only the endpoint gid tells the two apart.
     rogue = Node('planner', context=planner.context)
     stack.add(rogue)
     rogue.create_publisher(Int32MultiArray, 'allocations', qos.LATCHED).publish(
         messages.allocation_msg([-1, -1]))
+    # A loaded machine, as a full suite run makes it: the one executor stalls for a while.
+    stall = rogue.create_timer(0.05, lambda: (stall.cancel(), time.sleep(STALL_S)))
     found = '1 other publishers on /allocations (at most 0 expected): /planner'
     assert spin_until(executor, lambda: level_is(fake, ERROR, found), WITHIN_S), fake.last_diag
     assert fake.last_diag['other_allocation_publishers'] == '/planner'
     log = capfd.readouterr().err
     assert log.count(found) == 1, log
     # The task server and the agents follow the last message: the rogue's.
-    assert spin_until(executor, lambda: fake.last_alloc == [-1, -1], 3.0)
+    assert spin_until(executor, lambda: fake.last_alloc == [-1, -1], WITHIN_S)
     stack.stop(rogue)
     assert spin_until(executor, lambda: level_is(fake, OK), WITHIN_S), fake.last_diag
     assert fake.last_diag['other_allocation_publishers'] == ''
     # ... until the planner says its own allocation again (it has not changed, so only the
     # rogue's going makes it publish).
-    assert spin_until(executor, lambda: fake.last_alloc == [0, 1], 3.0), fake.last_alloc
+    assert spin_until(executor, lambda: fake.last_alloc == [0, 1], WITHIN_S), fake.last_alloc
     log = capfd.readouterr().err
     assert '/allocations: back to 0 other publishers' in log
     assert 'allocation re-published: the other publishers are gone' in log
@@ -82,17 +94,17 @@ def test_another_allocations_publisher_is_an_error_until_it_goes(stack, executor
 def test_a_vanished_latched_publisher_is_resynced_from_the_one_that_remains(
         stack, executor, capfd):
     planner, fake = stack(livelock_steps=0)
-    assert spin_until(executor, lambda: fake.last_alloc == [0, 1], 3.0)
+    assert spin_until(executor, lambda: fake.last_alloc == [0, 1], WITHIN_S)
     other = OtherTaskServer(context=planner.context)
     stack.add(other)
     # Its latched samples are the newest complete set: the planner takes its five tasks.
-    assert spin_until(executor, lambda: planner.core.n_tasks == 5, 3.0)
+    assert spin_until(executor, lambda: planner.core.n_tasks == 5, WITHIN_S)
     stack.stop(other)
     # Nothing the real task server sends changes (nobody moves): only a re-sync brings it back.
     assert spin_until(executor, lambda: planner.core.n_tasks == 3, WITHIN_S), planner.core.n_tasks
     np.testing.assert_array_equal(planner.core.snapshot.xy, fake.task_xy)
-    assert spin_until(executor, lambda: fake.last_alloc == [0, 1], 3.0), fake.allocs
-    assert spin_until(executor, lambda: int(fake.last_diag.get('task_resyncs', 0)) >= 1, 3.0)
+    assert spin_until(executor, lambda: fake.last_alloc == [0, 1], WITHIN_S), fake.allocs
+    assert spin_until(executor, lambda: int(fake.last_diag.get('task_resyncs', 0)) >= 1, WITHIN_S)
     assert 'other_task_server stopped publishing tasks/' in fake.last_diag['task_resync_reason']
     log = capfd.readouterr().err
     assert 're-synchronising the task topics from the publishers that remain: ' in log, log
@@ -100,7 +112,7 @@ def test_a_vanished_latched_publisher_is_resynced_from_the_one_that_remains(
 
 def test_disagreeing_task_topics_warn_and_resync_after_the_timeout(stack, executor, capfd):
     planner, fake = stack(resync_timeout=0.5, livelock_steps=0)
-    assert spin_until(executor, lambda: fake.last_alloc == [0, 1] and level_is(fake, OK), 3.0)
+    assert spin_until(executor, lambda: fake.last_alloc == [0, 1] and level_is(fake, OK), WITHIN_S)
     # Only poses of four tasks: the topics disagree, the snapshot stays the consistent one.
     other = OtherTaskServer(OTHER_TASKS[:4], topics=('poses',), context=planner.context)
     stack.add(other)
