@@ -19,9 +19,8 @@ from mission_planner.cli.operator import main, send
 START_TIMEOUT = 30.0
 
 
-@pytest.fixture
-def task_server(tmp_path):
-    """Yield a task server process on a two-agent, three-task mission."""
+def start_task_server(tmp_path, *ros_args):
+    """Start a task server process on a two-agent, three-task mission; return it and its log."""
     mission = tmp_path / 'plain.yaml'
     save_mission(mission_from_dict({
         'world_size': 4.0,
@@ -31,8 +30,15 @@ def task_server(tmp_path):
     log = (tmp_path / 'task_server.log').open('w')
     proc = subprocess.Popen(
         [sys.executable, '-m', NODE_MODULES['task_server'], '--ros-args', '-p',
-         f'mission_file:={mission}', '-p', f'database:={db}'],
+         f'mission_file:={mission}', '-p', f'database:={db}', *ros_args],
         env=child_env(), stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
+    return proc, log
+
+
+@pytest.fixture
+def task_server(tmp_path):
+    """Yield a task server process on a two-agent, three-task mission."""
+    proc, log = start_task_server(tmp_path)
     try:
         yield proc
     finally:
@@ -77,6 +83,25 @@ def test_op_commands_are_accepted_rejected_and_reported(task_server, capsys):
     assert main(['release', 'robot1', '--timeout', '5']) == 0
     assert capsys.readouterr().out == 'accepted: release robot1\n'
     assert task_server.poll() is None
+
+
+@pytest.mark.slow
+@pytest.mark.multiprocess
+def test_a_command_refused_as_a_flood_says_so(tmp_path):
+    # One command every 20 s per topic: the second one at once is a flood, whoever sent the
+    # first.
+    proc, log = start_task_server(tmp_path, '-p', 'max_command_rate:=0.05')
+    try:
+        assert run('state', timeout=START_TIMEOUT)[0] == 0
+        assert run('forbid', 'robot2', '1') == (0, ['accepted: forbid robot2 1'])
+        code, lines = run('forbid', 'robot2', '0')
+        assert code == 1 and lines[0].startswith('refused: flood'), lines
+        assert 'operator/forbid' in lines[0]
+        state = json.loads(run('state')[1][0])
+        assert state['forbidden'] == [[1, 1]] and state['floods'] == 1
+    finally:
+        stop_processes([proc])
+        log.close()
 
 
 def test_no_task_server_is_an_error_within_the_timeout():

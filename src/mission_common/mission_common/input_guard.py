@@ -75,7 +75,8 @@ class RateLimiter:
 
     def __init__(self, rate_hz: float, burst: float, clock=time.monotonic):
         self._rate = rate_hz
-        self._burst = burst
+        # A bucket smaller than one message would never let one through (a rate below 1 Hz).
+        self._burst = max(float(burst), 1.0)
         self._clock = clock
         self._tokens = {}
 

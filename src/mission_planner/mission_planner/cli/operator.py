@@ -17,7 +17,8 @@ Examples::
 The command reads the latched ``operator/state`` first (the agent names, the command count),
 publishes the command on its topic, then waits until the state reports it (a later ``seq`` with
 this command's kind, agent and task): exit 0 when accepted, 1 when rejected (the reason is
-printed) or when no task server answers within ``--timeout``. ``save-policy`` asks the planner
+printed; ``refused: flood`` when the server lists it among the commands it refused as floods)
+or when no task server answers within ``--timeout``. ``save-policy`` asks the planner
 (``operator/save_policy``) to write its adapted policy as a new versioned file and prints the
 file (from the planner's ``/diagnostics``): exit 0 when written, 1 otherwise.
 """
@@ -125,15 +126,41 @@ def build_message(command: str, args, agents):
 
 
 class _StateProbe:
-    """The latest ``operator/state`` a node has received."""
+    """The latest ``operator/state`` a node has received, and what became of a command.
+
+    Every message is looked at as it comes (a later one may follow before the spin loop looks):
+    once :meth:`watch` is set, the first message that reports the command sets :attr:`verdict`
+    to ``('answered', last)`` or, when it lists the command among the ones refused as floods,
+    ``('flood', None)``.
+    """
 
     def __init__(self, node: Node):
         self.text = None
+        self.verdict = None
+        self._seq = None
+        self._mine = None
         node.create_subscription(topics.OPERATOR_STATE.msg_type, topics.OPERATOR_STATE.name,
                                  self._on_state, topics.OPERATOR_STATE.qos)
 
+    def watch(self, seq: int, mine: dict) -> None:
+        """Look for the report of a command ``mine`` sent after the state of ``seq``."""
+        self._seq, self._mine = seq, mine
+
+    def _is_mine(self, command: dict) -> bool:
+        return all(command.get(k) == v for k, v in self._mine.items())
+
     def _on_state(self, msg):
         self.text = msg.data
+        if self._mine is None or self.verdict is not None:
+            return
+        body = json.loads(msg.data)
+        last = body.get('last')
+        # A later command of the same kind, agent and task: this one (not another operator's
+        # sent meanwhile).
+        if last is not None and int(last['seq']) > self._seq and self._is_mine(last['command']):
+            self.verdict = ('answered', last)
+        elif any(self._is_mine(command) for command in body.get('flooded', ())):
+            self.verdict = ('flood', None)
 
 
 def _spin_until(executor, condition, timeout: float) -> bool:
@@ -247,20 +274,15 @@ def _send(node, executor, command, args, timeout, out) -> int:
         publisher = node.create_publisher(topic.msg_type, topic.name, topic.qos)
         if not _spin_until(executor, lambda: publisher.get_subscription_count() > 0, timeout):
             raise OperatorError(f'nobody subscribes to {topic.name}')
+        probe.watch(seq, reported(command, msg))
         publisher.publish(msg)
-
-        mine = reported(command, msg)
-
-        def answered():
-            # A later command of the same kind, agent and task: this one (not another
-            # operator's sent meanwhile).
-            _, _, latest = parse_state_message(probe.text)
-            return latest is not None and int(latest['seq']) > seq and all(
-                latest['command'].get(k) == v for k, v in mine.items())
-
-        if not _spin_until(executor, answered, timeout):
+        if not _spin_until(executor, lambda: probe.verdict is not None, timeout):
             raise OperatorError(f'the task server did not report the command within {timeout:g} s')
-        _, _, latest = parse_state_message(probe.text)
+        kind, latest = probe.verdict
+        if kind == 'flood':
+            out(f'refused: flood (more commands a second on {topic.name} than the task '
+                f"server's max_command_rate): send it again in a moment")
+            return 1
         if latest['accepted']:
             out(f'accepted: {command} {" ".join(args)}')
             return 0
