@@ -7,6 +7,7 @@ The fake task server and agents are planner_stack.py; the pure rules are
 test_planner_topic_watch.py.
 """
 
+import math
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -14,11 +15,19 @@ from geometry_msgs.msg import PoseArray
 import numpy as np
 import pytest
 from rclpy.node import Node
-from std_msgs.msg import Float32MultiArray, Int32MultiArray, UInt8MultiArray
+from std_msgs.msg import (
+    Float32MultiArray,
+    Float64MultiArray,
+    Int32MultiArray,
+    String,
+    UInt8MultiArray,
+)
 
 from mission_common import messages, qos
+from mission_common.operator_state import OperatorState, state_message
+from mission_common.task_windows import windows_msg
 from mission_common.testing import spin_until
-from planner_helpers import distance_costs
+from planner_helpers import AGENTS, distance_costs
 from planner_stack import stack_factory, stamp
 
 # The fake stack of planner_stack.py, as this module's fixture.
@@ -128,3 +137,55 @@ def test_disagreeing_task_topics_warn_and_resync_after_the_timeout(stack, execut
     stack.stop(other)
     assert spin_until(executor, lambda: level_is(fake, OK), WITHIN_S), fake.last_diag
     assert planner.core.n_tasks == 3 and planner.core.task_topic_counts() == (3, 3, 3)
+
+
+def test_a_forged_operator_state_and_windows_are_rejected_while_their_publisher_is_there(
+        stack, executor, capfd):
+    """A second publisher of the latched operator/state or tasks/windows is not believed.
+
+    The forged state pins robot1 to task 0 and forbids robot2 every task; the forged windows
+    start the mission at 0 with every deadline at 1 s (every task late).
+    """
+    planner, fake = stack(livelock_steps=0, odom_timeout=STEADY_ODOM_TIMEOUT)
+    assert spin_until(executor, lambda: fake.last_alloc == [0, 1] and level_is(fake, OK),
+                      WITHIN_S)
+    # The task server's state and windows: nothing commanded, no deadlines, started now.
+    server = Node('task_server', context=planner.context)
+    stack.add(server)
+    state_pub = server.create_publisher(String, 'operator/state', qos.LATCHED)
+    state_pub.publish(String(data=state_message(OperatorState(2), AGENTS)))
+    windows_pub = server.create_publisher(Float64MultiArray, 'tasks/windows', qos.LATCHED)
+    start = planner.get_clock().now().nanoseconds * 1e-9
+    windows_pub.publish(windows_msg(start, [0.0] * 3, [math.inf] * 3))
+    assert spin_until(executor, lambda: fake.last_diag.get('operator/state_publishers')
+                      == '/task_server', WITHIN_S), fake.last_diag
+    forged = OperatorState(2)
+    forged.pins = {0: 0}
+    forged.forbidden = {(1, j) for j in range(3)}
+    spoofer = Node('spoofer', context=planner.context)
+    stack.add(spoofer)
+    spoofer.create_publisher(String, 'operator/state', qos.LATCHED).publish(
+        String(data=state_message(forged, AGENTS)))
+    spoofer.create_publisher(Float64MultiArray, 'tasks/windows', qos.LATCHED).publish(
+        windows_msg(0.0, [0.0] * 3, [1.0] * 3))
+    for topic in ('operator/state', 'tasks/windows'):
+        found = f'2 publishers on {topic} (at most 1 expected): /spoofer, /task_server'
+        assert spin_until(executor, lambda: level_is(fake, ERROR, found), WITHIN_S), (
+            fake.last_diag)
+    assert spin_until(executor, lambda: planner.rejected.get(
+        'operator/state:foreign_publisher', 0) >= 1 and planner.rejected.get(
+        'tasks/windows:foreign_publisher', 0) >= 1, WITHIN_S), planner.rejected
+    log = capfd.readouterr().err
+    assert 'its messages are rejected' in log
+    # The task server's state holds: no pin, nothing forbidden, nothing late, nothing learned.
+    assert planner.core.operator.pins == {} and planner.core.operator.forbidden == set()
+    assert fake.last_alloc == [0, 1]
+    assert 'predicted late' not in fake.last_diag['_message']
+    assert fake.last_diag['guided_overrides'] == '0' and fake.last_diag['guided_forbids'] == '0'
+    # The spoofer goes: no ERROR (WARN: inputs were rejected), the task server's latched
+    # samples are the ones held.
+    stack.stop(spoofer)
+    assert spin_until(executor, lambda: level_is(fake, WARN), WITHIN_S), fake.last_diag
+    assert 'publishers on' not in fake.last_diag['_message']
+    assert planner.core.operator.pins == {} and planner.core.operator.forbidden == set()
+    assert fake.last_diag['operator/state_publishers'] == '/task_server'

@@ -14,6 +14,15 @@ its endpoint gid (:func:`new_gids`), not its name: a node named ``planner`` can 
 too. :class:`mission_common.graph_watch.PublisherWatch` says when to log and what
 ``/diagnostics`` shows (ERROR, and a log line naming the node).
 
+**Another publisher on ``operator/state`` or ``tasks/windows``** (:data:`SINGLE_SOURCE`). Only
+the task server publishes them, and a forged latched state (a pin, an agent forbidden every
+task) or forged windows (every task late) would be believed: a message that arrives while the
+graph shows more than one publisher of its topic is rejected (``<topic>:foreign_publisher``,
+the last good one kept: the task server's, which guided learning alone learns from), the
+planner's status is ERROR naming the publishers, and when they are down to one again the topic
+is subscribed anew, so the remaining publisher's latched sample is the one held (also when a
+forged one slipped in before its publisher showed in the graph).
+
 **Stale latched task data** (:class:`TaskTopicSync`, pure). The task topics are latched: a
 subscriber gets the last sample of every publisher it matches, and the planner's snapshot
 (:mod:`mission_planner.core.snapshot`) keeps what arrived last. A second mission's task server
@@ -32,10 +41,25 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 
-from mission_common.graph_watch import endpoints, foreign_publishers, PublisherWatch, WatchReport
-from mission_common.topics import ALLOCATIONS, TASK_COSTS, TASK_POSES, TASK_STATUS
+from mission_common.graph_watch import (
+    endpoints,
+    foreign_publishers,
+    node_list,
+    PublisherWatch,
+    WatchReport,
+)
+from mission_common.topics import (
+    ALLOCATIONS,
+    OPERATOR_STATE,
+    TASK_COSTS,
+    TASK_POSES,
+    TASK_STATUS,
+    TASK_WINDOWS,
+)
 
 TASK_TOPICS = (TASK_POSES, TASK_COSTS, TASK_STATUS)
+#: The latched topics only the task server publishes (at most one publisher believed).
+SINGLE_SOURCE = (OPERATOR_STATE, TASK_WINDOWS)
 #: Seconds between two checks of the ROS graph.
 GRAPH_CHECK_PERIOD = 1.0
 
@@ -141,14 +165,24 @@ class GraphChecks:
     :param clock: seconds, monotonic (the node's clock for its core).
     :param on_others_gone: called when the other ``allocations`` publishers are gone: the
         task server and the agents hold the last message they got, which was theirs.
+    :param single_source: the subscription callbacks of :data:`SINGLE_SOURCE`, in that order.
+    :param reject: ``reject(topic, reason, detail)`` counts a rejected message (the node's
+        input guard).
     :ivar others: the :class:`~mission_common.graph_watch.PublisherWatch` of the other
         ``allocations`` publishers (none allowed).
     :ivar sync: :class:`TaskTopicSync` of the task topics.
     """
 
     def __init__(self, node, core, callbacks, resync_timeout: float, clock=time.monotonic,
-                 on_others_gone=lambda: None):
+                 on_others_gone=lambda: None, single_source=(), reject=lambda *a: None):
         self._node = node
+        self._reject = reject
+        self._single = {topic.name: callback
+                        for topic, callback in zip(SINGLE_SOURCE, single_source)}
+        self._single_watch = {name: PublisherWatch(name, allowed=1) for name in self._single}
+        self._single_reports = {name: WatchReport(True) for name in self._single}
+        self._single_subs = {topic.name: self._subscribe_single(topic)
+                             for topic in SINGLE_SOURCE if topic.name in self._single}
         self._on_others_gone = on_others_gone
         self._clock = clock
         self._core = core
@@ -195,10 +229,40 @@ class GraphChecks:
             callback(msg)
         return on_message
 
+    def _subscribe_single(self, topic):
+        callback = self._single[topic.name]
+
+        def on_message(msg):
+            # Anyone could have sent it while the graph shows more than the task server.
+            found = self._publishers(topic.name)
+            if len(found) > 1:
+                self._reject(topic.name, 'foreign_publisher',
+                             f'{len(found)} publishers ({node_list(found)}): keeping the last '
+                             f'state of a single publisher')
+                return
+            callback(msg)
+        return self._node.create_subscription(topic.msg_type, topic.name, on_message, topic.qos)
+
+    def _check_single_sources(self, now: float) -> None:
+        log = self._node.get_logger()
+        for topic in SINGLE_SOURCE:
+            if topic.name not in self._single:
+                continue
+            report = self._single_watch[topic.name].update(self._publishers(topic.name), now)
+            self._single_reports[topic.name] = report
+            if report.log and not report.ok:
+                log.error(f'{report.log}: its messages are rejected, the last good one kept')
+            elif report.log:
+                # The one that remains: its latched sample again (a new subscription).
+                self._node.destroy_subscription(self._single_subs[topic.name])
+                self._single_subs[topic.name] = self._subscribe_single(topic)
+                log.info(f'{report.log}: subscribed anew')
+
     def check(self) -> None:
         """Check the graph and the task topics now (the timer's callback)."""
         now = self._clock()
         log = self._node.get_logger()
+        self._check_single_sources(now)
         if self.others is not None:
             self._report = report = self.others.update(self._other_allocation_publishers(), now)
             if report.log and not report.ok:  # (one severity per call site: rclpy's rule)
@@ -237,4 +301,9 @@ class GraphChecks:
         if not self._report.ok:  # the mission may stall: whoever else publishes is followed
             level = DiagnosticStatus.ERROR
             notes.insert(0, self._report.message)
+        for name, report in self._single_reports.items():
+            values[f'{name}_publishers'] = node_list(self._single_watch[name].publishers)
+            if not report.ok:  # a forged state or forged windows would be believed
+                level = DiagnosticStatus.ERROR
+                notes.insert(0, f'{report.message}: its messages are rejected')
         return level

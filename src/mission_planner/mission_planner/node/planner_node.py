@@ -160,10 +160,14 @@ class Planner(Node):
         self._model_file.load_or_warn(self.core.model.observer, self.get_logger())
 
         # The task topics' subscriptions, and the graph checks (allocations' own publisher).
+        self._deadlines = DeadlineMonitor()   # tasks/windows: deadlines against the forecast
+        # operator/state and tasks/windows too: only the task server may publish them.
         self._graph = GraphChecks(self, self.core, (self._on_poses, self._on_costs,
                                                     self._on_status), cfg.resync_timeout,
                                   clock=lambda: self._now(),
-                                  on_others_gone=self._republish_allocation)
+                                  on_others_gone=self._republish_allocation,
+                                  single_source=(self._on_operator, self._on_windows),
+                                  reject=self._guard.reject)
         self._pubs = {topic: self.create_publisher(topic.msg_type, topic.name, topic.qos)
                       for topic in PUBLISHES if not topic.per_agent and topic is not ALLOCATIONS}
         self._pubs[ALLOCATIONS] = self._graph.create_allocations_publisher()
@@ -177,11 +181,6 @@ class Planner(Node):
             for i, a in enumerate(cfg.agents)]
         self._sources = pose_sources(cfg.pose_sources, len(cfg.agents))
         self._odom_topics = subscribe_poses(self, cfg.agents, self._sources, self._on_odom)
-        self._sub_operator = self.create_subscription(
-            OPERATOR_STATE.msg_type, OPERATOR_STATE.name, self._on_operator, OPERATOR_STATE.qos)
-        self._deadlines = DeadlineMonitor()   # tasks/windows: deadlines against the forecast
-        self._sub_windows = self.create_subscription(
-            TASK_WINDOWS.msg_type, TASK_WINDOWS.name, self._on_windows, TASK_WINDOWS.qos)
         self._decision_timer = self.create_timer(1.0 / cfg.decision_rate, self._on_tick)
         guard_updates(self, PlannerParams, self._on_config)
         what = (cfg.policy if cfg.policy != 'learned' else
