@@ -114,3 +114,34 @@ def test_a_pin_over_topics_adapts_and_a_save_request_writes_a_file(stack, execut
     assert read_meta(written)['guided']['overrides'] == 1
     adapted = load_policy(written)
     assert not np.array_equal(adapted.q, load_policy(shipped_policy_path(2, 3, 'order')).q)
+
+
+def test_allow_undoes_what_the_forbids_of_the_pair_taught(shipped, tmp_path):
+    """Four forbid / allow cycles of (robot2, task 0): nothing learned stays.
+
+    No task of its region is forbidden by the preference any more (it was: the term reaches 1
+    after four forbids, which forbade every task of the region).
+    """
+    core, guided = learned_core(shipped, tmp_path)
+    core.decide(0.0)
+    for _ in range(4):
+        forbidden = pinned(forbidden={(1, 0)})
+        assert guided.on_operator(forbidden)
+        core.set_operator(forbidden)
+        assert guided.on_operator(pinned()) == [
+            'guided: allow robot2 task 0; what its forbids taught is undone']
+        core.set_operator(pinned())
+    assert guided.adapter.forbids == 4
+    assert guided.adapter.preference.effective() == {}
+    assert guided.stats()['guided_preference'] == ''
+    costs = np.ones((2, 3))
+    np.testing.assert_array_equal(guided.adapter.costs(costs, core.snapshot.xy, np.zeros(3)),
+                                  costs)
+    # Forbids of another pair in the same region stay what they taught.
+    guided.on_operator(pinned(forbidden={(1, 0)}))
+    core.set_operator(pinned(forbidden={(1, 0)}))
+    guided.on_operator(pinned(forbidden={(1, 0), (1, 2)}))
+    core.set_operator(pinned(forbidden={(1, 0), (1, 2)}))
+    guided.on_operator(pinned(forbidden={(1, 2)}))
+    assert guided.adapter.preference.effective() == {
+        'region:1,0': pytest.approx(np.array([0.0, 0.25]))}

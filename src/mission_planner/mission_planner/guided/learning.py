@@ -7,7 +7,8 @@ The planner mirrors ``operator/state``; :meth:`GuidedLearning.on_operator` sees 
 state before the core adopts it. A new pin ``[i, k]`` whose agent the planner's last decision
 had elsewhere is an override: the adapter learns the preference term from it and, when the
 last decision was the learned policy's own (every agent available, no pin in force), updates
-that state's Q values with the human reward; a new forbid is a lesson with a loser only. The
+that state's Q values with the human reward; a new forbid is a lesson with a loser only, and
+an allow of that pair takes back what its forbids taught the preference term. The
 core's costs get the preference term (:meth:`GuidedLearning.adjust_costs`, the core's
 ``cost_hook``) for every policy, and an updated Q table replaces the policy of its task count.
 :meth:`GuidedLearning.save` writes every adapted learned policy as a new versioned file
@@ -104,6 +105,10 @@ class GuidedLearning:
             if 0 <= k < m:
                 self.adapter.forbid(planner, i, k, snap.xy, inputs=inputs)
                 lines.append(f'guided: forbid {names[i]} task {k}; learned from it')
+        for i, k in sorted(old.forbidden - state.forbidden):
+            if self.adapter.allow(i, k):
+                lines.append(f'guided: allow {names[i]} task {k}; what its forbids taught '
+                             f'is undone')
         if lines:
             self.dirty = True
         if self.adapter.q_updates != before:

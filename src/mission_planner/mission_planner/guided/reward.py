@@ -115,6 +115,9 @@ class PreferenceModel:
         #: every type tag of the tasks seen (the tag group of :meth:`effective`).
         self.tags_seen: set[str] = set()
         self.lessons = 0
+        #: ``(agent, task)`` -> feature -> what the forbids of that pair moved its weights by
+        #: (what :meth:`unlearn_forbid` takes back when the operator allows the pair again).
+        self.forbid_steps: dict[tuple[int, int], dict[str, float]] = {}
 
     def features(self, task_xy, tags=None):
         if tags is not None:
@@ -170,11 +173,30 @@ class PreferenceModel:
         banned &= (allowed & ~banned).any(0)[None, :]
         return np.where(banned, np.inf, np.where(allowed, costs + bias, costs))
 
-    def _move(self, agent: int, names, step: float) -> None:
+    def _move(self, agent: int, names, step: float) -> dict[str, float]:
+        """Move ``agent``'s weights of ``names`` by ``step`` (bounded); return what moved."""
         hi = self.params.max_pref
+        moved = {}
         for f in names:
             w = self.weights.setdefault(f, np.zeros(self.n_agents))
+            before = w[agent]
             w[agent] = min(max(w[agent] + step, 0.0), hi)
+            moved[f] = float(w[agent] - before)
+        return moved
+
+    def unlearn_forbid(self, agent: int, task: int) -> bool:
+        """Take back what the forbids of ``(agent, task)`` taught (the operator allows it).
+
+        Each weight moves back by what those forbids moved it (within the bounds); lessons of
+        other pairs stay. Returns whether there was anything to take back.
+        """
+        steps = self.forbid_steps.pop((int(agent), int(task)), {})
+        hi = self.params.max_pref
+        for f, moved in steps.items():
+            w = self.weights.get(f)
+            if w is not None:
+                w[agent] = min(max(w[agent] - moved, 0.0), hi)
+        return bool(steps)
 
     def learn(self, winner, losers, task_xy, tags=None) -> None:
         """Learn from one intervention: ``winner`` ``(agent, task)`` (or None) beat ``losers``.
@@ -186,7 +208,9 @@ class PreferenceModel:
         step = self.params.pref_step
         for a, j in losers:
             if winner is None:
-                self._move(a, feats[j], step)
+                taught = self.forbid_steps.setdefault((int(a), int(j)), {})
+                for f, moved in self._move(a, feats[j], step).items():
+                    taught[f] = taught.get(f, 0.0) + moved
                 continue
             i, k = winner
             if a == i:
@@ -201,7 +225,9 @@ class PreferenceModel:
         """Return the model as JSON-able data (the guided policy file's metadata)."""
         return {'params': asdict(self.params), 'world_size': self.world_size,
                 'lessons': self.lessons, 'tags_seen': sorted(self.tags_seen),
-                'weights': {f: [float(v) for v in w] for f, w in sorted(self.weights.items())}}
+                'weights': {f: [float(v) for v in w] for f, w in sorted(self.weights.items())},
+                'forbid_steps': [[i, j, dict(sorted(steps.items()))]
+                                 for (i, j), steps in sorted(self.forbid_steps.items())]}
 
     def load_dict(self, data: dict) -> None:
         """Adopt the weights of :meth:`to_dict` (agents beyond this fleet's are ignored)."""
@@ -214,6 +240,8 @@ class PreferenceModel:
             self.weights[str(f)] = w
         self.lessons = int(data.get('lessons', 0))
         self.tags_seen = {str(t) for t in data.get('tags_seen', [])}
+        self.forbid_steps = {(int(i), int(j)): {str(f): float(v) for f, v in dict(steps).items()}
+                             for i, j, steps in data.get('forbid_steps', []) if 0 <= int(i) < n}
 
 
 @dataclass(frozen=True)
@@ -390,6 +418,14 @@ class GuidedAdapter:
             self.preference.learn((agent, task), losers, task_xy, tags)
         self._q_update(inputs, planner_alloc, (agent, task))
         return True
+
+    def allow(self, agent: int, task: int) -> bool:
+        """Undo what the operator's forbids of ``(agent, task)`` taught the preference term.
+
+        (Their Q lesson, a bounded step on the state the planner had then, stays: it said the
+        planner's action was worse than the operator's there.) Returns whether anything was.
+        """
+        return self.preference.unlearn_forbid(agent, task)
 
     def forbid(self, planner_alloc, agent: int, task: int, task_xy, *, tags=None,
                inputs=None) -> None:
