@@ -60,22 +60,24 @@ def stack(tmp_path):
 def test_save_policy_writes_new_versions_never_a_shipped_file(stack):
     shipped = _digest()
     lines = []
-    assert save_policy(START_TIMEOUT, out=lines.append) == 0, lines
-    first = stack / 'order_2x3.guided-1.npz'
-    assert lines == [f'saved: {first}'] and first.is_file()
+    # Nothing learned yet: nothing is written (a flood of requests fills no disk).
+    assert save_policy(START_TIMEOUT, out=lines.append) == 1, lines
+    assert lines == ['not saved: nothing to save: nothing learned since the last save']
+    assert list(stack.glob('*.npz')) == []
     # An override teaches the planner; the next save is a new version that says so.
     assert send('assign', ['robot2', '2'], START_TIMEOUT, out=lines.append) == 0, lines
     lines.clear()
     assert save_policy(START_TIMEOUT, out=lines.append) == 0, lines
-    second = stack / 'order_2x3.guided-2.npz'
-    assert lines[-1] == f'saved: {second}', lines
+    first = stack / 'order_2x3.guided-1.npz'
+    assert lines[-1] == f'saved: {first}', lines
     # Asked again at once, mostly within a second of that save: the planner refuses it as a
-    # flood, and the command asks once more past the window instead of timing out.
+    # flood, and the command asks once more past the window instead of timing out; nothing
+    # was learned since, so nothing is written.
     lines.clear()
-    assert save_policy(START_TIMEOUT, out=lines.append) == 0, lines
-    assert lines[-1] == f'saved: {stack / "order_2x3.guided-3.npz"}', lines
-    assert read_meta(first)['guided']['overrides'] == 0
-    assert read_meta(second)['guided']['overrides'] == 1
+    assert save_policy(START_TIMEOUT, out=lines.append) == 1, lines
+    assert lines[-1] == 'not saved: nothing to save: nothing learned since the last save'
+    assert read_meta(first)['guided']['overrides'] == 1
+    assert sorted(p.name for p in stack.glob('*.npz')) == [first.name]
     assert _digest() == shipped
 
 

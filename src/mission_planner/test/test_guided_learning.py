@@ -10,7 +10,11 @@ from std_msgs.msg import Empty, String
 from mission_common import qos
 from mission_common.operator_state import OperatorState, state_message
 from mission_common.testing import spin_until
-from mission_planner.guided.learning import default_policy_dir, GuidedLearning
+from mission_planner.guided.learning import (
+    default_policy_dir,
+    GuidedLearning,
+    MAX_GUIDED_VERSIONS,
+)
 from mission_planner.learning.policy_file import load_policy, read_meta, shipped_policy_path
 from mission_planner.policy.protocol import DecidedBy
 from planner_helpers import AGENTS, ready_core
@@ -77,16 +81,19 @@ def test_saves_write_new_versions_and_shutdown_only_after_learning(shipped, tmp_
     core.decide(0.0)
     assert guided.save('shutdown') == ([], '')          # nothing learned
     guided.on_operator(pinned(pins={1: 2}))
+    core.set_operator(pinned(pins={1: 2}))
     paths, line = guided.save('shutdown')
     assert [p.name for p in paths] == ['order_2x3.guided-1.npz'] and 'saved' in line
     assert guided.save('shutdown') == ([], '')          # nothing new since
+    guided.on_operator(pinned(pins={1: 2}, forbidden={(0, 2)}))
     paths, _ = guided.save('request')
     assert [p.name for p in paths] == ['order_2x3.guided-2.npz']
     meta = read_meta(paths[0])
     assert meta['guided']['overrides'] == 1 and meta['guided']['q_updates'] == 1
+    assert meta['guided']['forbids'] == 1
     stats = guided.stats()
     assert stats['guided_saves'] == 2 and stats['guided_save_requests'] == 1
-    assert stats['guided_preference'] == 'robot2@region:1,1=0.25'
+    assert stats['guided_preference'] == 'robot1@region:1,0=0.25 robot2@region:1,1=0.25'
 
 
 def test_guided_learning_off_learns_nothing(shipped, tmp_path):
@@ -145,3 +152,26 @@ def test_allow_undoes_what_the_forbids_of_the_pair_taught(shipped, tmp_path):
     guided.on_operator(pinned(forbidden={(1, 2)}))
     assert guided.adapter.preference.effective() == {
         'region:1,0': pytest.approx(np.array([0.0, 0.25]))}
+
+
+def test_a_save_request_writes_only_what_was_learned_since_and_versions_are_bounded(
+        shipped, tmp_path):
+    core, guided = learned_core(shipped, tmp_path)
+    core.decide(0.0)
+    # Nothing learned: refused and counted, nothing written (a flood of requests fills no disk).
+    for _ in range(3):
+        assert guided.save('request') == (
+            [], 'guided policy not saved (request): nothing to save: nothing learned since '
+                'the last save')
+    assert guided.stats()['guided_save_refusals'] == 3 and list(tmp_path.iterdir()) == []
+    assert guided.stats()['guided_save_requests'] == 3
+    for k in range(MAX_GUIDED_VERSIONS + 3):
+        state = pinned(forbidden={(k % 2, k % 3)})
+        assert guided.on_operator(state), k
+        core.set_operator(state)
+        assert guided.save('request')[0], k
+        assert guided.save('request')[0] == []
+    names = sorted(p.name for p in tmp_path.iterdir())
+    kept = list(range(4, MAX_GUIDED_VERSIONS + 4))
+    assert names == sorted(f'order_2x3.guided-{n}.npz' for n in kept), names
+    assert guided.stats()['guided_save_refusals'] == 3 + MAX_GUIDED_VERSIONS + 3

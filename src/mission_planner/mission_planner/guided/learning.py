@@ -13,7 +13,8 @@ core's costs get the preference term (:meth:`GuidedLearning.adjust_costs`, the c
 ``cost_hook``) for every policy, and an updated Q table replaces the policy of its task count.
 :meth:`GuidedLearning.save` writes every adapted learned policy as a new versioned file
 (:func:`~mission_planner.learning.policy_file.save_versioned`), on ``operator/save_policy`` and at
-shutdown (then only when something was learned since the last save). Pure: numpy only.
+shutdown, only when something was learned since the last save (a request otherwise is refused
+and counted), keeping the newest :data:`MAX_GUIDED_VERSIONS` of a base. Pure: numpy only.
 """
 
 import os
@@ -27,6 +28,8 @@ from mission_planner.policy.protocol import DecidedBy
 
 #: Saves of the adapted policy a second (``operator/save_policy``): more are refused as a flood.
 SAVE_RATE = 1.0
+#: Versioned files of one base kept in the directory: a save removes the older ones.
+MAX_GUIDED_VERSIONS = 10
 
 
 def default_policy_dir(environ=None) -> Path:
@@ -57,6 +60,7 @@ class GuidedLearning:
         self.dirty = False
         self.saves = 0
         self.requests = 0
+        self.refusals = 0
         self.last_saved = ''
         core.cost_hook = self.adjust_costs
 
@@ -135,6 +139,11 @@ class GuidedLearning:
         if reason == 'shutdown' and not self.dirty:
             return [], ''
         self.requests += reason != 'shutdown'
+        if not self.dirty:
+            # A request (anyone may send one, at any rate) writes only what is new.
+            self.refusals += 1
+            self.last_saved = 'nothing to save: nothing learned since the last save'
+            return [], f'guided policy not saved ({reason}): {self.last_saved}'
         policies = self.adapter.policies()
         if not policies:
             self.last_saved = 'nothing to save: no learned policy decides'
@@ -142,7 +151,8 @@ class GuidedLearning:
         paths = []
         try:
             for m in sorted(policies):
-                paths.append(save_versioned(self.directory, policies[m], self.adapter.to_dict()))
+                paths.append(save_versioned(self.directory, policies[m], self.adapter.to_dict(),
+                                            keep=MAX_GUIDED_VERSIONS))
         except (OSError, PolicyFileError) as exc:
             self.last_saved = f'failed: {exc}'
             return paths, f'guided policy not saved ({reason}): {exc}'
@@ -161,6 +171,7 @@ class GuidedLearning:
                 'guided_forbids': self.adapter.forbids,
                 'guided_q_updates': self.adapter.q_updates, 'guided_preference': pref,
                 'guided_saves': self.saves, 'guided_save_requests': self.requests,
+                'guided_save_refusals': self.refusals,
                 'guided_last_saved': self.last_saved}
 
 

@@ -136,13 +136,20 @@ def versioned_base(policy: LearnedPolicy) -> str:
     return match['base'] if match else name[:-len('.npz')]
 
 
+def versioned_paths(directory, base: str) -> list[Path]:
+    """Return the ``<base>.guided-<N>.npz`` files in ``directory``, by version number."""
+    directory = Path(directory).expanduser()
+    found = [(int(m['version']), p) for p in (directory.glob(f'{glob_escape(base)}.guided-*.npz')
+                                              if directory.is_dir() else ())
+             if (m := _GUIDED.match(p.name)) and m['base'] == base]
+    return [p for _, p in sorted(found)]
+
+
 def next_versioned_path(directory, base: str) -> Path:
     """Return ``directory/<base>.guided-<N>.npz`` with ``N`` one above any there (from 1)."""
-    directory = Path(directory).expanduser()
-    versions = [int(m['version']) for p in (directory.glob(f'{glob_escape(base)}.guided-*.npz')
-                                            if directory.is_dir() else ())
-                if (m := _GUIDED.match(p.name)) and m['base'] == base]
-    return directory / f'{base}.guided-{max(versions, default=0) + 1}.npz'
+    existing = versioned_paths(directory, base)
+    last = int(_GUIDED.match(existing[-1].name)['version']) if existing else 0
+    return Path(directory).expanduser() / f'{base}.guided-{last + 1}.npz'
 
 
 def glob_escape(text: str) -> str:
@@ -150,9 +157,11 @@ def glob_escape(text: str) -> str:
     return re.sub(r'([*?\[])', r'[\1]', text)
 
 
-def save_versioned(directory, policy: LearnedPolicy, guided: dict) -> Path:
+def save_versioned(directory, policy: LearnedPolicy, guided: dict, keep: int = 0) -> Path:
     """Write ``policy`` as the next ``<base>.guided-<N>.npz`` in ``directory``; return its path.
 
+    :param keep: when > 0, the versioned files of this base beyond the newest ``keep`` (by
+        version number) are removed afterwards, so repeated saves take bounded space.
     :raises PolicyFileError: ``directory`` is the shipped policies' directory.
     :raises OSError: the directory cannot be created or written.
     """
@@ -164,9 +173,13 @@ def save_versioned(directory, policy: LearnedPolicy, guided: dict) -> Path:
     for _ in range(100):  # another writer may take a number between the scan and the create
         path = next_versioned_path(directory, base)
         try:
-            return save_policy(path, policy, guided=guided, exclusive=True)
+            written = save_policy(path, policy, guided=guided, exclusive=True)
         except FileExistsError:
             continue
+        if keep > 0:
+            for old in versioned_paths(directory, base)[:-keep]:
+                old.unlink(missing_ok=True)
+        return written
     raise PolicyFileError(directory, f'no free version number for {base}')
 
 

@@ -405,8 +405,10 @@ class Planner(Node):
 
     def _save_guided(self, reason: str) -> list:
         paths, line = self._guided.save(reason)
-        if line:
-            (self.get_logger().info if paths else self.get_logger().warning)(line)
+        if line and paths:  # one severity per call site: rclpy's rule
+            self.get_logger().info(line)
+        elif line:
+            self.get_logger().warning(line)
         return paths
 
     def _clock_s(self) -> float:
