@@ -13,6 +13,7 @@ from mission_planner.learning.policy_file import (
     DEFAULT_ENCODING,
     FORMAT_VERSION,
     load_policy,
+    MAX_POLICY_BYTES,
     PolicyFileError,
     read_meta,
     save_policy,
@@ -166,3 +167,69 @@ def test_shipped_policies_load_and_are_small(encoding, m):
 def test_default_encoding_is_shipped():
     assert DEFAULT_ENCODING in SHIPPED_ENCODINGS
     assert shipped_policy_path(2, 9, DEFAULT_ENCODING) is None
+
+
+GOOD_GUIDED = {'preference': {'params': {'grid': 2}, 'world_size': 4.0, 'lessons': 1,
+                              'tags_seen': [], 'weights': {'region:0,0': [0.0, 0.25]},
+                              'forbid_steps': [[1, 0, {'region:0,0': 0.25}]]},
+               'overrides': 0, 'forbids': 1, 'q_updates': 0}
+
+
+@pytest.mark.parametrize('weights, problem', [
+    ({'region:0,0': [float('nan'), 0.25]}, 'finite'),
+    ([[0.0, 0.25]], 'weights'),
+    ({'region:0,0': ['0.25', 0.0]}, 'numbers'),
+    ({'region:0,0': 0.25}, 'numbers'),
+    ({'region:0,0': [-1.0, 0.0]}, 'finite'),
+])
+def test_bad_guided_metadata_is_one_line(tmp_path, trained, weights, problem):
+    guided = json.loads(json.dumps(GOOD_GUIDED))
+    guided['preference']['weights'] = weights
+    # Written with a checksum that covers it: only the content is wrong.
+    path = save_policy(tmp_path / 'guided.npz', trained[1], guided=guided)
+    message = _expect_error(path, 'guided')
+    assert problem in message
+
+
+def test_good_guided_metadata_loads_and_the_checksum_covers_it(tmp_path, trained):
+    path = save_policy(tmp_path / 'guided.npz', trained[1], guided=GOOD_GUIDED)
+    assert load_policy(path).meta['guided'] == GOOD_GUIDED
+    forged = json.loads(json.dumps(GOOD_GUIDED))
+    forged['preference']['weights']['region:0,0'] = [1.0, 0.0]
+    bad = _rewrite_meta(path, tmp_path / 'forged.npz', guided=forged)
+    _expect_error(bad, 'checksum mismatch')
+
+
+def _npz_with(path, members: dict):
+    """Write a zip of raw members (name -> bytes), as a crafted .npz would be."""
+    with zipfile.ZipFile(path, 'w', zipfile.ZIP_DEFLATED) as zf:
+        for name, data in members.items():
+            zf.writestr(name, data)
+    return path
+
+
+def test_an_array_header_declaring_a_huge_array_is_refused_without_reading_it(tmp_path, saved):
+    with zipfile.ZipFile(saved) as zf:
+        members = {name: zf.read(name) for name in zf.namelist()}
+    header = "{'descr': '<f2', 'fortran_order': False, 'shape': (1000000000, 100), }"
+    header = header.ljust(118) + '\n'
+    members['q.npy'] = b'\x93NUMPY\x01\x00' + len(header).to_bytes(2, 'little') + \
+        header.encode() + b'\x00' * 64
+    bad = _npz_with(tmp_path / 'huge.npz', members)
+    message = _expect_error(bad, 'q.npy')
+    assert 'declares' in message
+
+
+def test_a_zip_bomb_is_refused_before_it_is_inflated(tmp_path, saved):
+    bad = tmp_path / 'bomb.npz'
+    with zipfile.ZipFile(saved) as src, zipfile.ZipFile(bad, 'w', zipfile.ZIP_DEFLATED) as zf:
+        for name in src.namelist():
+            if name != 'q.npy':
+                zf.writestr(name, src.read(name))
+        with zf.open('q.npy', 'w', force_zip64=True) as member:
+            chunk = bytes(1 << 20)
+            for _ in range(MAX_POLICY_BYTES // len(chunk) + 1):
+                member.write(chunk)
+    assert bad.stat().st_size < MAX_POLICY_BYTES // 100
+    message = _expect_error(bad, 'q.npy')
+    assert 'uncompressed' in message

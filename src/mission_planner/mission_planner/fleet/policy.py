@@ -44,7 +44,7 @@ from mission_planner.fleet.budget import (
     moving_average,
 )
 from mission_planner.fleet.edits import OPERATOR_NAMES, OPERATORS, pick
-from mission_planner.learning.policy_file import SHIPPED_DIR
+from mission_planner.learning.policy_file import check_sizes, SHIPPED_DIR
 from mission_planner.peers.auction import AuctionPolicy
 from mission_planner.peers.local_search import improve
 from mission_planner.peers.routes import plan_key
@@ -307,6 +307,7 @@ def load_guidance(path):
     """Load ``(q, meta)`` of a guidance file; ValueError ``<path>: <problem>`` if unusable."""
     path = Path(path)
     try:
+        check_sizes(path)   # nothing inflated past the bound, whatever the archive declares
         with np.load(path, allow_pickle=False) as npz:
             q, meta = npz['q'], json.loads(npz['meta'].tobytes().decode('utf-8'))
     except (OSError, KeyError, ValueError, EOFError) as exc:

@@ -25,7 +25,10 @@ Format version 1 (``numpy.savez_compressed``, loaded with ``allow_pickle=False``
     ``(K,)`` uint16, the open tasks of each state (canonical slots).
 
 Loading validates everything and raises :class:`PolicyFileError` with a one-line message
-``<path>: <problem>``.
+``<path>: <problem>``: before anything is inflated, what the archive declares (at most
+:data:`MAX_POLICY_BYTES` uncompressed, each array's header within its member: no zip bomb, no
+header declaring a huge array); then the checksum, which covers the ``guided`` metadata too,
+and that metadata itself (:func:`~mission_planner.guided.format.guided_problem`).
 
 **Versioned (guided) policies.** A policy the operator's overrides adapted
 (:mod:`mission_planner.guided.reward`) is written by :func:`save_versioned` as a new file
@@ -44,6 +47,7 @@ import zlib
 
 import numpy as np
 
+from mission_planner.guided.format import guided_problem
 from mission_planner.learning.encoding import encoding_from_meta, n_actions
 from mission_planner.policy.learned import LearnedPolicy
 
@@ -60,6 +64,9 @@ _ZIP_MAGIC = b'PK'
 #: ``<base>.guided-<N>.npz``: the name of a versioned (guided) policy file.
 _GUIDED = re.compile(r'^(?P<base>.+?)\.guided-(?P<version>\d+)\.npz$')
 _NPY_MAGIC = b'\x93NUMPY'
+#: Most bytes a policy file may hold uncompressed, all members together (the shipped ones
+#: hold well under 1 MB): what the archive declares is checked before anything is inflated.
+MAX_POLICY_BYTES = 256 << 20
 
 
 class PolicyFileError(ValueError):
@@ -80,7 +87,8 @@ def shipped_policy_path(n_agents: int, n_tasks: int, encoding: str = DEFAULT_ENC
     return path if path.is_file() else None
 
 
-def _checksum(arrays) -> str:
+def _checksum(arrays, guided=None) -> str:
+    """SHA-256 over the arrays and, when there is one, the guided metadata (canonical JSON)."""
     h = hashlib.sha256()
     for name in _ARRAYS:
         a = np.ascontiguousarray(arrays[name])
@@ -88,6 +96,9 @@ def _checksum(arrays) -> str:
         h.update(str(a.dtype).encode())
         h.update(str(a.shape).encode())
         h.update(a.tobytes())
+    if guided is not None:
+        h.update(b'guided')
+        h.update(json.dumps(guided, sort_keys=True, allow_nan=True).encode())
     return h.hexdigest()
 
 
@@ -116,7 +127,7 @@ def save_policy(path, policy: LearnedPolicy, training: dict | None = None, *,
         'rules': policy.rules, 'n_states': int(policy.enc.n_states), 'n_states_visited': k,
         'q_dtype': 'float16', 'training': training if training is not None
         else policy.meta.get('training', {}),
-        'checksum': _checksum(arrays),
+        'checksum': _checksum(arrays, guided),
     }
     if guided is not None:
         meta['guided'] = guided
@@ -220,12 +231,52 @@ def _check_archive(path: Path) -> None:
                                     'is written by mission-planner train)')
 
 
+def check_sizes(path: Path) -> None:
+    """Refuse an archive that would inflate past :data:`MAX_POLICY_BYTES`, before reading it.
+
+    A member can inflate no further than the size the archive declares for it (zipfile stops
+    there), and each array's header must declare no more than its member holds: a zip bomb or
+    a header declaring a huge array is one line, never gigabytes of memory.
+    """
+    try:
+        with zipfile.ZipFile(path) as archive:
+            infos = archive.infolist()
+            total = 0
+            for info in infos:
+                total += info.file_size
+                if total > MAX_POLICY_BYTES:
+                    raise PolicyFileError(path, f'{info.filename} takes the archive to {total} '
+                                                f'bytes uncompressed (at most {MAX_POLICY_BYTES})')
+            for info in infos:
+                if info.filename.endswith('.npy'):
+                    with archive.open(info) as member:
+                        _check_npy_header(path, info, member)
+    except PolicyFileError:
+        raise
+    except (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError, KeyError) as exc:
+        raise PolicyFileError(path, f'corrupt or truncated policy file ({exc})') from exc
+
+
+def _check_npy_header(path: Path, info, member) -> None:
+    """Refuse a ``.npy`` member whose header declares more data than the member holds."""
+    version = np.lib.format.read_magic(member)
+    if version == (1, 0):
+        shape, _, dtype = np.lib.format.read_array_header_1_0(member)
+    else:
+        shape, _, dtype = np.lib.format.read_array_header_2_0(member)
+    declared = int(np.prod(shape, dtype=object)) * dtype.itemsize
+    if declared > info.file_size:
+        raise PolicyFileError(path, f'{info.filename} declares shape {shape} of {dtype} '
+                                    f'({declared} bytes) in {info.file_size} bytes')
+
+
 def _read(path: Path):
     if not path.exists():
         raise PolicyFileError(path, 'no such policy file')
     if not path.is_file():
         raise PolicyFileError(path, 'not a regular file')
     _check_archive(path)
+    check_sizes(path)
     try:
         with np.load(path, allow_pickle=False) as npz:
             names = set(npz.files)
@@ -276,8 +327,14 @@ def load_policy(path, expect_agents=None, expect_tasks=None,
     if expect_encoding is not None and enc_meta.get('name') != expect_encoding:
         raise PolicyFileError(path, f'policy uses encoding {enc_meta.get("name")!r}, '
                                     f'expected {expect_encoding!r}')
-    if _checksum(raw) != checksum:
-        raise PolicyFileError(path, 'checksum mismatch: the arrays are corrupt')
+    guided = meta.get('guided')
+    if _checksum(raw, guided) != checksum:
+        raise PolicyFileError(path, 'checksum mismatch: the arrays or the guided metadata are '
+                                    'corrupt')
+    if guided is not None:
+        problem = guided_problem(guided)
+        if problem:
+            raise PolicyFileError(path, f'bad guided metadata: {problem}')
     try:
         enc = encoding_from_meta(enc_meta)
     except (KeyError, TypeError, ValueError) as exc:
