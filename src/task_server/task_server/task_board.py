@@ -16,13 +16,16 @@ The board also holds the operator's standing commands
 against the current status and applies it. A cancelled task has status
 :data:`~mission_common.progress.CANCELLED`, earns no progress and counts as finished like a done
 one; forbidden pairs cost ``inf`` and the operator's priorities replace the tasks' own in
-:meth:`TaskBoard.costs`; a pin is released when its task finishes.
+:meth:`TaskBoard.costs`; a pin is released when its task finishes. A forbid that would leave an
+unfinished task to no agent (the operator's forbids with the mission's coupling) is refused as
+``forbidden_for_all``: the mission could never complete, and a cancel says what is meant.
 
 Every change returns a :class:`BoardChange` naming the tasks to persist and whether the status
 (and so the costs) or the operator state must be republished. Times are seconds since the
 mission start.
 """
 
+import bisect
 from dataclasses import dataclass, replace
 import math
 
@@ -271,12 +274,28 @@ class TaskBoard:
             :meth:`~mission_common.operator_state.OperatorState.refusal` and no change, or
             None and the change (a cancelled task's status).
         """
-        refusal = self._operator.refusal(cmd, self.status)
+        refusal = self._operator.refusal(cmd, self.status) or self._last_agent_refusal(cmd)
         if refusal is not None:
             return refusal, NO_CHANGE
         self._operator.apply(cmd, self.status)
         self._cost_cache = None
         return None, BoardChange(status_changed=self._refresh_status(), operator_changed=True)
+
+    def _last_agent_refusal(self, cmd: Command) -> tuple[str, str] | None:
+        """Refuse a forbid that leaves an unfinished task no allowed agent.
+
+        Such a task would never be done and the mission never complete: the operator cancels
+        it instead.
+        """
+        if cmd.kind != 'forbid' or self.finished[cmd.task]:
+            return None
+        allowed = np.isfinite(self._cost_inputs().coupling[:, cmd.task])
+        allowed[cmd.agent] = False
+        if allowed.any():
+            return None
+        return 'forbidden_for_all', (
+            f'forbidding task {cmd.task} to agent {cmd.agent} leaves no agent allowed it: '
+            f'cancel the task instead, or allow another agent first')
 
     def replay(self, entries) -> list[tuple[float, Command, str]]:
         """Re-apply stored accepted commands, once, on a new board (after a restart).
@@ -291,11 +310,17 @@ class TaskBoard:
         """
         done_at = np.array([r.completed_at if r.done and r.completed_at is not None
                             else math.inf for r in self._records], dtype=float)
-        skipped = []
+        # The status changes only when a completion time passes or a task is cancelled: built
+        # again only then (a long log replays in linear time).
+        completions = sorted(done_at[np.isfinite(done_at)].tolist())
+        skipped, status, key = [], None, None
         for at, cmd in entries:
-            status = np.where(done_at <= at, DONE, OPEN).astype(np.uint8)
-            status[[j for j in self._operator.cancelled if j < len(status)]] = CANCELLED
-            self._operator.release_finished(status)
+            now = (bisect.bisect_right(completions, at), len(self._operator.cancelled))
+            if now != key:
+                key = now
+                status = np.where(done_at <= at, DONE, OPEN).astype(np.uint8)
+                status[[j for j in self._operator.cancelled if j < len(status)]] = CANCELLED
+                self._operator.release_finished(status)
             reason = self._operator.apply(cmd, status)
             if reason is not None:
                 skipped.append((float(at), cmd, reason))

@@ -6,12 +6,14 @@
 import math
 import sqlite3
 
+from hypothesis import given, settings
+from hypothesis import strategies as st
 import numpy as np
 import pytest
 
 from mission_common.costs import CostWeights
-from mission_common.mission import AgentSpec, Mission, TaskSpec
-from mission_common.operator_state import Command
+from mission_common.mission import AgentSpec, Coupling, Mission, TaskSpec
+from mission_common.operator_state import Command, essential_commands
 from mission_common.progress import CANCELLED, DONE, IN_PROGRESS, OPEN
 from task_server.store import MissionStore, StoreError
 from task_server.task_board import BoardChange, Completion, NO_CHANGE, TaskBoard
@@ -167,3 +169,76 @@ def test_a_corrupt_stored_command_is_a_store_error(tmp_path):
     with MissionStore(path) as store, pytest.raises(StoreError, match='operator command 1 is '
                                                                        'corrupt'):
         store.commands()
+
+
+def test_the_forbid_that_would_leave_a_task_to_nobody_is_refused_with_the_reason():
+    """Forbidding an open task to its last allowed agent is refused.
+
+    The mission could never complete; the operator cancels the task instead (or allows someone
+    first).
+    """
+    coupled = Mission(AGENTS, TASKS[:2] + (TaskSpec('c', 2.0, 0.5, radius=0.1,
+                                                    coupling=Coupling(forbidden=('robot1',))),),
+                      world_size=4.0)
+    board = TaskBoard(coupled)
+    accepted(board, Command('forbid', agent=0, task=0))
+    refusal, change = board.command(Command('forbid', agent=1, task=0))
+    assert change == NO_CHANGE and refusal is not None
+    reason, detail = refusal
+    assert reason == 'forbidden_for_all'
+    assert 'task 0' in detail and 'cancel' in detail, detail
+    assert board.operator.forbidden == {(0, 0)}
+    assert np.isfinite(board.costs(XY, 0.0, CostWeights())[1, 0])
+    # The mission's coupling already forbids robot1 task 2: robot2 is its last agent.
+    assert board.command(Command('forbid', agent=1, task=2))[0][0] == 'forbidden_for_all'
+    # Allowing someone first, or a finished task: accepted.
+    accepted(board, Command('allow', agent=0, task=0))
+    accepted(board, Command('forbid', agent=1, task=0))
+    board.set_allocation([-1, 1])
+    board.advance(1.0, 1.0, np.array([FAR, (3.0, 3.0)]), [-1, 1])
+    assert board.status[1] == DONE
+    accepted(board, Command('forbid', agent=0, task=1))
+    accepted(board, Command('forbid', agent=1, task=1))
+    accepted(board, Command('cancel', task=0))
+    accepted(board, Command('forbid', agent=0, task=0))
+
+
+COMMANDS = st.one_of(
+    st.builds(Command, st.just('cancel'), st.just(-1), st.integers(0, 2)),
+    st.builds(Command, st.sampled_from(['assign', 'forbid', 'allow']), st.integers(0, 1),
+              st.integers(-1, 2)),
+    st.builds(Command, st.just('priority'), st.just(-1), st.integers(0, 2),
+              st.sampled_from([0.5, 2.0, 4.0])))
+#: A step of a mission: an operator command, or an agent completing a task.
+STEPS = st.lists(st.one_of(COMMANDS, st.tuples(st.integers(0, 1), st.integers(0, 2))),
+                 max_size=60)
+
+
+@settings(max_examples=150, deadline=None, database=None)
+@given(STEPS)
+def test_the_essential_commands_replay_to_the_same_state_as_the_whole_log(steps):
+    board = TaskBoard(MISSION)
+    log, t = [], 0.0
+    for step in steps:
+        t += 0.5
+        if isinstance(step, Command):
+            if board.command(step)[0] is None:
+                log.append((t, step))
+            continue
+        agent, task = step
+        alloc = [-1, -1]
+        alloc[agent] = task
+        xy = np.array([FAR, (4.0, 4.0)])
+        xy[agent] = TASKS[task].x, TASKS[task].y
+        board.set_allocation(alloc)
+        board.advance(t, 2.0, xy, alloc)
+        board.set_allocation([-1, -1])
+    essential = essential_commands(log, board.operator)
+    assert len(essential) <= (len(board.operator.cancelled) + len(board.operator.forbidden)
+                              + len(board.operator.pins) + len(board.operator.priorities))
+    assert all(entry in log for entry in essential)
+    records = board.records()
+    whole, compact = TaskBoard(MISSION, records), TaskBoard(MISSION, records)
+    assert whole.replay(log) == [] and compact.replay(essential) == []
+    assert compact.operator.to_json() == whole.operator.to_json() == board.operator.to_json()
+    assert list(compact.status) == list(whole.status)

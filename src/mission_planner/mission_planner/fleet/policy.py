@@ -43,7 +43,7 @@ from mission_planner.fleet.budget import (
     moving_average,
 )
 from mission_planner.fleet.edits import EDIT_NAMES, EDITS, pick
-from mission_planner.learning.policy_file import SHIPPED_DIR
+from mission_planner.learning.policy_file import check_sizes, SHIPPED_DIR
 from mission_planner.peers.auction import AuctionPolicy
 from mission_planner.peers.local_search import improve
 from mission_planner.peers.routes import plan_key
@@ -301,6 +301,7 @@ def load_guidance(path):
     """Load ``(q, meta)`` of a guidance file; ValueError ``<path>: <problem>`` if unusable."""
     path = Path(path)
     try:
+        check_sizes(path)   # nothing inflated past the bound, whatever the archive declares
         with np.load(path, allow_pickle=False) as npz:
             q, meta = npz['q'], json.loads(npz['meta'].tobytes().decode('utf-8'))
     except (OSError, KeyError, ValueError, EOFError) as exc:

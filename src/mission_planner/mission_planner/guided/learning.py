@@ -8,13 +8,15 @@ The planner core (:class:`~mission_planner.core.planner_core.PlannerCore`, built
 every new state before it adopts it. A new pin ``[i, k]`` whose agent the planner's last
 decision had elsewhere is an override: the adapter learns the preference term from it and, when
 the last decision was the learned policy's own (every agent available, no pin in force), updates
-that state's Q values with the human reward; a new forbid is a lesson with a loser only. The
-core adds the preference term to every policy's costs (:meth:`GuidedLearning.adjust_costs`), and
-the updated Q table :meth:`~GuidedLearning.learn` returns replaces the policy of its task count
-(the core is the one writer of its policy table).
+that state's Q values with the human reward; a new forbid is a lesson with a loser only, and an
+allow of that pair takes back what its forbids taught the preference term. The core adds the
+preference term to every policy's costs (:meth:`GuidedLearning.adjust_costs`), and the updated
+Q table :meth:`~GuidedLearning.learn` returns replaces the policy of its task count (the core is
+the one writer of its policy table).
 :meth:`GuidedLearning.save` writes every adapted learned policy as a new versioned file
 (:func:`~mission_planner.learning.policy_file.save_versioned`), on ``operator/save_policy`` and at
-shutdown (then only when something was learned since the last save). Pure: numpy only.
+shutdown, only when something was learned since the last save (a request otherwise is refused
+and counted), keeping the newest :data:`MAX_GUIDED_VERSIONS` of a base. Pure: numpy only.
 """
 
 import os
@@ -28,6 +30,8 @@ from mission_planner.policy.protocol import DecidedBy
 
 #: Saves of the adapted policy a second (``operator/save_policy``): more are refused as a flood.
 SAVE_RATE = 1.0
+#: Versioned files of one base kept in the directory: a save removes the older ones.
+MAX_GUIDED_VERSIONS = 10
 
 
 def default_policy_dir(environ=None) -> Path:
@@ -58,6 +62,7 @@ class GuidedLearning:
         self.dirty = False
         self.saves = 0
         self.requests = 0
+        self.refusals = 0
         self.last_saved = ''
 
     def set_directory(self, directory: str) -> None:
@@ -114,6 +119,10 @@ class GuidedLearning:
             if 0 <= k < m:
                 self.adapter.forbid(planner, i, k, snap.xy, inputs=inputs)
                 lines.append(f'guided: forbid {names[i]} task {k}; learned from it')
+        for i, k in sorted(old.forbidden - state.forbidden):
+            if self.adapter.allow(i, k):
+                lines.append(f'guided: allow {names[i]} task {k}; what its forbids taught '
+                             f'is undone')
         if lines:
             self.dirty = True
         return lines, self.adapter.policy(m) if self.adapter.q_updates != before else None
@@ -138,6 +147,11 @@ class GuidedLearning:
         if reason == 'shutdown' and not self.dirty:
             return [], ''
         self.requests += reason != 'shutdown'
+        if not self.dirty:
+            # A request (anyone may send one, at any rate) writes only what is new.
+            self.refusals += 1
+            self.last_saved = 'nothing to save: nothing learned since the last save'
+            return [], f'guided policy not saved ({reason}): {self.last_saved}'
         policies = self.adapter.policies()
         if not policies:
             self.last_saved = 'nothing to save: no learned policy decides'
@@ -145,7 +159,8 @@ class GuidedLearning:
         paths = []
         try:
             for m in sorted(policies):
-                paths.append(save_versioned(self.directory, policies[m], self.adapter.to_dict()))
+                paths.append(save_versioned(self.directory, policies[m], self.adapter.to_dict(),
+                                            keep=MAX_GUIDED_VERSIONS))
         except (OSError, PolicyFileError) as exc:
             self.last_saved = f'failed: {exc}'
             return paths, f'guided policy not saved ({reason}): {exc}'
@@ -164,6 +179,7 @@ class GuidedLearning:
                 'guided_forbids': self.adapter.forbids,
                 'guided_q_updates': self.adapter.q_updates, 'guided_preference': pref,
                 'guided_saves': self.saves, 'guided_save_requests': self.requests,
+                'guided_save_refusals': self.refusals,
                 'guided_last_saved': self.last_saved}
 
 
