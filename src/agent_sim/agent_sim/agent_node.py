@@ -33,6 +33,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 
 from mission_common import messages
+from mission_common.fleet import apply_fleet, Fleet, fleet_from_params
 from mission_common.input_guard import (
     diagnostic_array,
     diagnostic_status,
@@ -45,6 +46,8 @@ from mission_common.node_params import (
     agent_names,
     check_agent_names,
     configure,
+    fleet_file_param,
+    fleet_param,
     guard_updates,
     param,
     require_non_negative,
@@ -84,7 +87,10 @@ class AgentConfig:
     world_size: float = param(4.0, 'side (m) of the square world the agent wanders in')
     wander_period: float = param(0.5, 'seconds a random wander heading is held')
     agents: tuple[str, ...] = param(
-        ('robot1', 'robot2'), 'all agent names, in allocations order', read_only=True)
+        ('robot1', 'robot2'), 'all agent names, in allocations order (with a fleet: its names)',
+        read_only=True)
+    fleet: str = fleet_param()
+    fleet_file: str = fleet_file_param()
     agent_name: str = param(
         '', 'this agent in agents; empty = the node namespace without the leading /',
         read_only=True)
@@ -101,8 +107,11 @@ class AgentConfig:
             raise ValueError('frame_id and child_frame_id must not be empty')
         self.zones()
         check_agent_names(self.agents)
+        if self.fleet and self.fleet_file:
+            raise ValueError('give the fleet once: fleet or fleet_file, not both')
         names = list(agent_names(self.agents))
-        if self.agent_name and self.own_name('') not in names:
+        fleet_given = self.fleet or self.fleet_file  # the fleet's names are checked at setup
+        if self.agent_name and not fleet_given and self.own_name('') not in names:
             raise ValueError(f'agent_name {self.agent_name!r} is not in agents {names}')
 
     def zones(self) -> tuple:
@@ -129,6 +138,19 @@ class AgentConfig:
         """Return this agent's name: ``agent_name``, else ``namespace``, without slashes."""
         return agent_names([self.agent_name or namespace])[0]
 
+    def with_fleet(self, fleet: Fleet | None, name: str, strict: bool = True) -> 'AgentConfig':
+        """Return this config with ``agents`` and agent ``name``'s speed and start from ``fleet``.
+
+        :param strict: a parameter set to something else is an error (at start); else (a run
+            time update of ``speed``) the parameter wins.
+        :raises FleetError: ``name`` is not in the fleet, or (strict) a parameter disagrees.
+        """
+        if fleet is None:
+            return self
+        own = fleet.agent(name)
+        return apply_fleet(self, {'agents': fleet.names, 'speed': own.speed, 'start_x': own.x,
+                                  'start_y': own.y}, fleet.source, strict=strict)
+
 
 class Agent(Node):
     """Simulated agent node (``--help`` lists its parameters and topics)."""
@@ -138,9 +160,11 @@ class Agent(Node):
         configure(self, AgentConfig, self._setup)
 
     def _setup(self, cfg: AgentConfig):
+        self._name = cfg.own_name(self.get_namespace())
+        self._fleet = fleet_from_params(cfg.fleet, cfg.fleet_file)
+        cfg = cfg.with_fleet(self._fleet, self._name)
         self._cfg = cfg
         names = list(agent_names(cfg.agents))
-        self._name = cfg.own_name(self.get_namespace())
         if self._name not in names:
             raise ValueError(f'agent name {self._name!r} (from '
                              f'{"agent_name" if cfg.agent_name else "the namespace"}) is not in '
@@ -177,6 +201,11 @@ class Agent(Node):
     @property
     def agent_name(self) -> str:
         return self._name
+
+    @property
+    def config(self) -> AgentConfig:
+        """The parameters in force (with the fleet's agents, speed and start)."""
+        return self._cfg
 
     @property
     def position(self) -> np.ndarray:
@@ -276,6 +305,7 @@ class Agent(Node):
             self._limiter = RateLimiter(config.max_message_rate, config.max_message_rate)
 
     def _on_config(self, config: AgentConfig):
+        config = config.with_fleet(self._fleet, self._name, strict=False)
         old, self._cfg = self._cfg, config
         self._set_limit(config, old)
         if config.odom_rate != old.odom_rate:

@@ -31,8 +31,16 @@
     world_size: 4.0
     # seconds a random wander heading is held
     wander_period: 0.5
-    # all agent names, in allocations order (read-only: set at startup)
+    # all agent names, in allocations order (with a fleet: its names) (read-only: set at startup)
     agents: [robot1, robot2]
+    # the fleet inline, as YAML: a list of agents {name, pose_source, speed, capabilities, x, y}
+    # (the /** section of a params file); agents, pose_sources and speeds come from it; empty =
+    # none (read-only: set at startup)
+    fleet: ''
+    # a fleet file: a mission file (its agents section) or a file with only agents: [{name,
+    # pose_source, speed, capabilities, x, y}, ...]; agents, pose_sources and speeds come from it;
+    # empty = none (read-only: set at startup)
+    fleet_file: ''
     # this agent in agents; empty = the node namespace without the leading / (read-only: set at
     # startup)
     agent_name: ''

@@ -17,13 +17,18 @@ import yaml
 
 @dataclass(frozen=True)
 class AgentSpec:
-    """One agent: a name (its ROS namespace), a start pose and a speed in world units / s."""
+    """One agent: a name (its ROS namespace), a start pose and a speed in world units / s.
+
+    ``pose_source`` says where a node reads its map pose (``odom`` or ``amcl_pose``; see
+    :mod:`mission_common.fleet`).
+    """
 
     name: str
     x: float = 0.0
     y: float = 0.0
     speed: float = 0.185
     capabilities: tuple[str, ...] = ()
+    pose_source: str = 'odom'
 
 
 @dataclass(frozen=True)

@@ -185,3 +185,17 @@ def require_non_negative(name: str, value) -> None:
     """Raise ValueError unless ``value`` is finite and >= 0 (for ``validate()`` methods)."""
     if not math.isfinite(value) or value < 0:
         raise ValueError(f'{name} must be finite and >= 0, got {value}')
+
+
+def fleet_param():
+    """Declare the ``fleet`` parameter field (every node that reads the fleet has it)."""
+    return param('', 'the fleet inline, as YAML: a list of agents {name, pose_source, speed, '
+                 'capabilities, x, y} (the /** section of a params file); agents, pose_sources '
+                 'and speeds come from it; empty = none', read_only=True)
+
+
+def fleet_file_param():
+    """Declare the ``fleet_file`` parameter field (every node that reads the fleet has it)."""
+    return param('', 'a fleet file: a mission file (its agents section) or a file with only '
+                 'agents: [{name, pose_source, speed, capabilities, x, y}, ...]; agents, '
+                 'pose_sources and speeds come from it; empty = none', read_only=True)

@@ -5,8 +5,17 @@
 #     $(ros2 pkg prefix mission_planner)/share/mission_planner/config/planner.yaml
 /**/planner:
   ros__parameters:
-    # agent names (namespaces), in cost-matrix row order (read-only: set at startup)
+    # agent names (namespaces), in cost-matrix row order (with a fleet: its names) (read-only: set
+    # at startup)
     agents: [robot1, robot2]
+    # the fleet inline, as YAML: a list of agents {name, pose_source, speed, capabilities, x, y}
+    # (the /** section of a params file); agents, pose_sources and speeds come from it; empty =
+    # none (read-only: set at startup)
+    fleet: ''
+    # a fleet file: a mission file (its agents section) or a file with only agents: [{name,
+    # pose_source, speed, capabilities, x, y}, ...]; agents, pose_sources and speeds come from it;
+    # empty = none (read-only: set at startup)
+    fleet_file: ''
     # regular decisions per second (inputs that change the reduced state also decide)
     decision_rate: 2.0
     # 'learned' (policy_file or the shipped policy; the learned fleet layer where none covers the
@@ -46,7 +55,8 @@
     livelock_steps: 20
     # per-topic limit (Hz) on every subscription; excess is rejected as flood
     max_input_rate: 2000.0
-    # the agents' speed (m/s): the route planners' step is speed / decision_rate
+    # the agents' modelled speed (m/s), a fleet agent's without one of its own: the route planners'
+    # step is speed / decision_rate
     agent_speed: 1.48
     # a task's completion radius (m), for the route planners (read-only: set at startup)
     task_radius: 0.05

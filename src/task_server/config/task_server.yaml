@@ -5,8 +5,17 @@
 #     $(ros2 pkg prefix task_server)/share/task_server/config/task_server.yaml
 /**/task_server:
   ros__parameters:
-    # agent names (namespaces); cost matrix rows in this order (read-only: set at startup)
+    # agent names (namespaces); cost matrix rows in this order (with a fleet: its names) (read-
+    # only: set at startup)
     agents: [robot1, robot2]
+    # the fleet inline, as YAML: a list of agents {name, pose_source, speed, capabilities, x, y}
+    # (the /** section of a params file); agents, pose_sources and speeds come from it; empty =
+    # none (read-only: set at startup)
+    fleet: ''
+    # a fleet file: a mission file (its agents section) or a file with only agents: [{name,
+    # pose_source, speed, capabilities, x, y}, ...]; agents, pose_sources and speeds come from it;
+    # empty = none (read-only: set at startup)
+    fleet_file: ''
     # mission YAML file (relative paths are also looked up in the package config/missions); empty =
     # a seeded random mission (read-only: set at startup)
     mission_file: ''

@@ -86,12 +86,14 @@ class TaskServer(Node):
         configure(self, TaskServerConfig, self._setup)
 
     def _setup(self, cfg: TaskServerConfig):
+        self._fleet = cfg.fleet_spec()
+        cfg = cfg.with_fleet(self._fleet)
         self._cfg = cfg
         self._guard = InputGuard(self.get_logger())
         self._set_limits(cfg)
         self._weights = cfg.weights()
 
-        mission = build_mission(cfg)
+        mission = build_mission(cfg, self._fleet)
         # Exclusive: a second task server on this database refuses to start (StoreError).
         self._store = MissionStore(cfg.database, holder=self.get_fully_qualified_name())
         if self._store.was_empty:
@@ -167,6 +169,11 @@ class TaskServer(Node):
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
+
+    @property
+    def config(self) -> TaskServerConfig:
+        """The parameters in force (with the fleet's agents and pose sources)."""
+        return self._cfg
 
     @property
     def mission_time(self) -> float:
@@ -387,6 +394,7 @@ class TaskServer(Node):
             self._command_limiter = RateLimiter(config.max_command_rate, config.max_command_rate)
 
     def _on_config(self, config: TaskServerConfig):
+        config = config.with_fleet(self._fleet)
         old, self._cfg = self._cfg, config
         self._set_limits(config, old)
         self._weights = config.weights()

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from mission_common.costs import CostWeights
+from mission_common.fleet import apply_fleet, Fleet, fleet_from_params
 from mission_common.mission import (
     AgentSpec,
     check_tasks_in_world,
@@ -25,6 +26,8 @@ from mission_common.mission import (
 from mission_common.node_params import (
     agent_names,
     check_agent_names,
+    fleet_file_param,
+    fleet_param,
     param,
     require_non_negative,
     require_positive,
@@ -43,8 +46,10 @@ class TaskServerConfig:
     """Parameters of the task server node."""
 
     agents: tuple[str, ...] = param(
-        ('robot1', 'robot2'), 'agent names (namespaces); cost matrix rows in this order',
-        read_only=True)
+        ('robot1', 'robot2'), 'agent names (namespaces); cost matrix rows in this order (with '
+        'a fleet: its names)', read_only=True)
+    fleet: str = fleet_param()
+    fleet_file: str = fleet_file_param()
     mission_file: str = param(
         '', 'mission YAML file (relative paths are also looked up in the package config/missions'
         '); empty = a seeded random mission', read_only=True)
@@ -92,8 +97,26 @@ class TaskServerConfig:
                      'max_command_rate'):
             require_positive(name, getattr(self, name))
         require_non_negative('amcl_pose_timeout', self.amcl_pose_timeout)
-        self.pose_timeouts()
+        if not (self.fleet or self.fleet_file):  # else with_fleet takes both from the fleet
+            self.pose_timeouts()
         self.weights()
+
+        if self.fleet and self.fleet_file:
+            raise ValueError('give the fleet once: fleet or fleet_file, not both')
+
+    def fleet_spec(self) -> Fleet | None:
+        """Return the fleet of ``fleet`` / ``fleet_file`` (None without one); FleetError."""
+        return fleet_from_params(self.fleet, self.fleet_file)
+
+    def with_fleet(self, fleet: Fleet | None) -> 'TaskServerConfig':
+        """Return this config with ``agents`` and ``pose_sources`` from ``fleet``.
+
+        :raises FleetError: one of them is set to something the fleet does not say.
+        """
+        if fleet is None:
+            return self
+        return apply_fleet(self, {'agents': fleet.names, 'pose_sources': fleet.pose_sources},
+                           fleet.source)
 
     def pose_timeouts(self) -> np.ndarray:
         """Seconds after which each agent's last pose is stale (it then earns no dwell)."""
@@ -115,23 +138,45 @@ def resolve_mission_file(path: str) -> Path:
     return given if shipped is None else shipped
 
 
-def build_mission(config: TaskServerConfig) -> Mission:
+def build_mission(config: TaskServerConfig, fleet: Fleet | None = None) -> Mission:
     """Build the mission the server starts from: the mission file's or a seeded random one.
 
-    Rows follow ``config.agents``: an agent the file describes keeps its spec (start, speed,
-    capabilities, which the couplings use), any other gets a default spec. Random missions use
-    ``numpy.random.default_rng(seed)`` and place the agents too, so a one-process stack can start
-    its agents where the server's mission says.
+    Rows follow ``config.agents`` (with a fleet, its names, ``fleet`` or else the config's
+    ``fleet_spec()``): a fleet agent gets the fleet's start, speed and capabilities; without a
+    fleet, every name must be one of the mission file's agents when it has any (a mismatch is
+    a :class:`MissionError`, never a default spec in its place), a file without agents gives
+    each a default spec. A mission file that describes agents besides a fleet must agree with
+    it. Random missions use ``numpy.random.default_rng(seed)`` and place the agents too, so a
+    one-process stack can start its agents where the server's mission says.
     """
+    fleet = config.fleet_spec() if fleet is None else fleet
+    config = config.with_fleet(fleet)
     names = agent_names(config.agents)
     if not config.mission_file:
-        return random_mission(np.random.default_rng(config.seed), len(names),
-                              config.random_tasks, world_size=config.world_size,
-                              radius=config.task_radius, agent_names=list(names))
+        mission = random_mission(np.random.default_rng(config.seed), len(names),
+                                 config.random_tasks, world_size=config.world_size,
+                                 radius=config.task_radius, agent_names=list(names))
+        if fleet is None:
+            return mission
+        return Mission(fleet_agents(fleet, mission.agents), mission.tasks, mission.world_size)
     path = resolve_mission_file(config.mission_file)
     loaded = load_mission(path)
     by_name = {a.name: a for a in loaded.agents}
-    agents = tuple(by_name.get(name, AgentSpec(name)) for name in names)
+    if fleet is not None:
+        agents = fleet_agents(fleet)
+        if loaded.agents:
+            check_file_agrees(path, by_name, fleet)
+            agents = tuple(by_name[name] for name in fleet.names)
+    elif loaded.agents:
+        missing = [name for name in names if name not in by_name]
+        if missing:
+            raise MissionError(
+                f'{path}: agents {", ".join(missing)} not in the file (its agents: '
+                f'{", ".join(by_name)}); set agents to its names, or fleet_file:={path} for '
+                'every node')
+        agents = tuple(by_name[name] for name in names)
+    else:
+        agents = tuple(AgentSpec(name) for name in names)
     tasks = tuple(replace(k, radius=max(k.radius, config.task_radius)) for k in loaded.tasks)
     mission = Mission(agents, tasks, loaded.world_size)
     try:
@@ -139,3 +184,41 @@ def build_mission(config: TaskServerConfig) -> Mission:
     except MissionError as exc:
         raise MissionError(f'{path}: {exc}') from exc
     return mission
+
+
+def fleet_agents(fleet: Fleet, placed=None) -> tuple[AgentSpec, ...]:
+    """Return the fleet's agents as specs.
+
+    ``placed``: the specs whose start an agent the fleet does not place takes (a random
+    mission's); None: the origin.
+    """
+    specs = []
+    for i, a in enumerate(fleet.agents):
+        x, y = ((a.x, a.y) if a.x is not None else
+                (placed[i].x, placed[i].y) if placed is not None else (0.0, 0.0))
+        specs.append(AgentSpec(a.name, x, y, AgentSpec.speed if a.speed is None else a.speed,
+                               a.capabilities, a.pose_source))
+    return tuple(specs)
+
+
+def check_file_agrees(path, described: dict, fleet: Fleet) -> None:
+    """Raise :class:`MissionError` unless the file's agents (by name) are the fleet's.
+
+    Compared: every fleet agent is described, with the fleet's pose source and capabilities,
+    and its speed and start where the fleet gives them.
+    """
+    for a in fleet.agents:
+        own = described.get(a.name)
+        if own is None:
+            raise MissionError(f"{path}: the fleet's agent {a.name} is not among the file's "
+                               f'agents ({", ".join(described)})')
+        pairs = [('pose_source', own.pose_source, a.pose_source),
+                 ('capabilities', list(own.capabilities), list(a.capabilities))]
+        if a.speed is not None:
+            pairs.append(('speed', own.speed, a.speed))
+        if a.x is not None:
+            pairs.append(('start', (own.x, own.y), (a.x, a.y)))
+        for what, here, there in pairs:
+            if here != there:
+                raise MissionError(f'{path}: agent {a.name} {what} is {here} in the file but '
+                                   f'{there} in {fleet.source}')

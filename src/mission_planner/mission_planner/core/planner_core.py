@@ -87,7 +87,11 @@ class PlannerCore:
         self._trigger = DecisionTrigger()
         self._goals = GoalTracker(n)
         self._watchdog = LivelockWatchdog(n)
-        self.model = ModelCorrection(n, settings.world_size, settings.speed, settings.observer)
+        if settings.speeds and len(settings.speeds) != n:
+            raise ValueError(f'speeds must have one entry per agent ({n}), got '
+                             f'{list(settings.speeds)}')
+        self.model = ModelCorrection(n, settings.world_size, settings.speed, settings.observer,
+                                     settings.nominal_speeds())
         #: The operator's pins, forbids and priorities (``operator/state``).
         self.operator = OperatorState(n)
         self._pin_hold = PinHold()
@@ -108,7 +112,8 @@ class PlannerCore:
 
     def update_settings(self, **changes) -> None:
         self.settings = replace(self.settings, **changes)
-        self.model.configure(self.settings.speed, self.settings.observer)
+        self.model.configure(self.settings.speed, self.settings.observer,
+                             self.settings.nominal_speeds())
 
     def has_policy_for(self, n_tasks: int) -> bool:
         """Whether :meth:`set_policy` was called for ``n_tasks`` (resolved, maybe to greedy)."""
@@ -260,6 +265,10 @@ class PlannerCore:
                                forbidden=op.forbidden, priority=priority, scene=scene)
         if s.model_correction:
             inputs = self.model.correct(inputs, self.odom_xy, snap.xy)
+        elif scene is not None and s.speeds:
+            # Uncorrected, a route planner still plans with each agent's own modelled speed.
+            inputs = replace(inputs, scene=replace(
+                scene, step=s.step * s.nominal_speeds() / s.speed))
         if self.cost_hook is not None:
             inputs = replace(inputs, costs=self.cost_hook(inputs.costs, snap))
         return inputs

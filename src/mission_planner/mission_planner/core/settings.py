@@ -38,6 +38,9 @@ class CoreSettings:
     :ivar model_correction: every policy decides from the observer's corrected costs
         (:mod:`mission_planner.observer.correction`); off, the observer still estimates.
     :ivar speed: the modelled (nominal) agent speed (m/s) the observer's factors are relative to.
+    :ivar speeds: each agent's modelled speed (m/s; the fleet's), or empty: ``speed`` for all.
+        A route planner's step is ``step * speeds[i] / speed``; the observer starts each agent's
+        speed factor at ``speeds[i] / speed``.
     :ivar observer: the observer's gains (:class:`~.estimator.ObserverParams`).
     """
 
@@ -53,7 +56,12 @@ class CoreSettings:
     task_radius: float = 0.05
     model_correction: bool = True
     speed: float = 1.48
+    speeds: tuple[float, ...] = ()
     observer: ObserverParams = ObserverParams()
+
+    def nominal_speeds(self):
+        """Return ``speeds`` as an array, or None when every agent has ``speed``."""
+        return np.array(self.speeds, dtype=float) if self.speeds else None
 
     def __post_init__(self):
         if self.events not in EVENT_MODES:

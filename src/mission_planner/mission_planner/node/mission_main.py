@@ -56,7 +56,7 @@ from mission_common.node_main import (
     spin_until_done,
     StopSignals,
 )
-from mission_common.node_params import agent_names, read_config
+from mission_common.node_params import agent_names
 from mission_common.package_files import package_file
 from mission_common.params_file import read_section
 from mission_planner.node.planner_node import Planner, PlannerStartupError
@@ -275,7 +275,7 @@ def create_stack(context, echo=None, argv=()) -> Stack:
         server = TaskServer(context=context,
                             parameter_overrides=empty_list_overrides(argv, 'task_server'))
         nodes.append(server)
-        server_cfg = read_config(server, TaskServerConfig)
+        server_cfg = server.config
         mission = build_mission(server_cfg)
         if not mission.tasks:
             source = (f'mission_file {server_cfg.mission_file}' if server_cfg.mission_file

@@ -6,8 +6,11 @@
 from dataclasses import dataclass
 import math
 
+from mission_common.fleet import apply_fleet, Fleet, fleet_from_params
 from mission_common.node_params import (
     check_agent_names,
+    fleet_file_param,
+    fleet_param,
     param,
     require_non_negative,
     require_positive,
@@ -31,8 +34,10 @@ class PlannerParams:
     """Parameters of the planner node."""
 
     agents: tuple[str, ...] = param(
-        ('robot1', 'robot2'), 'agent names (namespaces), in cost-matrix row order',
-        read_only=True)
+        ('robot1', 'robot2'), 'agent names (namespaces), in cost-matrix row order (with a '
+        'fleet: its names)', read_only=True)
+    fleet: str = fleet_param()
+    fleet_file: str = fleet_file_param()
     decision_rate: float = param(
         2.0, 'regular decisions per second (inputs that change the reduced state also decide)')
     policy: str = param(
@@ -68,7 +73,8 @@ class PlannerParams:
     max_input_rate: float = param(
         2000.0, 'per-topic limit (Hz) on every subscription; excess is rejected as flood')
     agent_speed: float = param(
-        1.48, "the agents' speed (m/s): the route planners' step is speed / decision_rate")
+        1.48, "the agents' modelled speed (m/s), a fleet agent's without one of its own: the "
+        "route planners' step is speed / decision_rate")
     task_radius: float = param(
         0.05, "a task's completion radius (m), for the route planners", read_only=True)
     model_correction: bool = param(
@@ -121,7 +127,8 @@ class PlannerParams:
             raise ValueError(f'livelock_steps must be >= 0, got {self.livelock_steps}')
         require_non_negative('amcl_pose_timeout', self.amcl_pose_timeout)
         require_non_negative('task_radius', self.task_radius)
-        pose_sources(self.pose_sources, len(self.agents))
+        if not (self.fleet or self.fleet_file):  # else with_fleet takes both from the fleet
+            pose_sources(self.pose_sources, len(self.agents))
         if not 0.0 < self.model_gain < 1.0:
             raise ValueError(f'model_gain must be in (0, 1), got {self.model_gain}')
         if not 1.0 < self.model_clip < math.inf:
@@ -129,12 +136,30 @@ class PlannerParams:
         if self.model_grid < 1:
             raise ValueError(f'model_grid must be >= 1, got {self.model_grid}')
         require_positive('model_region_prior', self.model_region_prior)
+        if self.fleet and self.fleet_file:
+            raise ValueError('give the fleet once: fleet or fleet_file, not both')
+
+    def fleet_spec(self) -> Fleet | None:
+        """Return the fleet of ``fleet`` / ``fleet_file`` (None without one); FleetError."""
+        return fleet_from_params(self.fleet, self.fleet_file)
+
+    def with_fleet(self, fleet: Fleet | None) -> 'PlannerParams':
+        """Return these parameters with ``agents`` and ``pose_sources`` from ``fleet``.
+
+        :raises FleetError: one of them is set to something the fleet does not say.
+        """
+        if fleet is None:
+            return self
+        return apply_fleet(self, {'agents': fleet.names, 'pose_sources': fleet.pose_sources},
+                           fleet.source)
 
     def observer_params(self) -> ObserverParams:
         return ObserverParams(gain=self.model_gain, region_prior=self.model_region_prior,
                               clip=math.log(self.model_clip), grid=self.model_grid)
 
-    def core_settings(self) -> CoreSettings:
+    def core_settings(self, fleet: Fleet | None = None) -> CoreSettings:
+        """Return the core's settings; ``fleet`` gives each agent's modelled speed."""
+        speeds = fleet.speeds(self.agent_speed) if fleet is not None else ()
         timeouts = pose_timeouts(pose_sources(self.pose_sources, len(self.agents)),
                                  self.odom_timeout, self.amcl_pose_timeout)
         return CoreSettings(world_size=self.world_size, odom_timeout=tuple(timeouts.tolist()),
@@ -142,4 +167,5 @@ class PlannerParams:
                             hold_s=1.0 / self.decision_rate, events=self.event_decisions,
                             step=self.agent_speed / self.decision_rate,
                             task_radius=self.task_radius, model_correction=self.model_correction,
-                            speed=self.agent_speed, observer=self.observer_params())
+                            speed=self.agent_speed, speeds=speeds,
+                            observer=self.observer_params())

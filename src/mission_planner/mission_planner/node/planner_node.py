@@ -126,6 +126,8 @@ class Planner(Node):
         configure(self, PlannerParams, self._setup)
 
     def _setup(self, cfg: PlannerParams):
+        self._fleet = cfg.fleet_spec()
+        cfg = cfg.with_fleet(self._fleet)
         self._cfg = cfg
         self._names = agent_names(cfg.agents)
         self._now = time.monotonic
@@ -149,7 +151,7 @@ class Planner(Node):
                     raise PlannerStartupError(str(exc)) from None
                 self._explicit_error = str(exc)
                 self.get_logger().warning(f'{exc}; deciding greedy (fallback:=greedy)')
-        self.core = PlannerCore(self._names, cfg.core_settings())
+        self.core = PlannerCore(self._names, cfg.core_settings(self._fleet))
         # The operator's overrides adapt the policy; operator/save_policy writes it.
         self._guided = GuidedLearning(self.core, cfg.world_size, cfg.guided_policy_dir,
                                       cfg.guided_learning)
@@ -422,14 +424,16 @@ class Planner(Node):
     # -- parameters ------------------------------------------------------------------------
 
     def _on_config(self, cfg: PlannerParams) -> None:
+        cfg = cfg.with_fleet(self._fleet)
         old, self._cfg = self._cfg, cfg
-        settings = cfg.core_settings()
+        settings = cfg.core_settings(self._fleet)
         self.core.update_settings(odom_timeout=settings.odom_timeout,
                                   goal_retry_s=settings.goal_retry_s,
                                   livelock_steps=settings.livelock_steps, hold_s=settings.hold_s,
                                   events=settings.events, step=settings.step,
                                   model_correction=settings.model_correction,
-                                  speed=settings.speed, observer=settings.observer)
+                                  speed=settings.speed, speeds=settings.speeds,
+                                  observer=settings.observer)
         if cfg.decision_rate != old.decision_rate:
             self._start_timer()
         if cfg.max_input_rate != old.max_input_rate:

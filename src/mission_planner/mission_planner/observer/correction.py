@@ -57,21 +57,24 @@ class ModelCorrection:
 
     :param n_agents: agents; :param world_size: side of the world (m).
     :param speed: modelled agent speed (m/s); :param params: the observer's gains.
+    :param speeds: optional ``(n,)`` each agent's modelled speed (the fleet's): the prior of
+        its speed factor, ``speeds[i] / speed`` (None: ``speed`` for all).
     """
 
     def __init__(self, n_agents: int, world_size: float, speed: float,
-                 params: ObserverParams = ObserverParams()):
-        self.observer = ProgressObserver(n_agents, world_size, speed, params)
+                 params: ObserverParams = ObserverParams(), speeds=None):
+        self.observer = ProgressObserver(n_agents, world_size, speed, params, speeds)
         self._goal = [None] * n_agents
         self._rows = {}   # agent -> (key, time-scale row): the cache of time_scale
         # (fit version, tasks, rounded region factors, (m, m) region scale of task-task legs)
         self._between_cache = None
 
-    def configure(self, speed: float, params: ObserverParams) -> None:
-        """Adopt a new nominal speed and gains (the grid and region prior stay as built)."""
+    def configure(self, speed: float, params: ObserverParams, speeds=None) -> None:
+        """Adopt a new nominal speed, per-agent speeds and gains (grid and region prior stay)."""
         self.observer.speed = float(speed)
         self.observer.params = replace(params, grid=self.observer.params.grid,
                                        region_prior=self.observer.params.region_prior)
+        self.observer.set_prior(speeds)
 
     def observe(self, i: int, now: float, xy, goal, arrive_tol: float) -> None:
         """Agent ``i`` is at ``xy`` at ``now`` while driving to ``goal`` (None: no goal)."""

@@ -65,10 +65,12 @@ class ProgressObserver:
 
     :param n_agents: agents; :param world_size: side of the world square (regions tile it).
     :param speed: nominal speed (world units per second).
+    :param speeds: optional ``(n,)`` each agent's own nominal speed (a fleet of several
+        speeds): the prior of its speed factor is ``speeds[i] / speed`` (None: 1).
     """
 
     def __init__(self, n_agents: int, world_size: float, speed: float,
-                 params: ObserverParams = ObserverParams()):
+                 params: ObserverParams = ObserverParams(), speeds=None):
         self.params = params
         self.n_agents = n_agents
         self.world_size = float(world_size)
@@ -84,13 +86,29 @@ class ProgressObserver:
         # Ridge terms (1e-6 keeps an agent without samples at factor 1).
         self._ridge = np.concatenate([np.full(n_agents, 1e-6),
                                       np.full(regions, params.region_prior)])
-        self._theta = np.zeros(n_agents + regions)
+        # The fit's prior: an agent without samples has its nominal speed (the ridge's mean).
+        self._prior = np.zeros(n_agents + regions)
+        self.set_prior(speeds)
         self._stale = False
         #: Counts the samples that changed the fit (a cache of derived values keys on it).
         self.version = 0
         self.samples = np.zeros(n_agents, dtype=np.int64)
         self.last_error = np.full(n_agents, math.nan)
         self._anchor = [None] * n_agents
+
+    def set_prior(self, speeds) -> None:
+        """Take each agent's nominal speed ``speeds`` (None: ``speed`` for all) as its prior."""
+        n = self.n_agents
+        if speeds is None:
+            self._prior[:n] = 0.0
+        else:
+            speeds = np.asarray(speeds, dtype=float)
+            if speeds.shape != (n,) or not (np.isfinite(speeds) & (speeds > 0)).all():
+                raise ValueError(f'speeds must be {n} finite numbers > 0, got {speeds.tolist()}')
+            bound = math.log(self.params.limit)
+            self._prior[:n] = np.clip(np.log(speeds / self.speed), -bound, bound)
+        self._theta = self._prior.copy()
+        self._stale = True
 
     def _fit(self) -> np.ndarray:
         if self._stale:
@@ -99,7 +117,8 @@ class ProgressObserver:
             gram = np.diag(np.concatenate([per_agent, per_region]) + self._ridge)
             gram[:n, n:] = w
             gram[n:, :n] = w.T
-            rhs = np.concatenate([self._ysum.sum(1), self._ysum.sum(0)])
+            rhs = (np.concatenate([self._ysum.sum(1), self._ysum.sum(0)])
+                   + self._ridge * self._prior)
             theta = np.linalg.solve(gram, rhs)
             # The samples fix only the sums log f[i] + log s[r]: a shift of every visited
             # region against every agent that drove fits them alike. Fix it where most of the
