@@ -39,6 +39,12 @@
     odom_frame_id: ''
     # send the goal again when its agent made no progress toward it for this long (s)
     goal_retry_s: 1.0
+    # an agent whose pose is fresh (an amcl_pose one: whatever its pose age) and that made no
+    # progress toward its goal for this long (s) is stuck: masked out until it moves again, its
+    # task to the others (0 = never)
+    stuck_timeout_s: 5.0
+    # seconds a stuck agent's pair with its task stays penalised (its cost + one world side)
+    stuck_penalty_s: 30.0
     # an agent whose odometry is older (s) is unavailable until it resumes
     odom_timeout: 1.0
     # per agent, in agents order: 'odom' (nav_msgs/Odometry in the map frame) or 'amcl_pose'

@@ -71,3 +71,21 @@ class GoalTracker:
                 self._sent_at[i] = now
                 due.append(i)
         return due
+
+    def tasks(self) -> np.ndarray:
+        """Return ``(n,)`` every agent's goal task (-1 none)."""
+        return self._task.copy()
+
+    def stalled(self, now: float, distance, arrive_tol: float) -> np.ndarray:
+        """Return ``(n,)`` seconds since each agent last got closer to its goal.
+
+        0 for an agent without a goal, one not seen, or one there (within ``arrive_tol``).
+        Progress is what :meth:`due` last measured (it runs first, on every regular decision).
+        """
+        out = np.zeros(len(self._task))
+        for i in np.flatnonzero(self._task >= 0).tolist():
+            d = distance(i, int(self._task[i]))
+            if math.isfinite(d) and d > arrive_tol:
+                out[i] = now - self._progress_at[i]
+        return out
+

@@ -52,6 +52,7 @@ from mission_planner.core.snapshot import (
     PolicyInputs,
     SnapshotAssembler,
 )
+from mission_planner.core.stuck import PAIR_PENALTY, StuckWatch
 from mission_planner.core.trigger import DecisionTrigger, EVENT_MODES
 from mission_planner.core.watchdog import LivelockWatchdog
 from mission_planner.observer.correction import ModelCorrection
@@ -87,6 +88,8 @@ class PlannerCore:
         self._trigger = DecisionTrigger()
         self._goals = GoalTracker(n)
         self._watchdog = LivelockWatchdog(n)
+        self._stuck = StuckWatch(n)
+        self._stuck_news = []
         if settings.speeds and len(settings.speeds) != n:
             raise ValueError(f'speeds must have one entry per agent ({n}), got '
                              f'{list(settings.speeds)}')
@@ -159,6 +162,10 @@ class PlannerCore:
             # Only a first position is adopted: costs stored later have the agent's position.
             self._tasks.adopt_first_position(i, xy)
         self.model.observe(i, now, xy, self.goal_xy(i), self.settings.arrive_tol)
+        if self._stuck.stuck[i]:
+            change = self._stuck.moved(i, xy, self.settings.stuck_release_m)
+            if change is not None:
+                self._stuck_news.append(change)
 
     def _resized(self, changed: bool) -> None:
         if not changed:
@@ -166,6 +173,7 @@ class PlannerCore:
         m = self.n_tasks
         self._watchdog.resize(m)
         self._goals.drop_tasks_from(m)
+        self._stuck.drop_tasks_from(m)
         self.alloc = np.where(self.alloc < m, self.alloc, -1)
         self._trigger.forget()
         self.complete_at = None
@@ -209,8 +217,34 @@ class PlannerCore:
         return self._watchdog.steps_without_progress
 
     def available(self, now: float) -> np.ndarray:
-        """``(n,)`` bool: agents whose odometry is at most ``odom_timeout`` old."""
-        return self._odometry.available(now, self.settings.odom_timeout)
+        """``(n,)`` bool: agents whose odometry is at most ``odom_timeout`` old, not stuck."""
+        fresh = self._odometry.available(now, self.settings.odom_timeout)
+        return fresh & ~self._stuck.stuck
+
+    def _available_key(self, now: float) -> bytes:
+        key = self._odometry.available_key(now, self.settings.odom_timeout)
+        if not self._stuck.stuck.any():
+            return key
+        return bytes(a and not b for a, b in zip(key, self._stuck.stuck.tolist()))
+
+    @property
+    def stuck(self) -> np.ndarray:
+        """``(n,)`` bool: agents stuck (masked out until they move again)."""
+        return self._stuck.stuck.copy()
+
+    def stuck_news(self) -> list[tuple[bool, str]]:
+        """Agents that got stuck or moved again since the last call, as log lines.
+
+        ``(stuck, line)`` per agent: getting stuck is a warning, moving again information.
+        """
+        news, self._stuck_news = self._stuck_news, []
+        s = self.settings
+        return [(c.stuck, f'{self.agent_names[c.agent]} stuck: no progress toward task '
+                          f'{c.task} for {c.stalled_s:.1f} s (stuck_timeout_s '
+                          f'{s.stuck_timeout_s:g}); masked out, its task goes to the others, '
+                          f'the pair penalised for {s.stuck_penalty_s:g} s'
+                 if c.stuck else f'{self.agent_names[c.agent]} moves again: no longer stuck')
+                for c in news]
 
     def availability_news(self, now: float) -> list[tuple[bool, str]]:
         """Agents that dropped out or (re)joined since the last call, as log lines.
@@ -271,6 +305,13 @@ class PlannerCore:
                 scene, step=s.step * s.nominal_speeds() / s.speed))
         if self.cost_hook is not None:
             inputs = replace(inputs, costs=self.cost_hook(inputs.costs, snap))
+        penalised = self._stuck.penalised(now)
+        if penalised:
+            costs = inputs.costs.copy()
+            for i, j in penalised:
+                if j < snap.n_tasks and np.isfinite(costs[i, j]) and not snap.done[j]:
+                    costs[i, j] += PAIR_PENALTY
+            inputs = replace(inputs, costs=costs)
         return inputs
 
     def poll(self, now: float, trigger: str = 'input'):
@@ -283,8 +324,7 @@ class PlannerCore:
         # This runs on every odometry message: the availability as bytes, without numpy.
         policy, label = self._policies.select(self.n_tasks, self.watchdog_active)
         done = self.snapshot.done.tobytes() if getattr(policy, 'uses_scene', False) else None
-        urgent = self._trigger.is_urgent(self.n_tasks,
-                                         self._odometry.available_key(now, s.odom_timeout), done)
+        urgent = self._trigger.is_urgent(self.n_tasks, self._available_key(now), done)
         if not self._trigger.may_decide(now, urgent, events=s.events, hold_s=s.hold_s):
             return None
         inputs = self._inputs(now, policy)
@@ -363,7 +403,12 @@ class PlannerCore:
                               retry_s=s.goal_retry_s, progress_eps=s.progress_eps,
                               arrive_tol=s.arrive_tol)
         self.counters['goals_resent'] += len(due)
-        return due
+        fresh = self._odometry.available(now, s.odom_timeout)
+        stalled = self._goals.stalled(now, self.agent_task_distance, s.arrive_tol)
+        self._stuck_news += self._stuck.check(
+            now, self._goals.tasks(), stalled, fresh, self.odom_xy,
+            timeout_s=s.stuck_timeout_s, penalty_s=s.stuck_penalty_s)
+        return [i for i in due if not self._stuck.stuck[i]]
 
     def goal_xy(self, i: int):
         """Return the pose ``(x, y)`` of agent ``i``'s current goal task, or None."""
@@ -413,6 +458,8 @@ class PlannerCore:
             'agents_available': int(available.sum()),
             'available': ' '.join(a for a, ok in zip(self.agent_names, available) if ok),
             'unavailable': ' '.join(a for a, ok in zip(self.agent_names, available) if not ok),
+            'stuck': ' '.join(a for a, st in zip(self.agent_names, self._stuck.stuck) if st),
+            'stuck_episodes': int(self._stuck.episodes.sum()),
             'odom_received': int(self.odom_count.sum()),
             'model_correction': self.settings.model_correction,
         })

@@ -41,6 +41,11 @@ class CoreSettings:
     :ivar speeds: each agent's modelled speed (m/s; the fleet's), or empty: ``speed`` for all.
         A route planner's step is ``step * speeds[i] / speed``; the observer starts each agent's
         speed factor at ``speeds[i] / speed``.
+    :ivar stuck_timeout_s: an agent with a fresh pose and no progress toward its goal this long
+        (s) is stuck (:mod:`mission_planner.core.stuck`; 0 = never).
+    :ivar stuck_penalty_s: how long (s) a stuck agent's pair with its task stays penalised.
+    :ivar stuck_release_m: a stuck agent that moved this far (m) from where it stopped is
+        released.
     :ivar observer: the observer's gains (:class:`~.estimator.ObserverParams`).
     """
 
@@ -57,6 +62,9 @@ class CoreSettings:
     model_correction: bool = True
     speed: float = 1.48
     speeds: tuple[float, ...] = ()
+    stuck_timeout_s: float = 5.0
+    stuck_penalty_s: float = 30.0
+    stuck_release_m: float = 0.1
     observer: ObserverParams = ObserverParams()
 
     def nominal_speeds(self):

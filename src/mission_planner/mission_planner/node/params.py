@@ -60,6 +60,13 @@ class PlannerParams:
                                read_only=True)
     goal_retry_s: float = param(
         1.0, 'send the goal again when its agent made no progress toward it for this long (s)')
+    stuck_timeout_s: float = param(
+        5.0, 'an agent whose pose is fresh (an amcl_pose one: whatever its pose age) and that '
+        'made no progress toward its goal for this long (s) is stuck: masked out until it '
+        'moves again, its task to the others (0 = never)')
+    stuck_penalty_s: float = param(
+        30.0, "seconds a stuck agent's pair with its task stays penalised (its cost + one "
+        'world side)')
     odom_timeout: float = param(
         1.0, 'an agent whose odometry is older (s) is unavailable until it resumes')
     pose_sources: tuple[str, ...] = pose_sources_param()
@@ -126,6 +133,8 @@ class PlannerParams:
         if self.livelock_steps < 0:
             raise ValueError(f'livelock_steps must be >= 0, got {self.livelock_steps}')
         require_non_negative('amcl_pose_timeout', self.amcl_pose_timeout)
+        require_non_negative('stuck_timeout_s', self.stuck_timeout_s)
+        require_non_negative('stuck_penalty_s', self.stuck_penalty_s)
         require_non_negative('task_radius', self.task_radius)
         if not (self.fleet or self.fleet_file):  # else with_fleet takes both from the fleet
             pose_sources(self.pose_sources, len(self.agents))
@@ -168,4 +177,6 @@ class PlannerParams:
                             step=self.agent_speed / self.decision_rate,
                             task_radius=self.task_radius, model_correction=self.model_correction,
                             speed=self.agent_speed, speeds=speeds,
+                            stuck_timeout_s=self.stuck_timeout_s,
+                            stuck_penalty_s=self.stuck_penalty_s,
                             observer=self.observer_params())

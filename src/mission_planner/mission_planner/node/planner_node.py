@@ -348,7 +348,7 @@ class Planner(Node):
 
     def _report_availability(self, now: float) -> None:
         log = self.get_logger()
-        for dropped, line in self.core.availability_news(now):
+        for dropped, line in [*self.core.availability_news(now), *self.core.stuck_news()]:
             # Two calls: rclpy's logger refuses two severities from one call site.
             if dropped:
                 log.warning(line)
@@ -433,6 +433,8 @@ class Planner(Node):
                                   events=settings.events, step=settings.step,
                                   model_correction=settings.model_correction,
                                   speed=settings.speed, speeds=settings.speeds,
+                                  stuck_timeout_s=settings.stuck_timeout_s,
+                                  stuck_penalty_s=settings.stuck_penalty_s,
                                   observer=settings.observer)
         if cfg.decision_rate != old.decision_rate:
             self._start_timer()
@@ -509,6 +511,9 @@ def allocation_report(core, now: float, *, policy: str, decision_rate: float, ev
         notes.append(f'{stats["tasks_done"]}/{m} tasks done, {label} deciding')
         if label in (DecidedBy.GREEDY_WATCHDOG, DecidedBy.GREEDY_NO_POLICY):
             level = DiagnosticStatus.WARN
+        if stats['stuck']:
+            level = DiagnosticStatus.WARN
+            notes.append(f'stuck: {stats["stuck"]}')
         if stats['unavailable']:
             level = DiagnosticStatus.WARN
             notes.append(f'unavailable: {stats["unavailable"]}')
