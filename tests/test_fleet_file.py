@@ -13,7 +13,7 @@ import numpy as np
 import yaml
 
 from agent_sim.agent_node import Agent
-from mission_planner.planner_node import Planner
+from mission_planner.node.planner_node import Planner
 from ros_helpers import child_env, spin_until
 from task_server.task_server_node import TaskServer
 

@@ -16,7 +16,7 @@ import numpy as np
 from rclpy.node import Node
 
 from mission_common import qos
-from mission_planner.planner_node import Planner
+from mission_planner.node.planner_node import Planner
 from ros_helpers import overrides, spin_until
 from task_server.task_server_node import TaskServer
 from task_server_support import write_mission
