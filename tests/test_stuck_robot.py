@@ -1,22 +1,21 @@
 """A robot that stops moving for good while its pose keeps arriving is stuck, whatever it says.
 
-Outside robots (written here: ``goal_pose`` in, ``odom`` out, nothing else of the stack) with a
-task server and a planner: robot2 never moves toward its goals but keeps publishing odometry.
-The planner declares it stuck after ``stuck_timeout_s``, names it in ``/diagnostics`` (WARN),
-gives its task to robot1, and once robot2 moves again it gets new work; the mission completes
-with every task done.
+Outside robots (tests/outside_robots.py: ``goal_pose`` in, ``odom`` out, nothing else of the
+stack) with a task server and a planner: robot2 never moves toward its goals but keeps
+publishing odometry. The planner declares it stuck after ``stuck_timeout_s``, names it in
+``/diagnostics`` (WARN), gives its task to robot1, and once robot2 moves again it gets new
+work; the mission completes with every task done.
 """
 
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.node import Node
 
 from mission_common import qos
 from mission_planner.node.planner_node import Planner
+from outside_robots import OutsideRobot
 from ros_helpers import overrides, spin_until
 from task_server.task_server_node import TaskServer
 from task_server_support import write_mission
@@ -24,42 +23,6 @@ from task_server_support import write_mission
 DONE = 2
 START = {'robot1': (0.3, 0.3), 'robot2': (3.7, 3.7)}
 TASKS = [(0.8, 0.6), (3.3, 3.2), (1.5, 0.5), (2.0, 3.6), (0.5, 2.2), (3.6, 1.0)]
-
-
-class OutsideRobot(Node):
-    """Drives straight to its last goal_pose and publishes map-frame odometry at 50 Hz.
-
-    ``stuck``: it does not move (blocked) but keeps publishing its pose. ``goals`` keeps every
-    goal received as ``(x, y, yaw)``.
-    """
-
-    def __init__(self, name, xy, speed=1.0, **kwargs):
-        super().__init__('outside_robot', namespace=name, **kwargs)
-        self.xy = np.array(xy, dtype=float)
-        self.goal = None
-        self.goals = []
-        self.stuck = False
-        self._step = speed / 50.0
-        self._pub = self.create_publisher(Odometry, 'odom', qos.SENSOR)
-        self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, qos.RELIABLE)
-        self.create_timer(1.0 / 50.0, self._tick)
-
-    def _on_goal(self, msg):
-        p, q = msg.pose.position, msg.pose.orientation
-        self.goal = np.array([p.x, p.y])
-        self.goals.append((p.x, p.y, 2.0 * math.atan2(q.z, q.w)))
-
-    def _tick(self):
-        if self.goal is not None and not self.stuck:
-            d = self.goal - self.xy
-            dist = math.hypot(d[0], d[1])
-            self.xy = self.goal.copy() if dist <= self._step else self.xy + d * self._step / dist
-        msg = Odometry()
-        msg.header.frame_id = 'map'
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.pose.pose.position.x, msg.pose.pose.position.y = float(self.xy[0]), float(self.xy[1])
-        msg.pose.pose.orientation.w = 1.0
-        self._pub.publish(msg)
 
 
 class DiagnosticsProbe(Node):

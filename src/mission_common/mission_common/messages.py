@@ -130,26 +130,67 @@ def xy_from_pose_array(msg: PoseArray, frame_id: str, expected_len=None) -> np.n
                     dtype=float).reshape(-1, 2)
 
 
-def pose_array_msg(xy: np.ndarray, frame_id: str, stamp) -> PoseArray:
+#: The orientation of a task pose without a heading: a half turn about x (a unit quaternion, so
+#: RViz shows it, as yaw 0; never the heading of a planar pose, whose x and y are 0).
+NO_HEADING = (1.0, 0.0, 0.0, 0.0)
+
+
+def heading_of(q) -> float:
+    """Return the yaw (rad) of the planar orientation ``q`` (x, y, z, w), or nan for none.
+
+    None is :data:`NO_HEADING`, a zero quaternion, or any orientation mostly about x or y.
+    """
+    qx, qy, qz, qw = (float(v) for v in q)
+    norm2 = qx * qx + qy * qy + qz * qz + qw * qw
+    if not math.isfinite(norm2) or norm2 < 1e-12 or qx * qx + qy * qy > 0.5 * norm2:
+        return math.nan
+    return math.remainder(2.0 * math.atan2(qz, qw), 2.0 * math.pi)
+
+
+def _orientation(q, yaw) -> None:
+    """Set the orientation ``q`` to the planar heading ``yaw`` (nan/None: :data:`NO_HEADING`)."""
+    if yaw is None or not math.isfinite(yaw):
+        q.x, q.y, q.z, q.w = NO_HEADING
+    else:
+        q.x, q.y, q.z, q.w = 0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0)
+
+
+def headings_from_pose_array(msg: PoseArray) -> np.ndarray:
+    """Return ``(m,)`` each pose's yaw (rad), nan for a task without a heading."""
+    return np.array([heading_of((p.orientation.x, p.orientation.y, p.orientation.z,
+                                 p.orientation.w)) for p in msg.poses], dtype=float)
+
+
+def heading_from_pose_stamped(msg: PoseStamped) -> float:
+    """Return the yaw (rad) of a PoseStamped, nan for none (:func:`heading_of`)."""
+    q = msg.pose.orientation
+    return heading_of((q.x, q.y, q.z, q.w))
+
+
+def pose_array_msg(xy: np.ndarray, frame_id: str, stamp, yaw=None) -> PoseArray:
+    """Build a PoseArray; ``yaw``: optional ``(m,)`` headings (nan: :data:`NO_HEADING`)."""
     msg = PoseArray()
     msg.header.frame_id = frame_id
     msg.header.stamp = stamp
-    for x, y in np.asarray(xy, dtype=float).reshape(-1, 2):
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    yaws = [None] * len(xy) if yaw is None else np.asarray(yaw, dtype=float).tolist()
+    for (x, y), heading in zip(xy, yaws):
         pose = Pose()
         pose.position.x = float(x)
         pose.position.y = float(y)
-        pose.orientation.w = 1.0
+        _orientation(pose.orientation, heading)
         msg.poses.append(pose)
     return msg
 
 
-def pose_stamped_msg(x: float, y: float, frame_id: str, stamp) -> PoseStamped:
+def pose_stamped_msg(x: float, y: float, frame_id: str, stamp, yaw: float = 0.0) -> PoseStamped:
+    """Build a PoseStamped at ``(x, y)`` facing ``yaw`` (rad)."""
     msg = PoseStamped()
     msg.header.frame_id = frame_id
     msg.header.stamp = stamp
     msg.pose.position.x = float(x)
     msg.pose.position.y = float(y)
-    msg.pose.orientation.w = 1.0
+    _orientation(msg.pose.orientation, yaw)
     return msg
 
 

@@ -53,6 +53,7 @@ class TaskSpec:
     """One task: where (spatial), when (temporal) and by whom (coupling).
 
     Times are seconds from mission start; ``window_close`` is the deadline (``inf`` = none).
+    ``yaw`` (rad) is the heading a robot should have there (None: whatever it arrives with).
     """
 
     name: str
@@ -64,6 +65,7 @@ class TaskSpec:
     window_close: float = math.inf
     priority: float = 1.0
     coupling: Coupling = field(default_factory=Coupling)
+    yaw: float | None = None
 
 
 @dataclass(frozen=True)
@@ -76,6 +78,7 @@ class TaskArrays:
     window_open: np.ndarray
     window_close: np.ndarray
     priority: np.ndarray
+    yaw: np.ndarray | None = None   # (m,) headings, nan = none (None: no task has one)
 
 
 @dataclass(frozen=True)
@@ -108,6 +111,7 @@ class Mission:
             window_open=np.array([k.window_open for k in t], dtype=float),
             window_close=np.array([k.window_close for k in t], dtype=float),
             priority=np.array([k.priority for k in t], dtype=float),
+            yaw=np.array([math.nan if k.yaw is None else k.yaw for k in t], dtype=float),
         )
 
     def with_tasks(self, tasks) -> 'Mission':
@@ -151,6 +155,8 @@ def validate_mission(mission: Mission) -> None:
         if math.isnan(k.window_close) or k.window_close < k.window_open:
             raise MissionError(f'task {k.name} window_close must be >= window_open')
         _finite(k.priority, f'task {k.name} priority')
+        if k.yaw is not None:
+            _finite(k.yaw, f'task {k.name} yaw')
         if k.priority <= 0:
             raise MissionError(f'task {k.name} priority must be > 0')
         for _, cost in k.coupling.penalties:
@@ -283,8 +289,9 @@ def mission_from_dict(data: dict) -> Mission:
             k['coupling'] = _coupling_from_dict(k.get('coupling'))
             if k.get('window_close') is None:
                 k['window_close'] = math.inf
-            for key in ('x', 'y', 'radius', 'dwell', 'window_open', 'window_close', 'priority'):
-                if key in k:
+            for key in ('x', 'y', 'radius', 'dwell', 'window_open', 'window_close', 'priority',
+                        'yaw'):
+                if k.get(key) is not None:
                     k[key] = float(k[key])
             tasks.append(TaskSpec(**k))
         return Mission(tuple(agents), tuple(tasks), float(data.get('world_size', 1.0)))

@@ -48,7 +48,8 @@ def test_pose_array_round_trip_and_frames():
     xy = np.array([[0.5, 1.0], [3.0, 2.5]])
     msg = messages.pose_array_msg(xy, 'map', STAMP)
     assert msg.header.frame_id == 'map' and msg.header.stamp == STAMP
-    assert all(p.orientation.w == 1.0 for p in msg.poses)
+    # Without headings every pose has NO_HEADING (a half turn about x; yaw 0 in RViz).
+    assert all((p.orientation.x, p.orientation.w) == (1.0, 0.0) for p in msg.poses)
     np.testing.assert_array_equal(messages.xy_from_pose_array(msg, 'map', 2), xy)
     np.testing.assert_array_equal(messages.xy_from_pose_array(msg, '/map'), xy)
     assert messages.xy_from_pose_array(messages.pose_array_msg(np.zeros((0, 2)), 'map', STAMP),
@@ -380,3 +381,17 @@ def test_check_agent_names():
     for bad in ([], [''], ['/'], ['a', 'a'], ['robot 1'], ['1robot']):
         with pytest.raises(ValueError):
             check_agent_names(bad)
+
+
+def test_task_headings_round_trip_and_none_is_a_unit_quaternion():
+    heading_of = messages.heading_of
+    msg = messages.pose_array_msg(np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]), 'map', Time(),
+                         yaw=[0.5, math.nan, -3.0])
+    got = messages.headings_from_pose_array(msg)
+    assert got[0] == pytest.approx(0.5) and math.isnan(got[1]) and got[2] == pytest.approx(-3.0)
+    q = msg.poses[1].orientation
+    assert (q.x, q.y, q.z, q.w) == messages.NO_HEADING   # RViz accepts it: a unit quaternion
+    assert math.isnan(heading_of((0.0, 0.0, 0.0, 0.0)))
+    assert heading_of((0.0, 0.0, 0.0, 1.0)) == 0.0
+    stamped = messages.pose_stamped_msg(1.0, 2.0, 'map', Time(), yaw=2.0).pose.orientation
+    assert heading_of((stamped.x, stamped.y, stamped.z, stamped.w)) == pytest.approx(2.0)

@@ -246,8 +246,9 @@ class TaskServer(Node):
         return self.get_clock().now().to_msg()
 
     def _publish_poses(self):
+        arrays = self._board.arrays
         self._pubs[TASK_POSES].publish(messages.pose_array_msg(
-            self._board.arrays.xy, self._cfg.frame_id, self._stamp()))
+            arrays.xy, self._cfg.frame_id, self._stamp(), yaw=arrays.yaw))
 
     def _publish_windows(self):
         # The deadlines the planner warns about, in mission time from the stored start.
@@ -348,7 +349,9 @@ class TaskServer(Node):
         if xy is None:
             return
         j = len(self._board)
-        task = TaskSpec(f'task{j}', float(xy[0]), float(xy[1]), radius=self._cfg.task_radius)
+        yaw = messages.heading_from_pose_stamped(msg)   # RViz's goal tool gives one
+        task = TaskSpec(f'task{j}', float(xy[0]), float(xy[1]), radius=self._cfg.task_radius,
+                        yaw=None if math.isnan(yaw) else yaw)
         # Outside the world (within the radius), over max_tasks: a reason and a counter.
         refusal = self._board.refusal(task, self._cfg.max_tasks)
         if refusal is not None:

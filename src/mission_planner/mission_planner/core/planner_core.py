@@ -89,6 +89,7 @@ class PlannerCore:
         self._goals = GoalTracker(n)
         self._watchdog = LivelockWatchdog(n)
         self._stuck = StuckWatch(n)
+        self._task_yaw = None   # the latest task poses' headings (nan: none)
         self._stuck_news = []
         if settings.speeds and len(settings.speeds) != n:
             raise ValueError(f'speeds must have one entry per agent ({n}), got '
@@ -136,8 +137,9 @@ class PlannerCore:
 
     # -- inputs ----------------------------------------------------------------------------
 
-    def set_tasks(self, xy) -> None:
-        """Task poses ``(m, 2)`` (validated by the caller)."""
+    def set_tasks(self, xy, yaw=None) -> None:
+        """Task poses ``(m, 2)`` (validated by the caller); ``yaw`` ``(m,)`` headings, nan none."""
+        self._task_yaw = None if yaw is None else np.asarray(yaw, dtype=float)
         self._resized(self._tasks.add_poses(xy))
 
     def set_costs(self, costs) -> None:
@@ -416,6 +418,22 @@ class PlannerCore:
         if j < 0 or self.snapshot is None:
             return None
         return tuple(float(v) for v in self.snapshot.xy[j])
+
+    def goal_pose(self, i: int):
+        """Return ``(x, y, yaw)`` of agent ``i``'s goal, or None.
+
+        ``yaw`` is the task pose's heading; a task without one is faced along the way there
+        (from the agent's last pose; 0 when it is there or not seen).
+        """
+        xy = self.goal_xy(i)
+        if xy is None:
+            return None
+        j, yaws = self._goals.task(i), self._task_yaw
+        if yaws is not None and j < len(yaws) and math.isfinite(yaws[j]):
+            return (*xy, float(yaws[j]))
+        dx, dy = xy[0] - self.odom_xy[i, 0], xy[1] - self.odom_xy[i, 1]
+        seen = math.isfinite(dx) and math.isfinite(dy) and math.hypot(dx, dy) > 0.0
+        return (*xy, math.atan2(dy, dx) if seen else 0.0)
 
     # -- reporting -------------------------------------------------------------------------
 

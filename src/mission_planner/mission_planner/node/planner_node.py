@@ -301,11 +301,11 @@ class Planner(Node):
         self.get_logger().info('allocation re-published: the other publishers are gone')
 
     def _send_goal(self, i: int) -> None:
-        xy = self.core.goal_xy(i)
-        if xy is None:
+        pose = self.core.goal_pose(i)
+        if pose is None:
             return
         self._pub_goal[i].publish(messages.pose_stamped_msg(
-            xy[0], xy[1], self._cfg.frame_id, self.get_clock().now().to_msg()))
+            pose[0], pose[1], self._cfg.frame_id, self.get_clock().now().to_msg(), yaw=pose[2]))
 
     def _poll(self, trigger: str) -> None:
         self._model_file.on_progress(self.core.mission_complete, self.core.model.observer,
@@ -378,7 +378,7 @@ class Planner(Node):
     def _on_poses(self, msg):
         xy = self._admit(TASK_POSES.name, messages.xy_from_pose_array, msg, self._cfg.frame_id)
         if xy is not None:
-            self.core.set_tasks(xy)
+            self.core.set_tasks(xy, messages.headings_from_pose_array(msg))
             self._poll(TASK_POSES.name)
 
     def _on_costs(self, msg):
