@@ -26,7 +26,8 @@ def task_server(tmp_path):
     save_mission(mission_from_dict({
         'world_size': 4.0,
         'agents': [{'name': 'robot1', 'x': 0.0, 'y': 0.0}, {'name': 'robot2', 'x': 4.0, 'y': 4.0}],
-        'tasks': [{'x': 1.0, 'y': 1.0}, {'x': 3.0, 'y': 3.0}, {'x': 2.0, 'y': 0.5}]}), mission)
+        'tasks': [{'name': 'dock', 'x': 1.0, 'y': 1.0}, {'name': 'gate', 'x': 3.0, 'y': 3.0},
+                  {'x': 2.0, 'y': 0.5}]}), mission)
     db = tmp_path / 'mission.db'
     log = (tmp_path / 'task_server.log').open('w')
     proc = subprocess.Popen(
@@ -40,39 +41,60 @@ def task_server(tmp_path):
         log.close()
 
 
-def run(command, *args, timeout=5.0):
+def run(command, *args, timeout=5.0, as_json=False):
     """Return ``(exit code, printed lines)`` of one ``send``."""
     lines = []
-    code = send(command, list(args), timeout, out=lines.append)
+    code = send(command, list(args), timeout, out=lines.append, as_json=as_json)
     return code, lines
 
 
 @pytest.mark.slow
 @pytest.mark.multiprocess
 def test_op_commands_are_accepted_rejected_and_reported(task_server, capsys):
-    code, lines = run('state', timeout=START_TIMEOUT)
+    code, lines = run('state', timeout=START_TIMEOUT, as_json=True)
     assert code == 0, lines
-    state = json.loads(lines[0])
+    state = json.loads('\n'.join(lines))
     assert state['agents'] == ['robot1', 'robot2'] and state['last'] is None
+    assert [t['name'] for t in state['tasks']] == ['dock', 'gate', 'task2']
 
-    assert run('cancel', '1') == (0, ['accepted: cancel 1'])
-    assert run('assign', 'robot1', '2') == (0, ['accepted: assign robot1 2'])
-    assert run('forbid', '1', '0') == (0, ['accepted: forbid 1 0'])
-    assert run('priority', '0', '4') == (0, ['accepted: priority 0 4'])
-    assert run('cancel', '1') == (1, ['rejected: task 1 is cancelled'])
-    assert run('assign', 'robot2', '0') == (1, ['rejected: agent 1 is forbidden task 0'])
+    # What the server applied, by name; tasks by name or index.
+    assert run('cancel', 'gate') == (0, ['accepted: cancel task 1 (gate)'])
+    assert run('assign', 'robot1', '2') == (0, ['accepted: assign robot1 to task 2 (task2)'])
+    assert run('forbid', '1', 'dock') == (0, ['accepted: forbid robot2 task 0 (dock)'])
+    assert run('priority', 'dock', '4') == (0, ['accepted: priority of task 0 (dock) = 4'])
+    assert run('cancel', '1') == (1, ['rejected: task 1 (gate) is cancelled'])
+    assert run('assign', 'robot2', '0') == (1, ['rejected: robot2 is forbidden task 0 (dock)'])
+    assert run('release', 'robot2') == (1, ['rejected: robot2 has no pin'])
     assert run('assign', 'robot3', '0') == (
         1, ["error: unknown agent 'robot3' (agents: robot1, robot2)"])
+    # Indices are checked before they are packed: 2^32 + 1 would wrap to task 1 in an Int32.
+    assert run('cancel', '4294967297') == (
+        1, ['error: task 4294967297 is out of range: the mission has 3 tasks, 0..2'])
+    assert run('forbid', '2', '0') == (
+        1, ['error: agent 2 is out of range: the mission has 2 agents, 0..1'])
+    assert run('cancel', 'nowhere') == (
+        1, ["error: unknown task 'nowhere' (tasks: dock, gate, task2)"])
 
-    code, lines = run('state')
+    code, lines = run('state', as_json=True)
     assert code == 0
-    state = json.loads(lines[0])
+    state = json.loads('\n'.join(lines))
     assert (state['cancelled'], state['pins'], state['forbidden'], state['priorities']) == (
         [1], [[0, 2]], [[1, 0]], [[0, 4.0]])
-    assert state['last'] == {'seq': 6, 'accepted': False,
-                             'reason': 'agent 1 is forbidden task 0',
-                             'command': {'kind': 'assign', 'agent': 1, 'task': 0,
+    assert state['last'] == {'seq': 7, 'accepted': False,
+                             'reason': 'robot2 has no pin',
+                             'command': {'kind': 'assign', 'agent': 1, 'task': -1,
                                          'value': 1.0}}
+    assert [t['status'] for t in state['tasks']] == ['open', 'cancelled', 'open']
+    code, lines = run('state')
+    assert code == 0 and lines == [
+        'agents: robot1, robot2', 'tasks:',
+        '    0  dock   open         -',
+        '    1  gate   cancelled    -',
+        '    2  task2  open         -',
+        'pins: robot1 -> task 2 (task2)',
+        'forbidden: robot2 x task 0 (dock)',
+        'priorities: task 0 (dock) = 4',
+        'last: #7 release robot2: rejected (robot2 has no pin)'], lines
     # The command line: its own parser, the same send.
     assert main(['release', 'robot1', '--timeout', '5']) == 0
     assert capsys.readouterr().out == 'accepted: release robot1\n'
@@ -91,7 +113,7 @@ def test_the_state_the_cli_sees_survives_a_task_server_sigkill(task_server, tmp_
     for command in (('cancel', '1'), ('forbid', 'robot2', '0'), ('assign', 'robot1', '2'),
                     ('priority', '0', '2.5')):
         assert run(*command)[0] == 0, command
-    before = json.loads(run('state')[1][0])
+    before = json.loads('\n'.join(run('state', as_json=True)[1]))
     task_server.send_signal(signal.SIGKILL)
     assert task_server.wait(timeout=10) == -signal.SIGKILL
     # The same command line: the same mission file and database.
@@ -99,14 +121,14 @@ def test_the_state_the_cli_sees_survives_a_task_server_sigkill(task_server, tmp_
         restarted = subprocess.Popen(task_server.args, env=child_env(), stdin=subprocess.DEVNULL,
                                      stdout=log, stderr=subprocess.STDOUT)
     try:
-        code, lines = run('state', timeout=START_TIMEOUT)
+        code, lines = run('state', timeout=START_TIMEOUT, as_json=True)
         assert code == 0, lines
-        after = json.loads(lines[0])
+        after = json.loads('\n'.join(lines))
         keys = ('cancelled', 'pins', 'forbidden', 'priorities')
         assert [after[k] for k in keys] == [before[k] for k in keys] == [
             [1], [[0, 2]], [[1, 0]], [[0, 2.5]]]
         # Validated against the replayed state: still cancelled, still forbidden.
-        assert run('cancel', '1') == (1, ['rejected: task 1 is cancelled'])
-        assert run('assign', 'robot2', '0') == (1, ['rejected: agent 1 is forbidden task 0'])
+        assert run('cancel', '1') == (1, ['rejected: task 1 (gate) is cancelled'])
+        assert run('assign', 'robot2', '0') == (1, ['rejected: robot2 is forbidden task 0 (dock)'])
     finally:
         stop_processes([restarted])

@@ -78,10 +78,12 @@ class OperatorState:
     """Cancelled tasks, pins, forbidden pairs and priorities, with validation.
 
     :param n_agents: agents in the mission (the fleet is fixed at start-up).
+    :param agent_names: optional names of the agents, by index: rejections name them.
     """
 
-    def __init__(self, n_agents: int):
+    def __init__(self, n_agents: int, agent_names=()):
         self.n_agents = n_agents
+        self.agent_names = tuple(agent_names)
         self.cancelled: set[int] = set()
         self.pins: dict[int, int] = {}
         self.forbidden: set[tuple[int, int]] = set()
@@ -89,54 +91,64 @@ class OperatorState:
 
     # -- commands ---------------------------------------------------------------------------
 
-    def rejection(self, cmd: Command, status) -> str | None:
+    def rejection(self, cmd: Command, status, task_names=()) -> str | None:
         """Return why ``cmd`` cannot be applied now (one line), or None when it can.
 
         :param status: the task status array (its length is the task count).
+        :param task_names: optional task names, by index: the line names the tasks too.
         """
-        refusal = self.refusal(cmd, status)
+        refusal = self.refusal(cmd, status, task_names)
         return None if refusal is None else refusal[1]
 
-    def refusal(self, cmd: Command, status) -> tuple[str, str] | None:
+    def agent_label(self, i: int) -> str:
+        """Return agent ``i``'s name (``agent 3`` when it has none)."""
+        return self.agent_names[i] if 0 <= i < len(self.agent_names) else f'agent {i}'
+
+    @staticmethod
+    def task_label(j: int, task_names=()) -> str:
+        """Return ``task 3 (north_west)`` (``task 3`` without a name)."""
+        return f'task {j} ({task_names[j]})' if 0 <= j < len(task_names) else f'task {j}'
+
+    def refusal(self, cmd: Command, status, task_names=()) -> tuple[str, str] | None:
         """Return ``(reason, detail)`` why ``cmd`` cannot be applied now, or None when it can.
 
         ``reason`` is one of :data:`REASONS` (a counter name), ``detail`` the one-line
-        explanation :meth:`rejection` returns.
+        explanation :meth:`rejection` returns (agents and tasks by name where known).
         """
         m = len(status)
+        agent = self.agent_label(cmd.agent)
+        task = self.task_label(cmd.task, task_names)
         if cmd.kind not in KINDS:
             return 'unknown_command', f'unknown command {cmd.kind!r} (one of {", ".join(KINDS)})'
         if cmd.kind in ('assign', 'forbid', 'allow') and not 0 <= cmd.agent < self.n_agents:
             return 'unknown_agent', (f'unknown agent {cmd.agent} '
                                      f'(the mission has {self.n_agents} agents)')
         if cmd.kind == 'assign' and cmd.task == -1:
-            return None if cmd.agent in self.pins else (
-                'no_pin', f'agent {cmd.agent} has no pin to release')
+            return None if cmd.agent in self.pins else ('no_pin', f'{agent} has no pin')
         if not 0 <= cmd.task < m:
             return 'unknown_task', f'unknown task {cmd.task} (the mission has {m} tasks)'
         state = int(status[cmd.task])
         if cmd.kind in ('cancel', 'assign', 'priority') and state >= 2:
             if state == CANCELLED:
-                return 'task_cancelled', f'task {cmd.task} is cancelled'
-            return 'task_done', f'task {cmd.task} is done'
+                return 'task_cancelled', f'{task} is cancelled'
+            return 'task_done', f'{task} is done'
         if cmd.kind == 'assign':
             if (cmd.agent, cmd.task) in self.forbidden:
-                return 'forbidden_pair', f'agent {cmd.agent} is forbidden task {cmd.task}'
+                return 'forbidden_pair', f'{agent} is forbidden {task}'
             holder = self.pinned_agent(cmd.task)
             if holder not in (None, cmd.agent):
-                return 'task_pinned', f'task {cmd.task} is pinned to agent {holder}'
+                return 'task_pinned', f'{task} is pinned to {self.agent_label(holder)}'
         if cmd.kind == 'forbid' and self.pins.get(cmd.agent) == cmd.task:
-            return 'pair_pinned', (f'agent {cmd.agent} is pinned to task {cmd.task}: '
-                                   f'release the pin first')
+            return 'pair_pinned', f'{agent} is pinned to {task}: release the pin first'
         if cmd.kind == 'priority' and not (math.isfinite(cmd.value)
                                            and 0.0 < cmd.value <= MAX_PRIORITY):
             return 'priority_out_of_range', (f'priority must be in (0, {MAX_PRIORITY:g}], '
                                              f'got {cmd.value}')
         return None
 
-    def apply(self, cmd: Command, status) -> str | None:
+    def apply(self, cmd: Command, status, task_names=()) -> str | None:
         """Apply ``cmd`` if it is valid; return the rejection reason, or None when applied."""
-        reason = self.rejection(cmd, status)
+        reason = self.rejection(cmd, status, task_names)
         if reason is not None:
             return reason
         if cmd.kind == 'cancel':

@@ -37,7 +37,7 @@ def test_cancel_marks_the_task_and_releases_its_pin():
     (Command('assign', 5, 0), OPEN_3, 'unknown agent 5 (the mission has 2 agents)'),
     (Command('assign', 0, 3), OPEN_3, 'unknown task 3 (the mission has 3 tasks)'),
     (Command('assign', 0, 1), np.array([0, 2, 0]), 'task 1 is done'),
-    (Command('assign', 0, -1), OPEN_3, 'agent 0 has no pin to release'),
+    (Command('assign', 0, -1), OPEN_3, 'agent 0 has no pin'),
     (Command('forbid', -1, 0), OPEN_3, 'unknown agent -1 (the mission has 2 agents)'),
     (Command('priority', task=0, value=0.0), OPEN_3, 'priority must be in (0, 1000], got 0.0'),
     (Command('priority', task=0, value=math.nan), OPEN_3,

@@ -140,7 +140,7 @@ class TaskBoard:
             _check_source(r.source)
         self._records = records
         self._alloc = np.full(len(mission.agents), -1, dtype=np.int64)
-        self._operator = OperatorState(len(mission.agents))
+        self._operator = OperatorState(len(mission.agents), mission.agent_names)
         self._set_mission(mission.with_tasks(r.spec for r in records))
         self._refresh_status()
 
@@ -157,6 +157,11 @@ class TaskBoard:
     @property
     def tasks(self) -> tuple[TaskSpec, ...]:
         return self._mission.tasks
+
+    @property
+    def task_names(self) -> tuple[str, ...]:
+        """Every task's name, in task order (what ``tasks/names`` publishes)."""
+        return tuple(k.name for k in self._mission.tasks)
 
     @property
     def agent_names(self) -> tuple[str, ...]:
@@ -271,7 +276,7 @@ class TaskBoard:
             :meth:`~mission_common.operator_state.OperatorState.refusal` and no change, or
             None and the change (a cancelled task's status).
         """
-        refusal = self._operator.refusal(cmd, self.status)
+        refusal = self._operator.refusal(cmd, self.status, self.task_names)
         if refusal is not None:
             return refusal, NO_CHANGE
         self._operator.apply(cmd, self.status)
@@ -296,7 +301,7 @@ class TaskBoard:
             status = np.where(done_at <= at, DONE, OPEN).astype(np.uint8)
             status[[j for j in self._operator.cancelled if j < len(status)]] = CANCELLED
             self._operator.release_finished(status)
-            reason = self._operator.apply(cmd, status)
+            reason = self._operator.apply(cmd, status, self.task_names)
             if reason is not None:
                 skipped.append((float(at), cmd, reason))
         self._cost_cache = None

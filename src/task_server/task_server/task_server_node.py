@@ -23,6 +23,7 @@ current status; an accepted one is applied, appended to the mission log and repl
 restart; every one is reported on the latched ``operator/state``.
 """
 
+import json
 import math
 import sqlite3
 import sys
@@ -32,6 +33,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
+from std_msgs.msg import String
 
 from mission_common import messages
 from mission_common.graph_watch import endpoints, node_list, PublisherWatch, WatchReport
@@ -55,6 +57,7 @@ from mission_common.topics import (
     OPERATOR_STATE,
     TASK_ADD,
     TASK_COSTS,
+    TASK_NAMES,
     TASK_POSES,
     TASK_STATUS,
     TASK_WINDOWS,
@@ -69,7 +72,8 @@ from task_server.task_server_params import (  # noqa: F401 (build_mission: used 
 )
 
 DIAGNOSTICS_PERIOD = 1.0
-PUBLISHES = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_WINDOWS, OPERATOR_STATE, DIAGNOSTICS)
+PUBLISHES = (TASK_POSES, TASK_NAMES, TASK_COSTS, TASK_STATUS, TASK_WINDOWS, OPERATOR_STATE,
+             DIAGNOSTICS)
 SUBSCRIBES = (ODOM, AMCL_POSE, ALLOCATIONS, TASK_ADD, *(topic for topic, _ in COMMAND_TOPICS))
 SUMMARY = """
 Task server: publishes the tasks, the agents x tasks cost matrix and the task
@@ -249,6 +253,7 @@ class TaskServer(Node):
         arrays = self._board.arrays
         self._pubs[TASK_POSES].publish(messages.pose_array_msg(
             arrays.xy, self._cfg.frame_id, self._stamp(), yaw=arrays.yaw))
+        self._pubs[TASK_NAMES].publish(String(data=json.dumps(list(self._board.task_names))))
 
     def _publish_windows(self):
         # The deadlines the planner warns about, in mission time from the stored start.

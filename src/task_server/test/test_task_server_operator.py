@@ -114,20 +114,21 @@ def test_a_pin_is_kept_then_released_when_its_task_is_done(stack, executor):
 
 REJECTIONS = [
     ('cancel', (7,), 'tasks/cancel:unknown_task', 'unknown task 7 (the mission has 3 tasks)'),
-    ('cancel', (0,), 'tasks/cancel:task_cancelled', 'task 0 is cancelled'),
+    ('cancel', (0,), 'tasks/cancel:task_cancelled', 'task 0 (task0) is cancelled'),
     ('assign', (2, 1), 'operator/assign:unknown_agent',
      'unknown agent 2 (the mission has 2 agents)'),
-    ('assign', (0, 0), 'operator/assign:task_cancelled', 'task 0 is cancelled'),
-    ('assign', (0, 2), 'operator/assign:forbidden_pair', 'agent 0 is forbidden task 2'),
-    ('assign', (0, 1), 'operator/assign:task_pinned', 'task 1 is pinned to agent 1'),
-    ('assign', (0, -1), 'operator/assign:no_pin', 'agent 0 has no pin to release'),
+    ('assign', (0, 0), 'operator/assign:task_cancelled', 'task 0 (task0) is cancelled'),
+    ('assign', (0, 2), 'operator/assign:forbidden_pair', 'robot1 is forbidden task 2 (task2)'),
+    ('assign', (0, 1), 'operator/assign:task_pinned', 'task 1 (task1) is pinned to robot2'),
+    ('assign', (0, -1), 'operator/assign:no_pin', 'robot1 has no pin'),
     ('forbid', (1, 1), 'operator/forbid:pair_pinned',
-     'agent 1 is pinned to task 1: release the pin first'),
+     'robot2 is pinned to task 1 (task1): release the pin first'),
     ('allow', (-1, 0), 'operator/allow:unknown_agent',
      'unknown agent -1 (the mission has 2 agents)'),
     ('priority', (1, 0.0), 'operator/priority:priority_out_of_range',
      'priority must be in (0, 1000], got 0.0'),
-    ('priority', (0, 2.0), 'operator/priority:task_cancelled', 'task 0 is cancelled'),
+    ('priority', (0, 2.0), 'operator/priority:task_cancelled',
+     'task 0 (task0) is cancelled'),
     ('priority', (1.5, 2.0), 'operator/priority:not_an_index',
      'not_an_index: task 1.5 in [task, priority]'),
     ('forbid', (0, 1, 2), 'operator/forbid:wrong_size',
@@ -152,8 +153,8 @@ def test_each_rejection_says_why_counts_and_changes_nothing(stack, executor, cap
             k: before[k] for k in ('cancelled', 'pins', 'forbidden', 'priorities')}
     np.testing.assert_array_equal(server.costs(), costs)
     log = capfd.readouterr().err
-    assert 'rejected operator/assign: forbidden_pair (agent 0 is forbidden task 2); 1 so far' \
-        in log
+    assert ('rejected operator/assign: forbidden_pair (robot1 is forbidden task 2 (task2)); '
+            '1 so far') in log
     keys = [f'rejected/{key}' for _, _, key, _ in REJECTIONS]
 
     def values(msg):
