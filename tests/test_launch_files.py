@@ -1,0 +1,127 @@
+"""The launch files, checked without the launch packages (no wheels of them exist).
+
+Statically (``ast``): each parses, every ``DeclareLaunchArgument`` has a description (what
+``ros2 launch ... -s`` prints), every ``LaunchConfiguration`` names a declared argument, every
+``Node`` of this stack names an installed executable of its package, and every parameter key a
+launch file sets on such a node is a declared parameter of that node. Then ``fleet.launch.py``
+is executed against stand-ins for launch / launch_ros: the task server and the planner, no
+simulated agents, the fleet and mission files handed to both, a map server only with a map.
+"""
+
+import ast
+import dataclasses
+from pathlib import Path
+import sys
+import sysconfig
+import types
+
+import pytest
+
+from agent_sim.agent_node import AgentConfig
+from mission_planner.node.params import PlannerParams
+from task_server.task_server_params import TaskServerConfig
+
+ROOT = Path(__file__).resolve().parents[1]
+LAUNCH = ROOT / 'src' / 'mission_planner' / 'launch'
+LAUNCH_FILES = sorted(LAUNCH.glob('*.launch.py'))
+#: This stack's executables and the parameters each declares.
+OURS = {('task_server', 'task_server'): TaskServerConfig, ('agent_sim', 'agent'): AgentConfig,
+        ('mission_planner', 'planner'): PlannerParams}
+#: Executables of other packages a launch file may start (installed with RViz 2 / Nav2).
+OTHERS = {('rviz2', 'rviz2'), ('nav2_map_server', 'map_server'),
+          ('nav2_lifecycle_manager', 'lifecycle_manager')}
+
+
+def calls(tree, name):
+    return [n for n in ast.walk(tree) if isinstance(n, ast.Call)
+            and isinstance(n.func, ast.Name) and n.func.id == name]
+
+
+def keyword(call, name):
+    return next((k.value for k in call.keywords if k.arg == name), None)
+
+
+def constant(node):
+    return node.value if isinstance(node, ast.Constant) else None
+
+
+@pytest.mark.parametrize('path', LAUNCH_FILES, ids=lambda p: p.name)
+def test_a_launch_file_declares_described_arguments_and_names_what_exists(path):
+    tree = ast.parse(path.read_text(), str(path))
+    declared = {}
+    for call in calls(tree, 'DeclareLaunchArgument'):
+        name = constant(call.args[0])
+        description = constant(keyword(call, 'description'))
+        assert name and description, f'{path.name}: argument {name!r} has no description'
+        declared[name] = description
+    used = {constant(c.args[0]) for c in calls(tree, 'LaunchConfiguration')}
+    assert used and used <= set(declared), used - set(declared)
+    assert set(declared) <= used, f'declared, never used: {set(declared) - used}'
+    nodes = calls(tree, 'Node')
+    assert nodes
+    exe_dir = Path(sysconfig.get_path('data')) / 'lib'
+    for call in nodes:
+        package, executable = (constant(keyword(call, k)) for k in ('package', 'executable'))
+        assert (package, executable) in OURS or (package, executable) in OTHERS, \
+            (package, executable)
+        if (package, executable) not in OURS:
+            continue
+        assert (exe_dir / package / executable).is_file(), f'{package} has no {executable}'
+        fields = {f.name for f in dataclasses.fields(OURS[package, executable])}
+        for item in ast.walk(keyword(call, 'parameters')):
+            if isinstance(item, ast.Dict):
+                keys = {constant(k) for k in item.keys}
+                assert None not in keys and keys <= fields, (path.name, executable, keys)
+
+
+class _Config:
+    def __init__(self, name):
+        self.name = name
+
+    def perform(self, context):
+        return context[self.name]
+
+
+class _Record:
+    def __init__(self, *args, **kwargs):
+        self.args, self.kwargs = args, kwargs
+
+
+def load(path, monkeypatch):
+    """Return the entities of ``path``'s description, launch and launch_ros stood in for."""
+    stand_ins = {'launch': {'LaunchDescription': list},
+                 'launch.actions': {'DeclareLaunchArgument': _Record, 'OpaqueFunction': _Record},
+                 'launch.substitutions': {'LaunchConfiguration': _Config},
+                 'launch_ros': {}, 'launch_ros.actions': {'Node': _Record},
+                 'ament_index_python.packages': {
+                     'get_package_share_directory': lambda pkg: str(ROOT / 'src' / pkg)}}
+    for name, members in stand_ins.items():
+        module = types.ModuleType(name)
+        for key, value in members.items():
+            setattr(module, key, value)
+        monkeypatch.setitem(sys.modules, name, module)
+    namespace = {'__file__': str(path), '__name__': path.stem}
+    exec(compile(path.read_text(), str(path), 'exec'), namespace)
+    return namespace['generate_launch_description']()
+
+
+def test_the_fleet_launch_file_starts_no_simulated_agent_and_hands_both_nodes_the_fleet(
+        monkeypatch):
+    description = load(LAUNCH / 'fleet.launch.py', monkeypatch)
+    defaults = {a.args[0]: a.kwargs['default_value'] for a in description if a.args}
+    stack = next(a for a in description if 'function' in a.kwargs).kwargs['function']
+
+    nodes = stack(dict(defaults))
+    assert [n.kwargs['executable'] for n in nodes] == ['task_server', 'planner']
+    # Empty arguments leave the params file (the package's mission.yaml) to say.
+    assert [n.kwargs['parameters'] for n in nodes] == [[defaults['params_file'], {}]] * 2
+
+    given = dict(defaults, fleet_file='/f/fleet.yaml', mission_file='/f/mission.yaml',
+                 map_file='/f/map.yaml', rviz='true')
+    nodes = {n.kwargs['executable']: n.kwargs for n in stack(given)}
+    assert set(nodes) == {'task_server', 'planner', 'map_server', 'lifecycle_manager', 'rviz2'}
+    assert nodes['task_server']['parameters'][1] == {'fleet_file': '/f/fleet.yaml',
+                                                     'mission_file': '/f/mission.yaml'}
+    assert nodes['planner']['parameters'][1] == {'fleet_file': '/f/fleet.yaml'}
+    assert nodes['map_server']['parameters'] == [{'yaml_filename': '/f/map.yaml'}]
+    assert nodes['lifecycle_manager']['parameters'][0]['node_names'] == ['map_server']
