@@ -409,7 +409,7 @@ def usage(prog: str = 'mission') -> str:
     ])
 
 
-def _add_options(parser) -> None:
+def add_options(parser) -> None:
     parser.add_argument('--png', default='mission.png')
     parser.add_argument('--timeout', type=float, default=120.0)
     parser.add_argument('--executor', choices=EXECUTORS, default='single')
@@ -418,7 +418,7 @@ def _add_options(parser) -> None:
 
 
 def main(args=None):
-    parsed = parse_command_line(args, 'mission', usage, _add_options)
+    parsed = parse_command_line(args, 'mission', usage, add_options)
     if not isinstance(parsed, CommandLine):
         return parsed
     opts = parsed.options
