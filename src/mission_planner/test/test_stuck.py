@@ -9,7 +9,7 @@ No ROS: time is passed in. A robot with a goal and a fresh pose that gets no clo
 
 import numpy as np
 
-from mission_planner.core.stuck import PAIR_PENALTY, StuckWatch
+from mission_planner.core.stuck import PAIR_PENALTY, penalise, StuckWatch
 from mission_planner.policy.protocol import DecidedBy, NO_TRACE
 from planner_helpers import ready_core
 
@@ -74,22 +74,29 @@ def test_the_penalty_raises_the_pair_for_penalty_s_only():
     assert PAIR_PENALTY == 1.0
 
 
-def test_a_penalised_pair_costs_one_world_side_more_in_every_policy_input():
+def test_a_penalised_pair_is_forbidden_while_another_agent_may_do_the_task():
     core = ready_core(agent_xy=((0.5, 0.5), (2.9, 3.1)), stuck_timeout_s=1.0,
                       stuck_penalty_s=30.0)
     core.decide(0.0)
     core.set_odom(1, (2.9, 3.1), 1.5)
     core.goals_due(1.5)
     core.set_odom(1, (3.5, 3.1), 1.6)   # moved: released, the pair still penalised
+    core.set_odom(0, (0.5, 0.5), 1.6)
     recorder = SceneRecorder()
     core.set_policy(3, recorder, DecidedBy.LEARNED)
     core.decide(1.7)
     _, costs = recorder.scenes[-1]
-    plain = ready_core(agent_xy=((0.5, 0.5), (3.5, 3.1)))
+    plain = ready_core(agent_xy=((0.5, 0.5), (3.5, 3.1)), now=1.6)
     plain.set_policy(3, other := SceneRecorder(), DecidedBy.LEARNED)
     plain.decide(1.7)
-    diff = costs - other.scenes[-1][1]
-    assert np.isclose(diff[1, 1], PAIR_PENALTY) and np.allclose(np.delete(diff.ravel(), 4), 0)
+    plain_costs = other.scenes[-1][1]
+    assert np.isinf(costs[1, 1]) and np.isfinite(plain_costs[1, 1])
+    assert np.allclose(np.delete(costs.ravel(), 4), np.delete(plain_costs.ravel(), 4))
+    # Nobody else may do the task (robot1 forbidden it, or unavailable): one world side more.
+    alone = penalise(plain_costs * [[np.inf], [1.0]], [(1, 1)], [True, True], [False] * 3)
+    assert np.isclose(alone[1, 1], plain_costs[1, 1] + PAIR_PENALTY)
+    away = penalise(plain_costs, [(1, 1)], [False, True], [False] * 3)
+    assert np.isclose(away[1, 1], plain_costs[1, 1] + PAIR_PENALTY)
 
 
 def test_each_agents_speed_reaches_the_route_step_with_or_without_correction():

@@ -43,7 +43,10 @@ class GoalTracker:
             d = distance(i, new_l[i])
             self._task[i] = new_l[i]
             self._best[i] = d if math.isfinite(d) else math.inf
-            self._progress_at[i] = now
+            if prev_l[i] < 0:
+                # A switch from one goal to another keeps the clock of the last progress: a
+                # robot that cannot move is stuck whichever goal it is given.
+                self._progress_at[i] = now
             self._sent_at[i] = now
         for i, j in enumerate(new_l):
             if j < 0:

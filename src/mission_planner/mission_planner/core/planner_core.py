@@ -52,7 +52,7 @@ from mission_planner.core.snapshot import (
     PolicyInputs,
     SnapshotAssembler,
 )
-from mission_planner.core.stuck import PAIR_PENALTY, StuckWatch
+from mission_planner.core.stuck import penalise, StuckWatch
 from mission_planner.core.trigger import DecisionTrigger, EVENT_MODES
 from mission_planner.core.watchdog import LivelockWatchdog
 from mission_planner.observer.correction import ModelCorrection
@@ -309,11 +309,8 @@ class PlannerCore:
             inputs = replace(inputs, costs=self.cost_hook(inputs.costs, snap))
         penalised = self._stuck.penalised(now)
         if penalised:
-            costs = inputs.costs.copy()
-            for i, j in penalised:
-                if j < snap.n_tasks and np.isfinite(costs[i, j]) and not snap.done[j]:
-                    costs[i, j] += PAIR_PENALTY
-            inputs = replace(inputs, costs=costs)
+            inputs = replace(inputs, costs=penalise(inputs.costs, penalised, inputs.available,
+                                                    snap.done))
         return inputs
 
     def poll(self, now: float, trigger: str = 'input'):

@@ -7,9 +7,9 @@ Whatever the goal interface, a robot that reports its pose but does not get clos
 (blocked, a goal its navigation rejected, a robot stopped short of the task) would keep its task
 for ever, the goal re-sent every ``goal_retry_s``. :class:`StuckWatch` declares it stuck: the
 planner masks it out (its task goes back to the others, as for a robot whose pose is stale),
-penalises the pair (agent, task) for ``penalty_s`` (its live cost plus :data:`PAIR_PENALTY`, in
-unit-square units, so the pair is chosen again only when nothing else fits) and reports it. It
-is released, and may get new work, once its pose is ``release_m`` from where it got stuck (it
+penalises the pair (agent, task) for ``penalty_s`` (:func:`penalise`: forbidden while another
+available agent may do the task, else its cost plus :data:`PAIR_PENALTY`) and reports it. It is
+released, and may get new work, once its pose is ``release_m`` from where it got stuck (it
 moves again). Pure: numpy only, no rclpy.
 """
 
@@ -18,8 +18,27 @@ import math
 
 import numpy as np
 
-#: Added to a penalised pair's cost (unit-square units: one side of the world).
+#: Added to a penalised pair's cost when no other agent may do its task (unit-square units:
+#: one side of the world).
 PAIR_PENALTY = 1.0
+
+
+def penalise(costs, pairs, available, done) -> np.ndarray:
+    """Return ``costs`` ``(n, m)`` with the penalised ``(agent, task)`` pairs penalised.
+
+    A pair is forbidden (``inf``) while another available agent has a finite cost for the task
+    (the task is done by another robot); when none has, it costs :data:`PAIR_PENALTY` more (the
+    task is not held up for ``penalty_s``). Done tasks and forbidden pairs are left alone.
+    """
+    costs = np.array(costs, dtype=float)
+    n, m = costs.shape
+    for i, j in pairs:
+        if i >= n or j >= m or done[j] or not np.isfinite(costs[i, j]):
+            continue
+        others = np.isfinite(costs[:, j]) & np.asarray(available, dtype=bool)
+        others[i] = False
+        costs[i, j] = math.inf if others.any() else costs[i, j] + PAIR_PENALTY
+    return costs
 
 
 @dataclass(frozen=True)

@@ -65,8 +65,8 @@ class PlannerParams:
         'made no progress toward its goal for this long (s) is stuck: masked out until it '
         'moves again, its task to the others (0 = never)')
     stuck_penalty_s: float = param(
-        30.0, "seconds a stuck agent's pair with its task stays penalised (its cost + one "
-        'world side)')
+        30.0, "seconds a stuck agent's pair with its task stays penalised: forbidden while "
+        'another available agent may do the task, else its cost + one world side')
     odom_timeout: float = param(
         1.0, 'an agent whose odometry is older (s) is unavailable until it resumes')
     pose_sources: tuple[str, ...] = pose_sources_param()
