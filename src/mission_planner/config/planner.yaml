@@ -5,8 +5,17 @@
 #     $(ros2 pkg prefix mission_planner)/share/mission_planner/config/planner.yaml
 /**/planner:
   ros__parameters:
-    # agent names (namespaces), in cost-matrix row order (read-only: set at startup)
+    # agent names (namespaces), in cost-matrix row order (with a fleet: its names) (read-only: set
+    # at startup)
     agents: [robot1, robot2]
+    # the fleet inline, as YAML: a list of agents {name, pose_source, speed, capabilities, x, y}
+    # (the /** section of a params file); agents, pose_sources and speeds come from it; empty =
+    # none (read-only: set at startup)
+    fleet: ''
+    # a fleet file: a mission file (its agents section) or a file with only agents: [{name,
+    # pose_source, speed, capabilities, x, y}, ...]; agents, pose_sources and speeds come from it;
+    # empty = none (read-only: set at startup)
+    fleet_file: ''
     # regular decisions per second (inputs that change the reduced state also decide)
     decision_rate: 2.0
     # 'learned' (policy_file or the shipped policy; the learned fleet layer where none covers the
@@ -30,6 +39,12 @@
     odom_frame_id: ''
     # send the goal again when its agent made no progress toward it for this long (s)
     goal_retry_s: 1.0
+    # an agent whose pose is fresh (an amcl_pose one: whatever its pose age) and that made no
+    # progress toward its goal for this long (s) is stuck: masked out until it moves again, its
+    # task to the others (0 = never)
+    stuck_timeout_s: 5.0
+    # seconds a stuck agent's pair with its task stays penalised (its cost + one world side)
+    stuck_penalty_s: 30.0
     # an agent whose odometry is older (s) is unavailable until it resumes
     odom_timeout: 1.0
     # per agent, in agents order: 'odom' (nav_msgs/Odometry in the map frame) or 'amcl_pose'
@@ -46,7 +61,8 @@
     livelock_steps: 20
     # per-topic limit (Hz) on every subscription; excess is rejected as flood
     max_input_rate: 2000.0
-    # the agents' speed (m/s): the route planners' step is speed / decision_rate
+    # the agents' modelled speed (m/s), a fleet agent's without one of its own: the route planners'
+    # step is speed / decision_rate
     agent_speed: 1.48
     # a task's completion radius (m), for the route planners (read-only: set at startup)
     task_radius: 0.05

@@ -25,6 +25,7 @@ commands that still stand (:func:`~mission_common.operator_state.essential_comma
 and whenever it has grown past twice that plus :data:`LOG_SLACK`.
 """
 
+import json
 import math
 import sqlite3
 import sys
@@ -34,6 +35,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
+from std_msgs.msg import String
 
 from mission_common import messages
 from mission_common.graph_watch import endpoints, node_list, PublisherWatch, WatchReport
@@ -57,6 +59,7 @@ from mission_common.topics import (
     OPERATOR_STATE,
     TASK_ADD,
     TASK_COSTS,
+    TASK_NAMES,
     TASK_POSES,
     TASK_STATUS,
     TASK_WINDOWS,
@@ -74,7 +77,8 @@ DIAGNOSTICS_PERIOD = 1.0
 #: The operator log is compacted when it holds this many commands more than twice the ones
 #: that stood at the last compaction (bounded by the state's size, linear time overall).
 LOG_SLACK = 64
-PUBLISHES = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_WINDOWS, OPERATOR_STATE, DIAGNOSTICS)
+PUBLISHES = (TASK_POSES, TASK_NAMES, TASK_COSTS, TASK_STATUS, TASK_WINDOWS, OPERATOR_STATE,
+             DIAGNOSTICS)
 #: The publishers the node makes itself (operator/state is OperatorTopics').
 OWN_PUBLISHES = tuple(topic for topic in PUBLISHES if topic is not OPERATOR_STATE)
 SUBSCRIBES = (ODOM, AMCL_POSE, ALLOCATIONS, TASK_ADD, *(topic for topic, _ in COMMAND_TOPICS))
@@ -93,12 +97,14 @@ class TaskServer(Node):
         configure(self, TaskServerConfig, self._setup)
 
     def _setup(self, cfg: TaskServerConfig):
+        self._fleet = cfg.fleet_spec()
+        cfg = cfg.with_fleet(self._fleet)
         self._cfg = cfg
         self._guard = InputGuard(self.get_logger())
         self._set_limits(cfg)
         self._weights = cfg.weights()
 
-        mission = build_mission(cfg)
+        mission = build_mission(cfg, self._fleet)
         # Exclusive: a second task server on this database refuses to start (StoreError).
         self._store = MissionStore(cfg.database, holder=self.get_fully_qualified_name())
         if self._store.was_empty:
@@ -178,6 +184,11 @@ class TaskServer(Node):
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
+
+    @property
+    def config(self) -> TaskServerConfig:
+        """The parameters in force (with the fleet's agents and pose sources)."""
+        return self._cfg
 
     @property
     def mission_time(self) -> float:
@@ -262,8 +273,10 @@ class TaskServer(Node):
         return self.get_clock().now().to_msg()
 
     def _publish_poses(self):
+        arrays = self._board.arrays
         self._pubs[TASK_POSES].publish(messages.pose_array_msg(
-            self._board.arrays.xy, self._cfg.frame_id, self._stamp()))
+            arrays.xy, self._cfg.frame_id, self._stamp(), yaw=arrays.yaw))
+        self._pubs[TASK_NAMES].publish(String(data=json.dumps(list(self._board.task_names))))
 
     def _publish_windows(self):
         # The deadlines the planner warns about, in mission time from the stored start.
@@ -366,7 +379,9 @@ class TaskServer(Node):
         if xy is None:
             return
         j = len(self._board)
-        task = TaskSpec(f'task{j}', float(xy[0]), float(xy[1]), radius=self._cfg.task_radius)
+        yaw = messages.heading_from_pose_stamped(msg)   # RViz's goal tool gives one
+        task = TaskSpec(f'task{j}', float(xy[0]), float(xy[1]), radius=self._cfg.task_radius,
+                        yaw=None if math.isnan(yaw) else yaw)
         # Outside the world (within the radius), over max_tasks: a reason and a counter.
         refusal = self._board.refusal(task, self._cfg.max_tasks)
         if refusal is not None:
@@ -416,6 +431,7 @@ class TaskServer(Node):
             self._command_limiter = RateLimiter(config.max_command_rate, config.max_command_rate)
 
     def _on_config(self, config: TaskServerConfig):
+        config = config.with_fleet(self._fleet)
         old, self._cfg = self._cfg, config
         self._set_limits(config, old)
         self._weights = config.weights()

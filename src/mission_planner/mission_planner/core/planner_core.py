@@ -54,6 +54,7 @@ from mission_planner.core.snapshot import (
     policy_inputs,
     SnapshotAssembler,
 )
+from mission_planner.core.stuck import penalise, StuckWatch
 from mission_planner.core.trigger import DecisionTrigger, EVENT_MODES
 from mission_planner.core.watchdog import LivelockWatchdog
 from mission_planner.observer.correction import ModelCorrection
@@ -94,7 +95,14 @@ class PlannerCore:
         self._trigger = DecisionTrigger()
         self._goals = GoalTracker(n)
         self._watchdog = LivelockWatchdog(n)
-        self.model = ModelCorrection(n, config.world_size, config.speed, options.observer)
+        self._stuck = StuckWatch(n)
+        self._task_yaw = None   # the latest task poses' headings (nan: none)
+        self._stuck_news = []
+        if config.speeds and len(config.speeds) != n:
+            raise ValueError(f'speeds must have one entry per agent ({n}), got '
+                             f'{list(config.speeds)}')
+        self.model = ModelCorrection(n, config.world_size, config.speed, options.observer,
+                                     config.nominal_speeds())
         #: The operator's pins, forbids and priorities (``operator/state``).
         self.operator = OperatorState(n)
         self._pin_hold = PinHold()
@@ -113,7 +121,7 @@ class PlannerCore:
     def set_options(self, options: Options) -> None:
         """Decide with ``options`` from now on (the node's parameters changed)."""
         self.options = options
-        self.model.configure(self.config.speed, options.observer)
+        self.model.configure(self.config.speed, options.observer, self.config.nominal_speeds())
 
     def has_policy_for(self, n_tasks: int) -> bool:
         """Whether :meth:`set_policy` was called for ``n_tasks`` (resolved, maybe to greedy)."""
@@ -135,8 +143,9 @@ class PlannerCore:
 
     # -- inputs ----------------------------------------------------------------------------
 
-    def set_tasks(self, xy) -> None:
-        """Task poses ``(m, 2)`` (validated by the caller)."""
+    def set_tasks(self, xy, yaw=None) -> None:
+        """Task poses ``(m, 2)`` (validated by the caller); ``yaw`` ``(m,)`` headings, nan none."""
+        self._task_yaw = None if yaw is None else np.asarray(yaw, dtype=float)
         self._resized(self._tasks.add_poses(xy))
 
     def set_costs(self, costs) -> None:
@@ -170,6 +179,10 @@ class PlannerCore:
             # Only a first position is adopted: costs stored later have the agent's position.
             self._tasks.adopt_first_position(i, xy)
         self.model.observe(i, now, xy, self.goal_xy(i), self.options.arrive_tol)
+        if self._stuck.stuck[i]:
+            change = self._stuck.moved(i, xy, self.options.stuck_release_m)
+            if change is not None:
+                self._stuck_news.append(change)
 
     def _resized(self, changed: bool) -> None:
         if not changed:
@@ -177,6 +190,7 @@ class PlannerCore:
         m = self.n_tasks
         self._watchdog.resize(m)
         self._goals.drop_tasks_from(m)
+        self._stuck.drop_tasks_from(m)
         self.alloc = np.where(self.alloc < m, self.alloc, -1)
         self._trigger.forget()
         self.complete_at = None
@@ -220,8 +234,34 @@ class PlannerCore:
         return self._watchdog.steps_without_progress
 
     def available(self, now: float) -> np.ndarray:
-        """``(n,)`` bool: agents whose odometry is at most ``odom_timeout`` old."""
-        return self._odometry.available(now, self.options.odom_timeout)
+        """``(n,)`` bool: agents whose odometry is at most ``odom_timeout`` old, not stuck."""
+        fresh = self._odometry.available(now, self.options.odom_timeout)
+        return fresh & ~self._stuck.stuck
+
+    def _available_key(self, now: float) -> bytes:
+        key = self._odometry.available_key(now, self.options.odom_timeout)
+        if not self._stuck.stuck.any():
+            return key
+        return bytes(a and not b for a, b in zip(key, self._stuck.stuck.tolist()))
+
+    @property
+    def stuck(self) -> np.ndarray:
+        """``(n,)`` bool: agents stuck (masked out until they move again)."""
+        return self._stuck.stuck.copy()
+
+    def stuck_news(self) -> list[tuple[bool, str]]:
+        """Agents that got stuck or moved again since the last call, as log lines.
+
+        ``(stuck, line)`` per agent: getting stuck is a warning, moving again information.
+        """
+        news, self._stuck_news = self._stuck_news, []
+        s = self.options
+        return [(c.stuck, f'{self.agent_names[c.agent]} stuck: no progress toward task '
+                          f'{c.task} for {c.stalled_s:.1f} s (stuck_timeout_s '
+                          f'{s.stuck_timeout_s:g}); masked out, its task goes to the others, '
+                          f'the pair penalised for {s.stuck_penalty_s:g} s'
+                 if c.stuck else f'{self.agent_names[c.agent]} moves again: no longer stuck')
+                for c in news]
 
     def availability_news(self, now: float) -> list[tuple[bool, str]]:
         """Agents that dropped out or (re)joined since the last call, as log lines.
@@ -277,8 +317,16 @@ class PlannerCore:
                                scene=scene)
         if o.model_correction:
             inputs = self.model.correct(inputs, self.odom_xy, snap.xy)
+        elif scene is not None and self.config.speeds:
+            # Uncorrected, a route planner still plans with each agent's own modelled speed.
+            inputs = replace(inputs, scene=replace(
+                scene, step=o.step * self.config.nominal_speeds() / self.config.speed))
         if self.guided is not None:
             inputs = replace(inputs, costs=self.guided.adjust_costs(inputs.costs, snap))
+        penalised = self._stuck.penalised(now)
+        if penalised:
+            inputs = replace(inputs, costs=penalise(inputs.costs, penalised, inputs.available,
+                                                    snap.done))
         return inputs
 
     def poll(self, now: float, trigger: str = 'input'):
@@ -291,8 +339,7 @@ class PlannerCore:
         # This runs on every odometry message: the availability as bytes, without numpy.
         policy, label = self._policies.select(self.n_tasks, self.watchdog_active)
         done = self.snapshot.done.tobytes() if policy.plans_routes else None
-        urgent = self._trigger.is_urgent(self.n_tasks,
-                                         self._odometry.available_key(now, o.odom_timeout), done)
+        urgent = self._trigger.is_urgent(self.n_tasks, self._available_key(now), done)
         if not self._trigger.may_decide(now, urgent, events=o.events, hold_s=o.hold_s):
             return None
         inputs = self._inputs(now, policy)
@@ -371,7 +418,12 @@ class PlannerCore:
                               retry_s=s.goal_retry_s, progress_eps=s.progress_eps,
                               arrive_tol=s.arrive_tol)
         self.counters['goals_resent'] += len(due)
-        return due
+        fresh = self._odometry.available(now, s.odom_timeout)
+        stalled = self._goals.stalled(now, self.agent_task_distance, s.arrive_tol)
+        self._stuck_news += self._stuck.check(
+            now, self._goals.tasks(), stalled, fresh, self.odom_xy,
+            timeout_s=s.stuck_timeout_s, penalty_s=s.stuck_penalty_s)
+        return [i for i in due if not self._stuck.stuck[i]]
 
     def goal_xy(self, i: int):
         """Return the pose ``(x, y)`` of agent ``i``'s current goal task, or None."""
@@ -379,6 +431,22 @@ class PlannerCore:
         if j < 0 or self.snapshot is None:
             return None
         return tuple(float(v) for v in self.snapshot.xy[j])
+
+    def goal_pose(self, i: int):
+        """Return ``(x, y, yaw)`` of agent ``i``'s goal, or None.
+
+        ``yaw`` is the task pose's heading; a task without one is faced along the way there
+        (from the agent's last pose; 0 when it is there or not seen).
+        """
+        xy = self.goal_xy(i)
+        if xy is None:
+            return None
+        j, yaws = self._goals.task(i), self._task_yaw
+        if yaws is not None and j < len(yaws) and math.isfinite(yaws[j]):
+            return (*xy, float(yaws[j]))
+        dx, dy = xy[0] - self.odom_xy[i, 0], xy[1] - self.odom_xy[i, 1]
+        seen = math.isfinite(dx) and math.isfinite(dy) and math.hypot(dx, dy) > 0.0
+        return (*xy, math.atan2(dy, dx) if seen else 0.0)
 
     # -- reporting -------------------------------------------------------------------------
 
@@ -421,6 +489,8 @@ class PlannerCore:
             'agents_available': int(available.sum()),
             'available': ' '.join(a for a, ok in zip(self.agent_names, available) if ok),
             'unavailable': ' '.join(a for a, ok in zip(self.agent_names, available) if not ok),
+            'stuck': ' '.join(a for a, st in zip(self.agent_names, self._stuck.stuck) if st),
+            'stuck_episodes': int(self._stuck.episodes.sum()),
             'odom_received': int(self.odom_count.sum()),
             'model_correction': self.options.model_correction,
         })

@@ -25,11 +25,19 @@ class Configuration:
     :ivar world_size: costs are divided by it before the policy sees them (unit-square units).
     :ivar speed: the modelled (nominal) agent speed (m/s) the observer's factors are relative to.
     :ivar task_radius: a task's completion radius (m), for the route planners.
+    :ivar speeds: each agent's modelled speed (m/s; the fleet's), or empty: ``speed`` for all.
+        A route planner's step is ``step * speeds[i] / speed``; the observer starts each agent's
+        speed factor at ``speeds[i] / speed``.
     """
 
     world_size: float = 4.0
     speed: float = 1.48
     task_radius: float = 0.05
+    speeds: tuple[float, ...] = ()
+
+    def nominal_speeds(self):
+        """Return ``speeds`` as an array, or None when every agent has ``speed``."""
+        return np.array(self.speeds, dtype=float) if self.speeds else None
 
 
 @dataclass(frozen=True)
@@ -51,6 +59,11 @@ class Options:
         route planners' :class:`~mission_planner.policy.protocol.Scene`).
     :ivar model_correction: every policy decides from the observer's corrected costs
         (:mod:`mission_planner.observer.correction`); off, the observer still estimates.
+    :ivar stuck_timeout_s: an agent with a fresh pose and no progress toward its goal this long
+        (s) is stuck (:mod:`mission_planner.core.stuck`; 0 = never).
+    :ivar stuck_penalty_s: how long (s) a stuck agent's pair with its task stays penalised.
+    :ivar stuck_release_m: a stuck agent that moved this far (m) from where it stopped is
+        released.
     :ivar observer: the observer's gains (:class:`~.estimator.ObserverParams`).
     """
 
@@ -63,6 +76,9 @@ class Options:
     events: str = 'urgent'
     step: float = 0.74
     model_correction: bool = True
+    stuck_timeout_s: float = 5.0
+    stuck_penalty_s: float = 30.0
+    stuck_release_m: float = 0.1
     observer: ObserverParams = ObserverParams()
 
     def __post_init__(self):

@@ -57,7 +57,7 @@ from mission_common.node_main import (
     spin_until_done,
     StopSignals,
 )
-from mission_common.node_params import agent_names, read_config
+from mission_common.node_params import agent_names
 from mission_common.package_files import package_file
 from mission_common.params_file import read_section
 from mission_planner.node.planner_node import Planner, PlannerStartupError
@@ -276,7 +276,7 @@ def create_stack(context, echo=None, argv=()) -> Stack:
         server = TaskServer(context=context,
                             parameter_overrides=empty_list_overrides(argv, 'task_server'))
         nodes.append(server)
-        server_cfg = read_config(server, TaskServerConfig)
+        server_cfg = server.config
         mission = build_mission(server_cfg)
         if not mission.tasks:
             source = (f'mission_file {server_cfg.mission_file}' if server_cfg.mission_file
@@ -410,7 +410,7 @@ def usage(prog: str = 'mission') -> str:
     ])
 
 
-def _add_options(parser) -> None:
+def add_options(parser) -> None:
     parser.add_argument('--png', default='mission.png')
     parser.add_argument('--timeout', type=float, default=120.0)
     parser.add_argument('--executor', choices=EXECUTORS, default='single')
@@ -421,7 +421,7 @@ def _add_options(parser) -> None:
 def main(args=None, stop=None):
     """Run ``mission`` (``stop``: the entry point's StopSignals, see mission_common.node_main)."""
     with contextlib.nullcontext(stop) if stop is not None else StopSignals() as stop:
-        parsed = parse_command_line(args, 'mission', usage, _add_options)
+        parsed = parse_command_line(args, 'mission', usage, add_options)
         if not isinstance(parsed, CommandLine):
             return parsed
         return _main(parsed, stop)

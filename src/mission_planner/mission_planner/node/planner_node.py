@@ -128,6 +128,8 @@ class Planner(Node):
         configure(self, PlannerParams, self._setup)
 
     def _setup(self, cfg: PlannerParams):
+        self._fleet = cfg.fleet_spec()
+        cfg = cfg.with_fleet(self._fleet)
         self._cfg = cfg
         self._names = agent_names(cfg.agents)
         self._now = time.monotonic
@@ -153,8 +155,8 @@ class Planner(Node):
         # operator/save_policy writes it.
         self._guided = GuidedLearning(self._names, cfg.world_size, cfg.guided_policy_dir,
                                       cfg.guided_learning)
-        self.core = PlannerCore(self._names, cfg.core_configuration(), cfg.core_options(),
-                                guided=self._guided)
+        self.core = PlannerCore(self._names, cfg.core_configuration(self._fleet),
+                                cfg.core_options(), guided=self._guided)
         self._save_limiter = RateLimiter(SAVE_RATE, 1.0)
         self._sub_save = self.create_subscription(SAVE_POLICY.msg_type, SAVE_POLICY.name,
                                                   self._on_save_policy, SAVE_POLICY.qos)
@@ -298,11 +300,11 @@ class Planner(Node):
         self.get_logger().info('allocation re-published: the other publishers are gone')
 
     def _send_goal(self, i: int) -> None:
-        xy = self.core.goal_xy(i)
-        if xy is None:
+        pose = self.core.goal_pose(i)
+        if pose is None:
             return
         self._pub_goal[i].publish(messages.pose_stamped_msg(
-            xy[0], xy[1], self._cfg.frame_id, self.get_clock().now().to_msg()))
+            pose[0], pose[1], self._cfg.frame_id, self.get_clock().now().to_msg(), yaw=pose[2]))
 
     def _poll(self, trigger: str) -> None:
         self._model_file.on_progress(self.core.mission_complete, self.core.model.observer,
@@ -345,7 +347,7 @@ class Planner(Node):
 
     def _report_availability(self, now: float) -> None:
         log = self.get_logger()
-        for dropped, line in self.core.availability_news(now):
+        for dropped, line in [*self.core.availability_news(now), *self.core.stuck_news()]:
             # Two calls: rclpy's logger refuses two severities from one call site.
             if dropped:
                 log.warning(line)
@@ -375,7 +377,7 @@ class Planner(Node):
     def _on_poses(self, msg):
         xy = self._admit(TASK_POSES.name, messages.xy_from_pose_array, msg, self._cfg.frame_id)
         if xy is not None:
-            self.core.set_tasks(xy)
+            self.core.set_tasks(xy, messages.headings_from_pose_array(msg))
             self._poll(TASK_POSES.name)
 
     def _on_costs(self, msg):
@@ -422,6 +424,7 @@ class Planner(Node):
     # -- parameters ------------------------------------------------------------------------
 
     def _on_config(self, cfg: PlannerParams) -> None:
+        cfg = cfg.with_fleet(self._fleet)
         old, self._cfg = self._cfg, cfg
         self.core.set_options(cfg.core_options())
         if cfg.decision_rate != old.decision_rate:
@@ -498,6 +501,9 @@ def allocation_report(core, now: float, *, policy: str, decision_rate: float, ev
         notes.append(f'{stats["tasks_done"]}/{m} tasks done, {label} deciding')
         if label in (DecidedBy.GREEDY_WATCHDOG, DecidedBy.GREEDY_NO_POLICY):
             level = DiagnosticStatus.WARN
+        if stats['stuck']:
+            level = DiagnosticStatus.WARN
+            notes.append(f'stuck: {stats["stuck"]}')
         if stats['unavailable']:
             level = DiagnosticStatus.WARN
             notes.append(f'unavailable: {stats["unavailable"]}')
