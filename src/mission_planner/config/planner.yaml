@@ -43,7 +43,8 @@
     # progress toward its goal for this long (s) is stuck: masked out until it moves again, its
     # task to the others (0 = never)
     stuck_timeout_s: 5.0
-    # seconds a stuck agent's pair with its task stays penalised (its cost + one world side)
+    # seconds a stuck agent's pair with its task stays penalised: forbidden while another available
+    # agent may do the task, else its cost + one world side
     stuck_penalty_s: 30.0
     # an agent whose odometry is older (s) is unavailable until it resumes
     odom_timeout: 1.0
