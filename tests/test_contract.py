@@ -21,7 +21,7 @@ SRC = ROOT / 'src'
 DESIGN = (ROOT / 'docs' / 'design.md').read_text()
 NODE_PACKAGES = ('task_server', 'agent_sim', 'mission_planner')
 #: Modules that may import only the standard library, numpy and these extras.
-PURE_EXTRAS = {'yaml', 'matplotlib', 'gymnasium', 'tqdm', 'scipy', 'ortools'}
+PURE_EXTRAS = {'yaml', 'matplotlib', 'gymnasium', 'tqdm', 'scipy', 'ortools', 'PIL'}
 ROS_MODULES = ('rclpy', 'rcl_interfaces', 'builtin_interfaces', 'std_msgs', 'geometry_msgs',
                'nav_msgs', 'diagnostic_msgs', 'visualization_msgs', 'ament_index_python')
 

@@ -17,6 +17,8 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-pil</exec_depend>
 
   <!-- the package checks use these where installed, else ruff (test/test_flake8.py) -->
   <test_depend>ament_flake8</test_depend>

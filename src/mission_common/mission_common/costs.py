@@ -76,7 +76,7 @@ def distances(agent_xy: np.ndarray, task_xy: np.ndarray) -> np.ndarray:
 
 def cost_matrix(agent_xy: np.ndarray, tasks: TaskArrays, done: np.ndarray, *, t=0.0,
                 dwell_done=None, coupling=None, weights: CostWeights = DISTANCE_ONLY,
-                task_xy=None) -> np.ndarray:
+                task_xy=None, lengths=None) -> np.ndarray:
     """Cost of every agent-task pair, ``(..., n, m)``, >= 0, exactly 0 for done tasks.
 
     :param agent_xy: agent positions ``(..., n, 2)``.
@@ -86,14 +86,21 @@ def cost_matrix(agent_xy: np.ndarray, tasks: TaskArrays, done: np.ndarray, *, t=
     :param t: mission time in seconds, scalar or ``(...)``.
     :param dwell_done: seconds of dwell accumulated per task ``(..., m)``.
     :param coupling: j_nm ``(n, m)`` from :func:`coupling_costs`, or None for no coupling.
-    :returns: ``inf`` only where ``coupling`` forbids the pair; any other cost is at most
-        ``2 * MAX_COST``, whatever finite inputs it comes from, and no overflow warning is given.
+    :param lengths: the travel lengths ``(..., n, m)`` of a map's cost source
+        (:meth:`mission_common.path_costs.PathCosts.lengths`, ``inf``: no path) instead of the
+        straight lines; an unreachable pair costs ``inf`` like a forbidden one.
+    :returns: ``inf`` only where ``coupling`` forbids the pair or ``lengths`` has no path; any
+        other cost is at most ``2 * MAX_COST``, whatever finite inputs it comes from, and no
+        overflow warning is given.
     """
     xy = tasks.xy if task_xy is None else task_xy
     # Nothing may overflow to inf (forbidden) or warn: see MAX_COST. Every array below is new,
     # so saturating in place is safe.
     with np.errstate(over='ignore'):
-        spatial = distances(agent_xy, xy)
+        spatial = distances(agent_xy, xy) if lengths is None else np.array(lengths, float)
+        unreachable = None if lengths is None else np.isinf(spatial)
+        if unreachable is not None:
+            spatial[unreachable] = 0.0
         # The skipped operations (subtracting a zero radius, scaling by 1) would not change a
         # bit. (Array methods: np.any costs several microseconds more per call.)
         if tasks.radius.any():
@@ -117,4 +124,6 @@ def cost_matrix(agent_xy: np.ndarray, tasks: TaskArrays, done: np.ndarray, *, t=
             np.minimum(cost, MAX_COST, out=cost)
     if coupling is not None:
         cost = cost + coupling   # both <= MAX_COST unless forbidden (inf): no overflow
+    if unreachable is not None and unreachable.any():
+        cost = np.where(unreachable, np.inf, cost)
     return np.where(np.asarray(done, dtype=bool)[..., None, :], 0.0, cost)

@@ -44,7 +44,7 @@ LINT_CONFIG = Path('lint', 'ruff.toml')
 #: Python modules -> rosdep keys of the non-ROS dependencies the packages declare.
 ROSDEP_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml',
                'matplotlib': 'python3-matplotlib', 'tqdm': 'python3-tqdm',
-               'scipy': 'python3-scipy'}
+               'scipy': 'python3-scipy', 'PIL': 'python3-pil'}
 #: Rosdep keys of the test-only dependencies.
 TEST_ROSDEP_KEYS = {'pytest': 'python3-pytest', 'hypothesis': 'python3-hypothesis'}
 COPYRIGHT_LINE = re.compile(r'# Copyright (\d{4})(-\d{4})?(, \d{4}(-\d{4})?)* \S.*')
