@@ -11,6 +11,11 @@ make the agent slower than ``speed``, as a real robot would not be) straight tow
 -1, along a random heading held for ``wander_period`` (:func:`~mission_common.motion.wander`,
 inside the world square). It holds still until it has a goal or an allocation.
 
+On a map (``map_file``, or the ``map`` topic: remap it to the server's, ``map:=/map``) the agent
+drives the grid's shortest path to its goal (:meth:`~mission_common.path_costs.PathCosts.route`,
+never through an occupied or inflated cell, shortened where a straight segment is free), holds
+still when the goal has no path, and wanders only along free segments.
+
 ``speed`` is the agent's true speed; the planner's ``agent_speed`` is the modelled one, so the
 two apart are a speed mismatch its observer learns. ``detour_zones`` (rectangles, 5 numbers
 each: ``x0, y0, x1, y1, factor``) scale the step of an agent inside them, as a path around an
@@ -39,7 +44,17 @@ from mission_common.input_guard import (
     InputGuard,
     RateLimiter,
 )
-from mission_common.motion import step_toward, wander
+from mission_common.map_source import (
+    map_file_param,
+    MapSettings,
+    MapSource,
+    planning_resolution_param,
+    robot_radius_param,
+    world_bounds,
+    world_bounds_param,
+)
+from mission_common.maps import MapError
+from mission_common.motion import step_toward
 from mission_common.node_main import help_text, run_node
 from mission_common.node_params import (
     agent_names,
@@ -50,18 +65,19 @@ from mission_common.node_params import (
     require_non_negative,
     require_positive,
 )
-from mission_common.topics import ALLOCATIONS, DIAGNOSTICS, GOAL_POSE, ODOM
+from mission_common.path_costs import advance
+from mission_common.topics import ALLOCATIONS, DIAGNOSTICS, GOAL_POSE, MAP, ODOM
 
 DIAGNOSTICS_PERIOD = 1.0
 #: A tick moves the agent for at most this many odometry periods (a stalled process loses time).
 MAX_TICKS_MOVED = 3
 PUBLISHES = (ODOM, DIAGNOSTICS)
-SUBSCRIBES = (GOAL_POSE, ALLOCATIONS)
+SUBSCRIBES = (GOAL_POSE, ALLOCATIONS, MAP)
 SUMMARY = """
 Simulated agent: publishes odometry, drives straight to its goal_pose, wanders when
 its allocation is -1. Run it in the agent's namespace."""
 ROS_ARGS = ('[--ros-args -r __ns:=/robot1 -p NAME:=VALUE --params-file FILE '
-            '-r allocations:=/allocations ...]')
+            '-r allocations:=/allocations -r map:=/map ...]')
 
 
 @dataclass(frozen=True)
@@ -82,6 +98,10 @@ class AgentConfig:
     position_noise: float = param(0.0, 'std dev (m) of the noise on the published position')
     seed: int = param(0, 'seed of the wander headings and the position noise', read_only=True)
     world_size: float = param(4.0, 'side (m) of the square world the agent wanders in')
+    world_bounds: tuple[float, ...] = world_bounds_param()
+    map_file: str = map_file_param()
+    robot_radius: float = robot_radius_param()
+    planning_resolution: float = planning_resolution_param()
     wander_period: float = param(0.5, 'seconds a random wander heading is held')
     agents: tuple[str, ...] = param(
         ('robot1', 'robot2'), 'all agent names, in allocations order', read_only=True)
@@ -95,6 +115,8 @@ class AgentConfig:
         for name in ('speed', 'odom_rate', 'world_size', 'wander_period', 'max_message_rate'):
             require_positive(name, getattr(self, name))
         require_non_negative('position_noise', self.position_noise)
+        world_bounds(self.world_size, self.world_bounds, None)
+        require_non_negative('robot_radius', self.robot_radius)
         if not (math.isfinite(self.start_x) and math.isfinite(self.start_y)):
             raise ValueError('start_x and start_y must be finite')
         if not self.frame_id or not self.child_frame_id:
@@ -157,6 +179,11 @@ class Agent(Node):
         self._heading = 0.0
         self._heading_ticks = 0
         self._ticked = None  # node-clock seconds of the last motion tick
+        self._route = None   # waypoints left to the goal on the map (None: not planned)
+        self._bounds = world_bounds(cfg.world_size, cfg.world_bounds, None)
+        self._map = MapSource(self, self._guard, MapSettings(
+            cfg.map_file, True, cfg.robot_radius, cfg.planning_resolution, cfg.frame_id),
+            self._on_map)
 
         self._pubs = {topic: self.create_publisher(topic.msg_type, topic.name, topic.qos)
                       for topic in PUBLISHES}
@@ -182,6 +209,11 @@ class Agent(Node):
     def position(self) -> np.ndarray:
         """True (noise-free) position."""
         return self._xy.copy()
+
+    @property
+    def map_updates(self) -> int:
+        """Maps taken so far (map_file, or each ``map`` message)."""
+        return self._map.updates
 
     @property
     def goal(self):
@@ -217,14 +249,19 @@ class Agent(Node):
         step = cfg.speed * dt * (cfg.zone_factor(self._xy) if cfg.detour_zones else 1.0)
         before = self._xy
         mode = self.mode
-        if mode == 'goal':
+        if mode == 'goal' and not self._map.on_map:
             self._xy = step_toward(self._xy, self._goal, step)
+        elif mode == 'goal':
+            if self._route is None:
+                self._route = self._map.paths.route(self._xy, self._goal)
+            if self._route is not None and len(self._route):
+                self._xy, self._route = advance(self._route, self._xy, step)
         elif mode == 'wander':
             if self._heading_ticks <= 0:
                 self._heading = float(self._rng.uniform(0.0, 2.0 * math.pi))
                 self._heading_ticks = max(1, round(cfg.wander_period * cfg.odom_rate))
             self._heading_ticks -= 1
-            self._xy = wander(self._xy, step, self._rng, cfg.world_size, heading=self._heading)
+            self._wander(step)
         moved = self._xy - before
         dist = float(np.hypot(moved[0], moved[1]))
         yaw_before = self._yaw
@@ -235,6 +272,18 @@ class Agent(Node):
             self._publish_odom(dist / dt, yaw_rate)
         else:  # the clock stood still (simulated time not running yet)
             self._publish_odom(0.0, 0.0)
+
+    def _wander(self, step: float) -> None:
+        heading = np.array([math.cos(self._heading), math.sin(self._heading)])
+        target = self._bounds.clip(self._xy + step * heading)
+        if self._map.on_map and not self._map.paths.grid.line_free(self._xy, target):
+            self._heading_ticks = 0     # a wall ahead: a new heading next tick
+            return
+        self._xy = target
+
+    def _on_map(self, grid, paths) -> None:
+        self._bounds = world_bounds(self._cfg.world_size, (), grid)
+        self._route = None              # plan again on the new map
 
     def _publish_odom(self, speed, yaw_rate):
         cfg = self._cfg
@@ -254,7 +303,10 @@ class Agent(Node):
         xy = self._guard.check(GOAL_POSE.name, messages.xy_from_pose_stamped, msg,
                                self._cfg.frame_id)
         if xy is not None:
-            self._goal = np.array(xy, dtype=float)
+            goal = np.array(xy, dtype=float)
+            if self._goal is None or not np.array_equal(goal, self._goal):
+                self._route = None
+            self._goal = goal
 
     def _on_allocations(self, msg):
         if not self._guard.admit(ALLOCATIONS.name, self._limiter):
@@ -268,6 +320,7 @@ class Agent(Node):
             self._heading_ticks = 0  # a fresh heading for this wander
         if own == -1:
             self._goal = None
+            self._route = None
         self._allocation = own
 
     def _set_limit(self, config: AgentConfig, old=None):
@@ -289,6 +342,8 @@ class Agent(Node):
             'allocation': '' if self._allocation is None else str(self._allocation),
             'speed': self._cfg.speed, 'odom_rate': self._cfg.odom_rate,
             'zone_factor': f'{self._cfg.zone_factor(self._xy):.3f}',
+            'map': 'yes' if self._map.on_map else 'none',
+            'route_waypoints': '' if self._route is None else str(len(self._route)),
         }
         status = diagnostic_status(f'agent {self._name}', self._name, values,
                                    message=self.mode)
@@ -303,7 +358,7 @@ def describe(prog: str) -> str:
 
 
 def main(args=None):
-    return run_node('agent', Agent, describe, (ParameterException, ValueError), args)
+    return run_node('agent', Agent, describe, (ParameterException, MapError, ValueError), args)
 
 
 if __name__ == '__main__':

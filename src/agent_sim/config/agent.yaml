@@ -29,6 +29,18 @@
     seed: 0
     # side (m) of the square world the agent wanders in
     world_size: 4.0
+    # [x_min, y_min, x_max, y_max] of the world frame without a map; empty = [0, 0, world_size,
+    # world_size] (read-only: set at startup)
+    world_bounds: []
+    # map_server YAML (image, resolution, origin, ...) of the world; relative names are also looked
+    # up in mission_planner/maps; empty = the map topic if one is published, else no map (read-
+    # only: set at startup)
+    map_file: ''
+    # robot radius (m) the map is inflated by (read-only: set at startup)
+    robot_radius: 0.2
+    # cell side (m) of the path search grid; 0 = the map resolution, coarser on a large map (read-
+    # only: set at startup)
+    planning_resolution: 0.0
     # seconds a random wander heading is held
     wander_period: 0.5
     # all agent names, in allocations order (read-only: set at startup)

@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from mission_common.world import WorldBounds, WorldError
+
 
 @dataclass(frozen=True)
 class AgentSpec:
@@ -75,11 +77,22 @@ class TaskArrays:
 
 @dataclass(frozen=True)
 class Mission:
-    """A set of agents and a set of tasks in a square world ``[0, world_size]^2``."""
+    """A set of agents and a set of tasks in the world ``[0, world_size]^2`` or ``world_bounds``.
+
+    :ivar world_bounds: ``(x_min, y_min, x_max, y_max)``, or empty for the square.
+    """
 
     agents: tuple[AgentSpec, ...]
     tasks: tuple[TaskSpec, ...]
     world_size: float = 1.0
+    world_bounds: tuple = ()
+
+    @property
+    def bounds(self) -> WorldBounds:
+        """The world's rectangle (:class:`~mission_common.world.WorldBounds`)."""
+        if self.world_bounds:
+            return WorldBounds(*self.world_bounds)
+        return WorldBounds.square(self.world_size)
 
     def __post_init__(self):
         validate_mission(self)
@@ -125,6 +138,11 @@ def validate_mission(mission: Mission) -> None:
     _finite(mission.world_size, 'world_size')
     if mission.world_size <= 0:
         raise MissionError('world_size must be > 0')
+    if mission.world_bounds:
+        try:
+            WorldBounds(*mission.world_bounds)
+        except (TypeError, WorldError) as exc:
+            raise MissionError(f'world_bounds: {exc}') from exc
     names = [a.name for a in mission.agents]
     if len(set(names)) != len(names):
         raise MissionError(f'agent names must be unique, got {names}')
@@ -190,15 +208,18 @@ class TaskProblem:
         return f'task {self.index} ({self.task}): {self.reason} ({self.detail})'
 
 
-def task_problems(task: TaskSpec, agents, world_size: float | None = None) -> list[tuple]:
+def task_problems(task: TaskSpec, agents, world_size=None) -> list[tuple]:
     """Return ``(reason, detail)`` of every :class:`TaskProblem` of ``task`` for ``agents``.
 
     The same rules as :func:`mission_common.costs.coupling_costs`: a task is infeasible when its
-    cost is ``inf`` for every agent. ``world_size`` None skips the world check.
+    cost is ``inf`` for every agent. ``world_size`` (a side, or
+    :class:`~mission_common.world.WorldBounds`) None skips the world check.
     """
     problems = []
     if world_size is not None:
-        outside = pose_outside_world(task.x, task.y, world_size, task.radius)
+        world = world_size if isinstance(world_size, WorldBounds) else \
+            WorldBounds.square(world_size)
+        outside = world.outside(task.x, task.y, task.radius)
         if outside:
             problems.append(('outside_world', outside))
     names = [a.name for a in agents]
@@ -223,7 +244,7 @@ def task_problems(task: TaskSpec, agents, world_size: float | None = None) -> li
 
 def mission_problems(mission: Mission, *, check_world: bool = True) -> tuple[TaskProblem, ...]:
     """Return the :class:`TaskProblem` s of every task of ``mission``, by task index."""
-    world = mission.world_size if check_world else None
+    world = mission.bounds if check_world else None
     return tuple(TaskProblem(j, task.name, reason, detail)
                  for j, task in enumerate(mission.tasks)
                  for reason, detail in task_problems(task, mission.agents, world))
@@ -232,7 +253,7 @@ def mission_problems(mission: Mission, *, check_world: bool = True) -> tuple[Tas
 def check_tasks_in_world(mission: Mission) -> None:
     """Raise :class:`MissionError` naming the first task outside the world (within its radius)."""
     for j, task in enumerate(mission.tasks):
-        outside = pose_outside_world(task.x, task.y, mission.world_size, task.radius)
+        outside = mission.bounds.outside(task.x, task.y, task.radius)
         if outside:
             raise MissionError(f'task {j} ({task.name}) at {outside}')
 
@@ -282,7 +303,8 @@ def mission_from_dict(data: dict) -> Mission:
                 if key in k:
                     k[key] = float(k[key])
             tasks.append(TaskSpec(**k))
-        return Mission(tuple(agents), tuple(tasks), float(data.get('world_size', 1.0)))
+        bounds = tuple(float(v) for v in data.get('world_bounds') or ())
+        return Mission(tuple(agents), tuple(tasks), float(data.get('world_size', 1.0)), bounds)
     except (TypeError, KeyError) as exc:
         raise MissionError(f'malformed mission: {exc}') from exc
 
@@ -290,6 +312,8 @@ def mission_from_dict(data: dict) -> Mission:
 def mission_to_dict(mission: Mission) -> dict:
     """Plain data for :func:`mission_from_dict` (round-trips)."""
     out = {'world_size': mission.world_size, 'agents': [], 'tasks': []}
+    if mission.world_bounds:
+        out['world_bounds'] = list(mission.world_bounds)
     for a in mission.agents:
         d = asdict(a)
         d['capabilities'] = list(a.capabilities)
@@ -326,14 +350,24 @@ def save_mission(mission: Mission, path) -> None:
 
 def random_mission(rng: np.random.Generator, n_agents: int, n_tasks: int, *,
                    world_size: float = 1.0, speed: float = 0.185, radius: float = 0.0,
-                   agent_names=None) -> Mission:
-    """Agents and tasks placed uniformly at random in the world (the paper's experiment)."""
+                   agent_names=None, world_bounds=(), sample=None) -> Mission:
+    """Agents and tasks placed uniformly at random in the world (the paper's experiment).
+
+    :param world_bounds: the world's rectangle (empty: ``[0, world_size]^2``).
+    :param sample: ``sample(rng, k) -> (k, 2)`` poses instead of uniform ones (a map's free
+        cells, :func:`mission_common.map_gen.sample_free`).
+    """
     names = list(agent_names) if agent_names else [f'robot{i + 1}' for i in range(n_agents)]
     if len(names) != n_agents:
         raise MissionError('agent_names must have n_agents entries')
-    pts = rng.uniform(0.0, world_size, size=(n_agents + n_tasks, 2))
+    if sample is not None:
+        pts = np.asarray(sample(rng, n_agents + n_tasks), dtype=float)
+    elif world_bounds:
+        pts = WorldBounds(*world_bounds).uniform(rng, n_agents + n_tasks)
+    else:
+        pts = rng.uniform(0.0, world_size, size=(n_agents + n_tasks, 2))
     agents = tuple(AgentSpec(names[i], float(pts[i, 0]), float(pts[i, 1]), speed)
                    for i in range(n_agents))
     tasks = tuple(TaskSpec(f'task{j}', float(pts[n_agents + j, 0]), float(pts[n_agents + j, 1]),
                            radius=radius) for j in range(n_tasks))
-    return Mission(agents, tasks, world_size)
+    return Mission(agents, tasks, world_size, tuple(float(v) for v in world_bounds))

@@ -123,7 +123,7 @@ class PlanningGrid:
     def line_free(self, a, b) -> bool:
         """Tell whether the straight segment ``a`` -> ``b`` stays in free planning cells."""
         a, b = np.asarray(a, float), np.asarray(b, float)
-        n = max(2, int(math.ceil(float(np.hypot(*(b - a))) / (0.5 * self.resolution))) + 1)
+        n = max(2, int(math.ceil(float(np.hypot(*(b - a))) / (0.25 * self.resolution))) + 1)
         points = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
         cells = self.cells_of(points)
         return bool((cells >= 0).all() and self.free.ravel()[cells].all())

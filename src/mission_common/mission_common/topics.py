@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray, PoseStamped, PoseWithCovarianceStamped
-from nav_msgs.msg import Odometry
+from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.qos import QoSProfile
 from std_msgs.msg import (
     Empty,
@@ -87,9 +87,10 @@ SAVE_POLICY = Topic('operator/save_policy', Empty, 'reliable',
                     'the planner writes its adapted (guided) policy as a new versioned file')
 EXPLANATION = Topic('mission/explanation', String, 'latched', 'JSON: why each agent has its task')
 MARKERS = Topic('mission/markers', MarkerArray, 'reliable', 'tasks, agents, allocations (RViz)')
+MAP = Topic('map', OccupancyGrid, 'latched', 'occupancy grid of the world (Nav2 map_server)')
 DIAGNOSTICS = Topic('/diagnostics', DiagnosticArray, 'reliable', 'state, counters, rejections')
 
 #: Every topic, in the order of the table in docs/design.md.
 ALL = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_WINDOWS, TASK_ADD, TASK_CANCEL, OPERATOR_ASSIGN,
        OPERATOR_FORBID, OPERATOR_ALLOW, OPERATOR_PRIORITY, OPERATOR_STATE, SAVE_POLICY, ODOM,
-       AMCL_POSE, GOAL_POSE, ALLOCATIONS, EXPLANATION, MARKERS, DIAGNOSTICS)
+       AMCL_POSE, GOAL_POSE, ALLOCATIONS, EXPLANATION, MARKERS, MAP, DIAGNOSTICS)

@@ -17,6 +17,21 @@
     # side of the square world (m) of the random mission (a mission file gives its own); a task
     # must lie in the world, within its radius (read-only: set at startup)
     world_size: 4.0
+    # [x_min, y_min, x_max, y_max] of the world frame without a map; empty = [0, 0, world_size,
+    # world_size] (read-only: set at startup)
+    world_bounds: []
+    # map_server YAML (image, resolution, origin, ...) of the world; relative names are also looked
+    # up in mission_planner/maps; empty = the map topic if one is published, else no map (read-
+    # only: set at startup)
+    map_file: ''
+    # costs are path lengths on the map (false: straight lines on the same map, unreachable pairs
+    # still inf) (read-only: set at startup)
+    path_costs: true
+    # robot radius (m) the map is inflated by (read-only: set at startup)
+    robot_radius: 0.2
+    # cell side (m) of the path search grid; 0 = the map resolution, coarser on a large map (read-
+    # only: set at startup)
+    planning_resolution: 0.0
     # frame of task poses; odometry and tasks/add must use it (read-only: set at startup)
     frame_id: map
     # completion radius (m) of random and added tasks; minimum radius of file tasks (read-only: set

@@ -38,6 +38,7 @@ from mission_common.mission import (
     TaskSpec,
 )
 from mission_common.operator_state import Command, finished, OperatorState
+from mission_common.path_costs import PathCosts
 from mission_common.progress import (
     CANCELLED,
     DONE,
@@ -141,6 +142,8 @@ class TaskBoard:
         self._records = records
         self._alloc = np.full(len(mission.agents), -1, dtype=np.int64)
         self._operator = OperatorState(len(mission.agents))
+        self._paths = PathCosts.open_world()
+        self._unreachable = np.zeros(0, dtype=bool)
         self._set_mission(mission.with_tasks(r.spec for r in records))
         self._refresh_status()
 
@@ -189,8 +192,23 @@ class TaskBoard:
 
     @property
     def complete(self) -> bool:
-        """Whether the mission is complete: it has tasks and every one is done or cancelled."""
-        return bool(len(self)) and bool(self.finished.all())
+        """Whether the mission is complete: it has tasks and every one is done or cancelled.
+
+        A task no agent can reach on the map (:meth:`update_reachability`) is left out.
+        """
+        return bool(len(self)) and bool((self.finished | self.unreachable).all())
+
+    @property
+    def unreachable(self) -> np.ndarray:
+        """``(m,)`` bool: open tasks no agent can reach on the map (reported, not done)."""
+        out = np.zeros(len(self), dtype=bool)
+        out[:self._unreachable.size] = self._unreachable[:len(self)]
+        return out & ~self.finished
+
+    @property
+    def paths(self) -> PathCosts:
+        """The cost source: path lengths on the map, or straight lines without one."""
+        return self._paths
 
     @property
     def operator(self) -> OperatorState:
@@ -230,17 +248,48 @@ class TaskBoard:
         """
         return mission_problems(self._mission)
 
-    def refusal(self, spec: TaskSpec, max_tasks: int) -> tuple[str, str] | None:
+    def refusal(self, spec: TaskSpec, max_tasks: int,
+                agent_xy=None) -> tuple[str, str] | None:
         """Return ``(reason, detail)`` why :meth:`add` must not take ``spec``, or None.
 
         Reasons (diagnostics counter names): ``too_many_tasks`` (the board holds ``max_tasks``),
         then the first of :func:`~mission_common.mission.task_problems` (outside the world
-        within the task's radius, infeasible for this fleet, an unknown agent named).
+        within the task's radius, infeasible for this fleet, an unknown agent named), then on a
+        map ``in_obstacle`` (the pose's map cell is occupied or unknown: the cell is named) and
+        ``unreachable`` (no agent at ``agent_xy`` has a path to it).
         """
         if len(self) >= max_tasks:
             return 'too_many_tasks', f'{len(self)} tasks, max_tasks is {max_tasks}'
-        problems = task_problems(spec, self._mission.agents, self._mission.world_size)
-        return problems[0] if problems else None
+        problems = task_problems(spec, self._mission.agents, self._mission.bounds)
+        if problems:
+            return problems[0]
+        if self._paths.on_map:
+            blocked = self._paths.grid.blocked_at(spec.x, spec.y)
+            if blocked:
+                return 'in_obstacle', blocked
+            if agent_xy is not None and not self._paths.reachable(agent_xy,
+                                                                  [[spec.x, spec.y]]).any():
+                return 'unreachable', (f'no agent has a path to ({spec.x:.6g}, {spec.y:.6g}) '
+                                       'on the map')
+        return None
+
+    def set_paths(self, paths: PathCosts, bounds=None) -> None:
+        """Use ``paths`` as the cost source (a new map); ``bounds`` the map's world rectangle."""
+        self._paths = paths
+        if bounds is not None:
+            self._set_mission(replace(self._mission, world_bounds=tuple(bounds)))
+
+    def update_reachability(self, agent_xy) -> tuple[int, ...]:
+        """Mark the open tasks no agent at ``agent_xy`` can reach; return the newly unreachable.
+
+        Off the map every task is reachable.
+        """
+        before = self.unreachable
+        if self._paths.on_map and len(self):
+            self._unreachable = ~self._paths.reachable(agent_xy, self._arrays.xy).any(axis=0)
+        else:
+            self._unreachable = np.zeros(len(self), dtype=bool)
+        return tuple(int(j) for j in np.flatnonzero(self.unreachable & ~before))
 
     def costs(self, agent_xy, t: float, weights: CostWeights) -> np.ndarray:
         """Compute the agents x tasks cost matrix at mission time ``t``.
@@ -250,8 +299,11 @@ class TaskBoard:
         operator's where given, else the task's own).
         """
         inputs = self._cost_inputs()
+        agent_xy = np.asarray(agent_xy, dtype=float)
+        lengths = (self._paths.lengths(agent_xy, inputs.arrays.xy) if self._paths.on_map
+                   else None)
         return cost_matrix(agent_xy, inputs.arrays, self.finished, t=t, dwell_done=self.dwell,
-                           coupling=inputs.coupling, weights=weights)
+                           coupling=inputs.coupling, weights=weights, lengths=lengths)
 
     # -- changes -----------------------------------------------------------------------------
 

@@ -41,6 +41,8 @@ from mission_common.input_guard import (
     InputGuard,
     RateLimiter,
 )
+from mission_common.map_source import MapSource
+from mission_common.maps import MapError
 from mission_common.mission import Mission, MissionError, TaskSpec
 from mission_common.node_main import help_text, run_node
 from mission_common.node_params import configure, guard_updates
@@ -51,6 +53,7 @@ from mission_common.topics import (
     ALLOCATIONS,
     AMCL_POSE,
     DIAGNOSTICS,
+    MAP,
     ODOM,
     OPERATOR_STATE,
     TASK_ADD,
@@ -70,7 +73,8 @@ from task_server.task_server_params import (  # noqa: F401 (build_mission: used 
 
 DIAGNOSTICS_PERIOD = 1.0
 PUBLISHES = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_WINDOWS, OPERATOR_STATE, DIAGNOSTICS)
-SUBSCRIBES = (ODOM, AMCL_POSE, ALLOCATIONS, TASK_ADD, *(topic for topic, _ in COMMAND_TOPICS))
+SUBSCRIBES = (ODOM, AMCL_POSE, ALLOCATIONS, TASK_ADD, MAP,
+              *(topic for topic, _ in COMMAND_TOPICS))
 SUMMARY = """
 Task server: publishes the tasks, the agents x tasks cost matrix and the task
 status (latched), decides completion from odometry and allocations, applies the
@@ -91,7 +95,10 @@ class TaskServer(Node):
         self._set_limits(cfg)
         self._weights = cfg.weights()
 
-        mission = build_mission(cfg)
+        self._board = None
+        # With map_file the map is published (latched) here, else it is read from `map`.
+        self._map = MapSource(self, self._guard, cfg.map_settings(), self._on_map, publish=True)
+        mission = build_mission(cfg, self._map.paths if self._map.on_map else None)
         # Exclusive: a second task server on this database refuses to start (StoreError).
         self._store = MissionStore(cfg.database, holder=self.get_fully_qualified_name())
         if self._store.was_empty:
@@ -112,6 +119,9 @@ class TaskServer(Node):
         # A task in progress when the server stopped is open until it is allocated again.
         self._persist(self._board.changed_since(records))
         self._xy = mission.agent_xy()
+        if self._map.on_map:
+            self._board.set_paths(self._map.paths, self._map.grid.bounds)
+        self._report_unreachable(self._board.update_reachability(self._xy))
         self._odom_at = np.full(len(cfg.agents), -math.inf)
         self._progress_at = now
         self._last_costs = None
@@ -199,6 +209,22 @@ class TaskServer(Node):
             store.close()
         return result
 
+    def _on_map(self, grid, paths) -> None:
+        if self._board is None:
+            return      # the map of map_file, before the board: set up with it
+        self._board.set_paths(paths, grid.bounds)
+        self.get_logger().info(f'map {grid.width} x {grid.height} at {grid.resolution:g} m, '
+                               f'world {self._board.mission.bounds.describe()}')
+        self._report_unreachable(self._board.update_reachability(self._xy))
+        self._publish_costs(force=True)
+
+    def _report_unreachable(self, indices) -> None:
+        for j in indices:
+            task = self._board.tasks[j]
+            self.get_logger().warning(
+                f'task {j} ({task.name}) at ({task.x:.2f}, {task.y:.2f}) is unreachable on the '
+                'map: left out of completion until a path opens')
+
     def _persist(self, indices) -> None:
         records = self._board.records(indices)
         if not records:
@@ -260,12 +286,14 @@ class TaskServer(Node):
         self._pubs[TASK_COSTS].publish(messages.cost_matrix_msg(costs))
 
     def _on_cost_timer(self):
+        self._report_unreachable(self._board.update_reachability(self._xy))
         self._publish_costs()
 
     def _publish_diagnostics(self):
         now = self._now()
         counts = self._board.counts()
         operator = self._board.operator
+        unreachable = self._board.unreachable
         stale = [name for name, at, timeout in zip(self._board.agent_names, self._odom_at,
                                                    self._timeouts) if now - at > timeout]
         values = {
@@ -275,6 +303,9 @@ class TaskServer(Node):
             'agents_without_odom': ' '.join(stale),
             'database': self._store.path,
             'infeasible_tasks': ' '.join(f'{p.index}:{p.reason}' for p in self._problems),
+            'unreachable_tasks': ' '.join(str(j) for j in np.flatnonzero(unreachable)),
+            'map': (f'{self._map.grid.width}x{self._map.grid.height}@{self._map.grid.resolution:g}'
+                    if self._map.on_map else 'none'),
             'operator_commands': str(self._operator.seq),
             'pins': ' '.join(f'{i}:{j}' for i, j in sorted(operator.pins.items())),
             'forbidden': ' '.join(f'{i}:{j}' for i, j in sorted(operator.forbidden)),
@@ -288,6 +319,9 @@ class TaskServer(Node):
         if self._problems:
             status.level = DiagnosticStatus.WARN
             status.message += f'; {len(self._problems)} task problems (infeasible_tasks)'
+        if unreachable.any():
+            status.level = max(status.level, DiagnosticStatus.WARN)
+            status.message += f'; {int(unreachable.sum())} tasks unreachable (unreachable_tasks)'
         if not watch.ok:
             status.level = DiagnosticStatus.ERROR
             status.message = f'{watch.message}; {status.message}'
@@ -342,8 +376,8 @@ class TaskServer(Node):
             return
         j = len(self._board)
         task = TaskSpec(f'task{j}', float(xy[0]), float(xy[1]), radius=self._cfg.task_radius)
-        # Outside the world (within the radius), over max_tasks: a reason and a counter.
-        refusal = self._board.refusal(task, self._cfg.max_tasks)
+        # Outside the world (within the radius), over max_tasks, in an obstacle, unreachable.
+        refusal = self._board.refusal(task, self._cfg.max_tasks, self._xy)
         if refusal is not None:
             self._guard.reject(TASK_ADD.name, *refusal)
             return
@@ -404,7 +438,7 @@ def describe(prog: str) -> str:
 
 def main(args=None):
     return run_node('task_server', TaskServer, describe,
-                    (MissionError, StoreError, ParameterException, ValueError), args)
+                    (MissionError, MapError, StoreError, ParameterException, ValueError), args)
 
 
 if __name__ == '__main__':

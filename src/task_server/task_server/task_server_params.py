@@ -14,6 +14,16 @@ from pathlib import Path
 import numpy as np
 
 from mission_common.costs import CostWeights
+from mission_common.map_gen import sample_free
+from mission_common.map_source import (
+    map_file_param,
+    MapSettings,
+    path_costs_param,
+    planning_resolution_param,
+    robot_radius_param,
+    world_bounds,
+    world_bounds_param,
+)
 from mission_common.mission import (
     AgentSpec,
     check_tasks_in_world,
@@ -53,6 +63,11 @@ class TaskServerConfig:
     world_size: float = param(
         4.0, 'side of the square world (m) of the random mission (a mission file gives its '
         'own); a task must lie in the world, within its radius', read_only=True)
+    world_bounds: tuple[float, ...] = world_bounds_param()
+    map_file: str = map_file_param()
+    path_costs: bool = path_costs_param()
+    robot_radius: float = robot_radius_param()
+    planning_resolution: float = planning_resolution_param()
     frame_id: str = param('map', 'frame of task poses; odometry and tasks/add must use it',
                           read_only=True)
     task_radius: float = param(
@@ -87,6 +102,9 @@ class TaskServerConfig:
         if not self.frame_id:
             raise ValueError('frame_id must not be empty')
         require_positive('world_size', self.world_size)
+        world_bounds(self.world_size, self.world_bounds, None)
+        require_non_negative('robot_radius', self.robot_radius)
+        require_non_negative('planning_resolution', self.planning_resolution)
         require_non_negative('task_radius', self.task_radius)
         for name in ('cost_rate', 'odom_timeout', 'max_message_rate', 'max_add_rate',
                      'max_command_rate'):
@@ -99,6 +117,10 @@ class TaskServerConfig:
         """Seconds after which each agent's last pose is stale (it then earns no dwell)."""
         sources = pose_sources(self.pose_sources, len(self.agents))
         return pose_timeouts(sources, self.odom_timeout, self.amcl_pose_timeout)
+
+    def map_settings(self) -> MapSettings:
+        return MapSettings(self.map_file, self.path_costs, self.robot_radius,
+                           self.planning_resolution, self.frame_id)
 
     def weights(self) -> CostWeights:
         return CostWeights(wait=self.wait_weight, lateness=self.lateness_weight,
@@ -115,25 +137,35 @@ def resolve_mission_file(path: str) -> Path:
     return given if shipped is None else shipped
 
 
-def build_mission(config: TaskServerConfig) -> Mission:
+def build_mission(config: TaskServerConfig, paths=None) -> Mission:
     """Build the mission the server starts from: the mission file's or a seeded random one.
 
     Rows follow ``config.agents``: an agent the file describes keeps its spec (start, speed,
     capabilities, which the couplings use), any other gets a default spec. Random missions use
     ``numpy.random.default_rng(seed)`` and place the agents too, so a one-process stack can start
     its agents where the server's mission says.
+
+    :param paths: the map's :class:`~mission_common.path_costs.PathCosts` (None: no map): the
+        world is the map's rectangle and random poses are free cells a robot can reach.
     """
     names = agent_names(config.agents)
+    grid = None if paths is None or not paths.on_map else paths.grid
+    bounds = world_bounds(config.world_size, config.world_bounds,
+                          None if grid is None else grid.map)
+    square = not config.world_bounds and grid is None
     if not config.mission_file:
+        sample = None if grid is None else (lambda rng, k: sample_free(rng, grid, k))
         return random_mission(np.random.default_rng(config.seed), len(names),
                               config.random_tasks, world_size=config.world_size,
-                              radius=config.task_radius, agent_names=list(names))
+                              radius=config.task_radius, agent_names=list(names),
+                              world_bounds=() if square else bounds.as_list(), sample=sample)
     path = resolve_mission_file(config.mission_file)
     loaded = load_mission(path)
     by_name = {a.name: a for a in loaded.agents}
     agents = tuple(by_name.get(name, AgentSpec(name)) for name in names)
     tasks = tuple(replace(k, radius=max(k.radius, config.task_radius)) for k in loaded.tasks)
-    mission = Mission(agents, tasks, loaded.world_size)
+    mission = Mission(agents, tasks, loaded.world_size,
+                      loaded.world_bounds if square else tuple(bounds.as_list()))
     try:
         check_tasks_in_world(mission)
     except MissionError as exc:
