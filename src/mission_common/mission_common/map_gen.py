@@ -41,12 +41,12 @@ class _Canvas:
 
 
 def warehouse(resolution: float = 0.05) -> GridMap:
-    """Build a 30 m x 20 m warehouse: six racks 22 m long, aisles between, cross aisles."""
+    """Build a 30 m x 20 m warehouse: six racks 24 m long, aisles between, cross aisles."""
     canvas = _Canvas(30.0, 20.0, resolution)
     canvas.border(0.2)
     for k in range(6):
         y = 2.5 + 2.6 * k
-        canvas.box(4.0, y, 26.0, y + 1.0)
+        canvas.box(3.0, y, 27.0, y + 1.0)
     return canvas.grid()
 
 
@@ -83,23 +83,51 @@ def cave(rng: np.random.Generator, resolution: float = 0.1,
 
 
 def family_map(rng: np.random.Generator, side: float = 20.0, resolution: float = 0.1,
-               walls: int = 6, door: float = 1.2) -> GridMap:
-    """One map of the generated family: a square with ``walls`` random walls, a door in each."""
+               door: float = 1.2, extra_doors: float = 0.3) -> GridMap:
+    """Build one map of the generated family: a square of rooms (3 x 3 or 4 x 4) with doors.
+
+    The doors on a random spanning tree of the rooms keep every room reachable; every other
+    wall between two rooms has a door with probability ``extra_doors``. Room sizes vary.
+    """
     canvas = _Canvas(side, side, resolution)
     canvas.border(0.2)
+    k = int(rng.integers(3, 5))
     thick = 0.2
-    for _ in range(walls):
-        horizontal = bool(rng.integers(2))
-        at = float(rng.uniform(0.2 * side, 0.8 * side))
-        lo = float(rng.uniform(0.0, 0.3 * side))
-        hi = float(rng.uniform(0.7 * side, side))
-        gap = float(rng.uniform(lo + door, hi - door))
-        if horizontal:
-            canvas.box(lo, at, hi, at + thick)
-            canvas.box(gap, at, gap + door, at + thick, FREE)
+    cuts = np.sort(rng.uniform(0.15, 0.85, size=(2, k - 1)) * side, axis=1)
+    xs = np.concatenate([[0.0], cuts[0], [side]])
+    ys = np.concatenate([[0.0], cuts[1], [side]])
+    for x in cuts[0]:
+        canvas.box(x, 0.0, x + thick, side)
+    for y in cuts[1]:
+        canvas.box(0.0, y, side, y + thick)
+    # Walls between neighbouring rooms (r, c): vertical ones at xs[c + 1], horizontal at ys[r + 1].
+    walls = [('v', r, c) for r in range(k) for c in range(k - 1)] + \
+        [('h', r, c) for r in range(k - 1) for c in range(k)]
+    order = rng.permutation(len(walls))
+    parent = list(range(k * k))
+
+    def root(a):
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    for w in order:
+        kind, r, c = walls[w]
+        a, b = r * k + c, (r * k + c + 1) if kind == 'v' else ((r + 1) * k + c)
+        joins = root(a) != root(b)
+        if joins:
+            parent[root(a)] = root(b)
+        if not joins and rng.uniform() >= extra_doors:
+            continue
+        if kind == 'v':
+            lo, hi = ys[r] + thick, ys[r + 1] - door
+            at = float(rng.uniform(lo, max(lo, hi)))
+            canvas.box(xs[c + 1], at, xs[c + 1] + thick, at + door, FREE)
         else:
-            canvas.box(at, lo, at + thick, hi)
-            canvas.box(at, gap, at + thick, gap + door, FREE)
+            lo, hi = xs[c] + thick, xs[c + 1] - door
+            at = float(rng.uniform(lo, max(lo, hi)))
+            canvas.box(at, ys[r + 1], at + door, ys[r + 1] + thick, FREE)
     return canvas.grid()
 
 

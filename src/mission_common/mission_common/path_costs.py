@@ -314,16 +314,14 @@ class PathCosts:
 
 
 def _pull_string(grid: PlanningGrid, points: np.ndarray) -> np.ndarray:
-    """Drop the waypoints a straight free segment can skip (greedy, from the start)."""
-    kept = [0]
-    i = 0
+    """Drop the waypoints a straight free segment can skip (greedy, one pass from the start)."""
     last = len(points) - 1
-    while i < last:
-        j = last
-        while j > i + 1 and not grid.line_free(points[i], points[j]):
-            j -= 1
-        kept.append(j)
-        i = j
+    kept, anchor = [0], 0
+    for j in range(1, last):
+        if not grid.line_free(points[anchor], points[j + 1]):
+            kept.append(j)
+            anchor = j
+    kept.append(last)
     return points[kept]
 
 

@@ -93,10 +93,16 @@ def route_problem(costs, done, available, scene) -> RouteProblem:
     has_radius = scene.radius is not None and bool(radius.any())
     radius = radius if has_radius else 0.0
     dwell = dwell if scene.dwell_left is not None and dwell.any() else 0.0
-    points = np.concatenate([agent_xy, task_xy[open_tasks]])
-    # hypot of coordinate differences: a third of the time of the squared-sum form.
-    dist = np.hypot(points[:, 0, None] - points[None, n:, 0],
-                    points[:, 1, None] - points[None, n:, 1])   # (n + k, k)
+    if scene.start_length is not None:
+        # A map's path lengths (the cost source's), agents' rows then tasks'.
+        dist = np.concatenate([
+            np.asarray(scene.start_length, dtype=float).reshape(n, m)[:, open_tasks],
+            np.asarray(scene.between_length, dtype=float)[np.ix_(open_tasks, open_tasks)]])
+    else:
+        points = np.concatenate([agent_xy, task_xy[open_tasks]])
+        # hypot of coordinate differences: a third of the time of the squared-sum form.
+        dist = np.hypot(points[:, 0, None] - points[None, n:, 0],
+                        points[:, 1, None] - points[None, n:, 1])   # (n + k, k)
     symmetric = True
     if scene.start_factor is not None or scene.between_factor is not None:
         # The part of a leg travelled (to the task's radius) takes factor x as long.

@@ -69,6 +69,10 @@ class Scene:
         ``j`` (a slow region on the way: the observer's model correction); None: 1.
     :ivar between_factor: optional ``(m, m)`` multiplier of the distance from task ``l`` to task
         ``j``, every agent alike (None: 1).
+    :ivar start_length: optional ``(n, m)`` travel length from agent ``i`` to task ``j`` on a
+        map (:class:`mission_common.path_costs.PathCosts`; ``inf``: no path); None: straight.
+    :ivar between_length: optional ``(m, m)`` travel length between tasks, with
+        ``start_length``.
     """
 
     agent_xy: np.ndarray
@@ -79,6 +83,8 @@ class Scene:
     dt: float = 1.0
     start_factor: object = None
     between_factor: object = None
+    start_length: object = None
+    between_length: object = None
 
 
 def decide_with_scene(policy, alloc, costs, done, available=None, scene=None) -> np.ndarray:
