@@ -32,7 +32,7 @@ SOURCES := $(shell find $(addprefix src/,$(PACKAGES)) \
 VENV_STAMP := $(VENV)/.requirements.stamp
 INSTALL_STAMP := $(VENV)/.install.stamp
 
-.PHONY: help venv install demo test lint bench policies params clean
+.PHONY: help venv install demo test lint bench policies params maps clean
 
 help:
 	@echo 'make venv      create $(VENV) ($(PYTHON)) and install requirements.txt'
@@ -42,6 +42,7 @@ help:
 	@echo 'make bench     run bench/bench_*.py and bench/soak.py (the helpers are modules)'
 	@echo 'make policies  regenerate the shipped policies'
 	@echo 'make params    regenerate the per-node params files from the parameter dataclasses'
+	@echo 'make maps      regenerate the shipped maps (src/mission_planner/maps)'
 	@echo 'make clean     remove build output (keeps $(VENV))'
 
 venv: $(VENV_STAMP)
@@ -83,6 +84,9 @@ policies: install
 # The per-node params files are generated from the parameter dataclasses.
 params: venv
 	$(BIN)/python tools/write_params_files.py
+
+maps: venv
+	$(BIN)/python tools/write_maps.py
 
 clean:
 	rm -rf build install log $(INSTALL_STAMP) \

@@ -24,6 +24,21 @@
     fallback: none
     # side of the world (m); costs are divided by it for the policy (read-only: set at startup)
     world_size: 4.0
+    # [x_min, y_min, x_max, y_max] of the world frame without a map; empty = [0, 0, world_size,
+    # world_size] (read-only: set at startup)
+    world_bounds: []
+    # map_server YAML (image, resolution, origin, ...) of the world; relative names are also looked
+    # up in mission_planner/maps; empty = the map topic if one is published, else no map (read-
+    # only: set at startup)
+    map_file: ''
+    # costs are path lengths on the map (false: straight lines on the same map, unreachable pairs
+    # still inf) (read-only: set at startup)
+    path_costs: true
+    # robot radius (m) the map is inflated by (read-only: set at startup)
+    robot_radius: 0.2
+    # cell side (m) of the path search grid; 0 = the map resolution, coarser on a large map (read-
+    # only: set at startup)
+    planning_resolution: 0.0
     # frame of task poses, goal poses and markers (read-only: set at startup)
     frame_id: map
     # frame odometry poses must be in; empty = frame_id (read-only: set at startup)

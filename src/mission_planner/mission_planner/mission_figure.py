@@ -35,7 +35,7 @@ def mission_title(steps: int, complete: bool, seconds: float | None = None) -> s
 
 
 def draw_mission(trajectories: dict, task_xy, done, title: str,
-                 world_size: float | None = None) -> Figure:
+                 world_size: float | None = None, grid=None) -> Figure:
     """Draw a mission on a new figure (with an Agg canvas) and return the figure.
 
     :param trajectories: ``{agent name: positions (k, 2)}``, oldest first; each path is a line
@@ -44,10 +44,17 @@ def draw_mission(trajectories: dict, task_xy, done, title: str,
     :param done: ``(m,)`` bool, True for the tasks done (green; open ones grey).
     :param world_size: if given, the axes show exactly ``[0, world_size]^2`` (frames of an
         episode line up); else they fit the data.
+    :param grid: a :class:`mission_common.maps.GridMap`: its walls (occupied cells black,
+        unknown grey) under the paths, the axes its extent.
     """
     fig = Figure(figsize=FIGSIZE, dpi=DPI)
     FigureCanvasAgg(fig)
     ax = fig.subplots(gridspec_kw=MARGINS)
+    if grid is not None:
+        shade = np.where(grid.data < 0, 0.35, np.where(grid.blocked(), 1.0, 0.0))
+        x0, y0, x1, y1 = grid.bounds
+        ax.imshow(shade, origin='lower', extent=(x0, x1, y0, y1), cmap='Greys', vmin=0.0,
+                  vmax=1.0, interpolation='nearest')
     for agent, xy in trajectories.items():
         xy = np.asarray(xy, dtype=float).reshape(-1, 2)
         if len(xy):
@@ -57,7 +64,10 @@ def draw_mission(trajectories: dict, task_xy, done, title: str,
     for j, (x, y) in enumerate(np.asarray(task_xy, dtype=float).reshape(-1, 2)):
         ax.plot(x, y, 's', color=DONE_COLOR if done[j] else OPEN_COLOR, ms=9)
         ax.annotate(f'task {j}', (x, y), textcoords='offset points', xytext=(6, 6))
-    if world_size is not None:
+    if grid is not None:
+        ax.set_xlim(grid.bounds[0], grid.bounds[2])
+        ax.set_ylim(grid.bounds[1], grid.bounds[3])
+    elif world_size is not None:
         ax.set_xlim(0.0, world_size)
         ax.set_ylim(0.0, world_size)
     ax.set_aspect('equal')
@@ -70,10 +80,10 @@ def draw_mission(trajectories: dict, task_xy, done, title: str,
 
 
 def save_mission_png(path, trajectories: dict, task_xy, done, title: str,
-                     world_size: float | None = None) -> Path:
+                     world_size: float | None = None, grid=None) -> Path:
     """Write :func:`draw_mission` of the arguments to ``path`` (parents made); return it."""
     path = Path(path)
-    fig = draw_mission(trajectories, task_xy, done, title, world_size)
+    fig = draw_mission(trajectories, task_xy, done, title, world_size, grid)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
     return path

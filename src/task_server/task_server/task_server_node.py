@@ -194,6 +194,11 @@ class TaskServer(Node):
         return self._board.status.copy()
 
     @property
+    def map_grid(self):
+        """The map the server uses (:class:`mission_common.maps.GridMap`), None without one."""
+        return self._map.grid
+
+    @property
     def board(self) -> TaskBoard:
         """The task board (to read: only the node changes it)."""
         return self._board

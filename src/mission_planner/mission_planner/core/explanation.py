@@ -286,3 +286,12 @@ def explain(names, decision, policy=None) -> dict:
 def explanation_json(names, decision, policy=None) -> str:
     """Return :func:`explain` as compact JSON (the ``mission/explanation`` message)."""
     return json.dumps(explain(names, decision, policy), separators=(',', ':'))
+
+
+def with_field(explanation: str, key: str, value) -> str:
+    """Return the JSON object text ``explanation`` with ``key: value`` appended (no re-parse)."""
+    body = explanation.rstrip()
+    if not body.endswith('}'):
+        raise ValueError('an explanation is a JSON object')
+    field = json.dumps(value, separators=(',', ':'))
+    return f'{body[:-1]}{"," if body != "{}" else ""}{json.dumps(key)}:{field}}}'

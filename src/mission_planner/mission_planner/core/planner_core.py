@@ -34,6 +34,7 @@ import math
 import numpy as np
 
 from mission_common.operator_state import OperatorState
+from mission_common.path_costs import PathCosts
 from mission_common.progress import CANCELLED
 from mission_planner.core.allocation import (
     AllocationError,
@@ -94,6 +95,9 @@ class PlannerCore:
         #: ``cost_hook(costs, snapshot) -> costs``: a term added to every policy's costs
         #: (unit-square units), e.g. the learned preference of :mod:`.guided.learning`.
         self.cost_hook = None
+        #: The map's cost source (path lengths, or straight lines on the map); off the map the
+        #: straight lines of the snapshot's costs.
+        self.paths = PathCosts.open_world()
         self.alloc = np.full(n, -1, dtype=np.int64)
         self.last = None
         self.counters = dict.fromkeys(_COUNTERS, 0)
@@ -109,6 +113,24 @@ class PlannerCore:
     def update_settings(self, **changes) -> None:
         self.settings = replace(self.settings, **changes)
         self.model.configure(self.settings.speed, self.settings.observer)
+
+    def set_paths(self, paths: PathCosts, cost_scale: float) -> None:
+        """Decide on a map: ``paths`` gives lengths, costs are divided by ``cost_scale``."""
+        self.paths = paths
+        self.update_settings(world_size=float(cost_scale))
+        self._trigger.forget()
+
+    def unreachable_tasks(self) -> list:
+        """Return the open tasks no seen agent has a path to on the map (``[]`` off the map)."""
+        snap = self.snapshot
+        if not self.paths.on_map or snap is None or not snap.n_tasks:
+            return []
+        xy = self.odom_xy
+        seen = np.isfinite(xy).all(-1)
+        if not seen.any():
+            return []
+        reach = self.paths.reachable(xy[seen], snap.xy).any(axis=0)
+        return [int(j) for j in np.flatnonzero(~reach & ~snap.done)]
 
     def has_policy_for(self, n_tasks: int) -> bool:
         """Whether :meth:`set_policy` was called for ``n_tasks`` (resolved, maybe to greedy)."""
@@ -242,7 +264,7 @@ class PlannerCore:
 
         In world units, times ``scale``.
         """
-        return live_costs(self.snapshot, self.odom_xy, scale)
+        return live_costs(self.snapshot, self.odom_xy, scale, paths=self.paths)
 
     def agent_task_distance(self, i: int, j: int) -> float:
         """Distance from agent ``i`` to task ``j`` (nan until the agent is seen)."""
@@ -254,10 +276,11 @@ class PlannerCore:
         snap, s, op = self.snapshot, self.settings, self.operator
         scene = None
         if getattr(policy, 'uses_scene', False):
-            scene = decision_scene(snap, self.odom_xy, s.step, s.task_radius)
+            scene = decision_scene(snap, self.odom_xy, s.step, s.task_radius, self.paths)
         priority = op.priority(np.ones(snap.n_tasks)) if op.priorities else None
         inputs = policy_inputs(snap, self.alloc, self.odom_xy, self.available(now), s.world_size,
-                               forbidden=op.forbidden, priority=priority, scene=scene)
+                               forbidden=op.forbidden, priority=priority, scene=scene,
+                               paths=self.paths)
         if s.model_correction:
             inputs = self.model.correct(inputs, self.odom_xy, snap.xy)
         if self.cost_hook is not None:

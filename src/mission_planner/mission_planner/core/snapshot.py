@@ -150,16 +150,22 @@ class SnapshotAssembler:
         return previous is None or previous.n_tasks != m
 
 
-def live_costs(snap: Snapshot, agent_xy, scale: float = 1.0, priority=None) -> np.ndarray:
+def live_costs(snap: Snapshot, agent_xy, scale: float = 1.0, priority=None,
+               paths=None) -> np.ndarray:
     """Return ``snap``'s costs advanced by the agents' moves since they arrived (module doc).
 
     :param agent_xy: ``(n, 2)`` the agents' positions now (nan = not seen yet: left as is).
     :param scale: multiplies the result (``1 / world_size`` for the policy).
     :param priority: optional ``(m,)`` task priorities (the move is divided by them).
+    :param paths: the map's cost source (:class:`mission_common.path_costs.PathCosts`): the
+        move is the change of path length (a pair with no path now costs ``inf``); None or off
+        the map: of the straight line.
     """
     costs = snap.costs
     if not costs.size:
         return costs * scale
+    if paths is not None and paths.on_map:
+        return _live_path_costs(snap, np.asarray(agent_xy, dtype=float), scale, priority, paths)
     # Plain Python: a few agents x tasks, on every odometry message.
     hypot, isfinite = math.hypot, math.isfinite
     task_xy = snap.xy.tolist()
@@ -183,6 +189,23 @@ def live_costs(snap: Snapshot, agent_xy, scale: float = 1.0, priority=None) -> n
     return np.array(out)
 
 
+def _live_path_costs(snap, agent_xy, scale, priority, paths) -> np.ndarray:
+    """:func:`live_costs` on a map: the snapshot's costs plus the change of path length."""
+    seen = np.isfinite(agent_xy).all(-1) & np.isfinite(snap.ref_xy).all(-1)
+    costs = np.array(snap.costs, dtype=float)
+    if seen.any():
+        now = paths.lengths(agent_xy[seen], snap.xy)
+        then = paths.lengths(snap.ref_xy[seen], snap.xy)
+        inv_p = 1.0 if priority is None else 1.0 / np.asarray(priority, dtype=float)
+        rows = costs[seen]
+        with np.errstate(invalid='ignore'):
+            moved = np.where(np.isfinite(then), (now - then) * inv_p, 0.0)
+        live = np.where(np.isfinite(rows), np.maximum(rows + moved, 0.0), rows)
+        live = np.where(np.isinf(now) & ~snap.done, np.inf, live)
+        costs[seen] = np.where(snap.done, rows, live)
+    return costs * scale
+
+
 @dataclass(frozen=True, slots=True)
 class PolicyInputs:
     """What a policy decides from (see :mod:`mission_planner.policy.protocol`).
@@ -204,17 +227,25 @@ class PolicyInputs:
                                  self.scene)
 
 
-def decision_scene(snap: Snapshot, agent_xy, step: float, radius: float) -> Scene:
-    """Return the :class:`Scene` of a decision, in world units (an unseen agent at its task 0)."""
+def decision_scene(snap: Snapshot, agent_xy, step: float, radius: float,
+                   paths=None) -> Scene:
+    """Return the :class:`Scene` of a decision, in world units (an unseen agent at its task 0).
+
+    On a map (``paths``) the legs are the cost source's lengths.
+    """
     xy = np.array(agent_xy, dtype=float)
     unseen = ~np.isfinite(xy).all(-1)
     if unseen.any():
         xy[unseen] = snap.xy[0] if snap.n_tasks else 0.0
-    return Scene(xy, snap.xy, float(step), np.full(snap.n_tasks, float(radius)))
+    radii = np.full(snap.n_tasks, float(radius))
+    if paths is None or not paths.on_map:
+        return Scene(xy, snap.xy, float(step), radii)
+    return Scene(xy, snap.xy, float(step), radii, start_length=paths.lengths(xy, snap.xy),
+                 between_length=paths.legs(snap.xy))
 
 
 def policy_inputs(snap: Snapshot, alloc, agent_xy, available, world_size: float, *,
-                  forbidden=(), priority=None, scene=None) -> PolicyInputs:
+                  forbidden=(), priority=None, scene=None, paths=None) -> PolicyInputs:
     """Build the inputs of a decision from the snapshot, the allocation and the odometry.
 
     :param forbidden: the operator's forbidden ``(agent, task)`` pairs: their cost is ``inf``.
@@ -224,7 +255,7 @@ def policy_inputs(snap: Snapshot, alloc, agent_xy, available, world_size: float,
     done_l, ok = snap.done.tolist(), available.tolist()
     masked = np.array([j if j >= 0 and ok[i] and not done_l[j] else -1
                        for i, j in enumerate(alloc.tolist())], dtype=np.int64)
-    costs = live_costs(snap, agent_xy, scale=1.0 / world_size, priority=priority)
+    costs = live_costs(snap, agent_xy, scale=1.0 / world_size, priority=priority, paths=paths)
     m = snap.n_tasks
     for i, j in forbidden:
         if i < len(ok) and j < m and not done_l[j]:

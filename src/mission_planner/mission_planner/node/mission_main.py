@@ -136,6 +136,8 @@ class MissionResult:
     trajectories: dict = field(default_factory=dict)
     error: str = ''
     stopped_by: str = ''
+    #: The map the mission ran on (:class:`mission_common.maps.GridMap`), None without one.
+    grid: object = None
 
 
 class MissionMonitor(Node):
@@ -211,7 +213,7 @@ def write_png(result: MissionResult, path) -> Path:
     done_tasks = {j for j, _, _ in result.completed}
     done = [j in done_tasks for j in range(len(task_xy))]
     title = mission_title(result.steps, result.complete, result.seconds)
-    return save_mission_png(path, result.trajectories, task_xy, done, title)
+    return save_mission_png(path, result.trajectories, task_xy, done, title, grid=result.grid)
 
 
 def summary_lines(result: MissionResult) -> list:
@@ -276,7 +278,9 @@ def create_stack(context, echo=None, argv=()) -> Stack:
                             parameter_overrides=empty_list_overrides(argv, 'task_server'))
         nodes.append(server)
         server_cfg = read_config(server, TaskServerConfig)
-        mission = build_mission(server_cfg)
+        # On a map the server's random mission is drawn on free cells: take the server's own.
+        mission = server.board.mission if server.map_grid is not None else \
+            build_mission(server_cfg)
         if not mission.tasks:
             source = (f'mission_file {server_cfg.mission_file}' if server_cfg.mission_file
                       else f'random_tasks:={server_cfg.random_tasks}')
@@ -284,7 +288,8 @@ def create_stack(context, echo=None, argv=()) -> Stack:
         agents = agent_names(server_cfg.agents)
         for i, name in enumerate(agents):
             nodes.append(Agent(context=context, namespace=f'/{name}',
-                               cli_args=['--ros-args', '-r', 'allocations:=/allocations'],
+                               cli_args=['--ros-args', '-r', 'allocations:=/allocations',
+                                         '-r', 'map:=/map'],
                                parameter_overrides=[*empty_list_overrides(argv, 'agent'),
                                                     *agent_overrides(mission, i,
                                                                      server_cfg.seed)]))
@@ -356,7 +361,7 @@ def mission_result(stack: Stack, stopped_by: str = '') -> MissionResult:
         completed=list(monitor.completed), allocations=list(monitor.allocations),
         trajectories={a: list(xy) for a, xy in monitor.trajectories.items()},
         # A planner that stopped has logged its one-line reason already.
-        error='')
+        error='', grid=stack.nodes[0].map_grid)
 
 
 def run_mission(ros_args=(), *, timeout: float = 120.0, executor: str = 'single',

@@ -6,6 +6,15 @@
 from dataclasses import dataclass
 import math
 
+from mission_common.map_source import (
+    map_file_param,
+    MapSettings,
+    path_costs_param,
+    planning_resolution_param,
+    robot_radius_param,
+    world_bounds,
+    world_bounds_param,
+)
 from mission_common.node_params import (
     check_agent_names,
     param,
@@ -50,6 +59,11 @@ class PlannerParams:
         read_only=True)
     world_size: float = param(
         4.0, 'side of the world (m); costs are divided by it for the policy', read_only=True)
+    world_bounds: tuple[float, ...] = world_bounds_param()
+    map_file: str = map_file_param()
+    path_costs: bool = path_costs_param()
+    robot_radius: float = robot_radius_param()
+    planning_resolution: float = planning_resolution_param()
     frame_id: str = param('map', 'frame of task poses, goal poses and markers', read_only=True)
     odom_frame_id: str = param('', 'frame odometry poses must be in; empty = frame_id',
                                read_only=True)
@@ -129,6 +143,13 @@ class PlannerParams:
         if self.model_grid < 1:
             raise ValueError(f'model_grid must be >= 1, got {self.model_grid}')
         require_positive('model_region_prior', self.model_region_prior)
+        world_bounds(self.world_size, self.world_bounds, None)
+        require_non_negative('robot_radius', self.robot_radius)
+        require_non_negative('planning_resolution', self.planning_resolution)
+
+    def map_settings(self) -> MapSettings:
+        return MapSettings(self.map_file, self.path_costs, self.robot_radius,
+                           self.planning_resolution, self.frame_id)
 
     def observer_params(self) -> ObserverParams:
         return ObserverParams(gain=self.model_gain, region_prior=self.model_region_prior,
@@ -137,7 +158,8 @@ class PlannerParams:
     def core_settings(self) -> CoreSettings:
         timeouts = pose_timeouts(pose_sources(self.pose_sources, len(self.agents)),
                                  self.odom_timeout, self.amcl_pose_timeout)
-        return CoreSettings(world_size=self.world_size, odom_timeout=tuple(timeouts.tolist()),
+        cost_scale = world_bounds(self.world_size, self.world_bounds, None).cost_scale
+        return CoreSettings(world_size=cost_scale, odom_timeout=tuple(timeouts.tolist()),
                             goal_retry_s=self.goal_retry_s, livelock_steps=self.livelock_steps,
                             hold_s=1.0 / self.decision_rate, events=self.event_decisions,
                             step=self.agent_speed / self.decision_rate,

@@ -56,6 +56,7 @@ from std_msgs.msg import String
 
 from mission_common import messages
 from mission_common.input_guard import diagnostic_array, diagnostic_status, InputGuard, RateLimiter
+from mission_common.map_source import MapSource
 from mission_common.node_main import (
     EXECUTORS,
     EXIT_STARTUP,
@@ -78,6 +79,7 @@ from mission_common.topics import (
     DIAGNOSTICS,
     EXPLANATION,
     GOAL_POSE,
+    MAP,
     MARKERS,
     ODOM,
     OPERATOR_STATE,
@@ -87,7 +89,8 @@ from mission_common.topics import (
     TASK_STATUS,
     TASK_WINDOWS,
 )
-from mission_planner.core.explanation import explanation_json
+from mission_common.world import WorldBounds
+from mission_planner.core.explanation import explanation_json, with_field
 from mission_planner.core.planner_core import check_allocation, PlannerCore
 from mission_planner.guided.learning import GuidedLearning, SAVE_RATE
 from mission_planner.learning.policy_file import PolicyFileError
@@ -101,7 +104,7 @@ from mission_planner.policy.resolution import load_policy_file, resolve_policy
 
 PUBLISHES = (ALLOCATIONS, GOAL_POSE, EXPLANATION, MARKERS, DIAGNOSTICS)
 SUBSCRIBES = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_WINDOWS, OPERATOR_STATE, SAVE_POLICY,
-              ODOM, AMCL_POSE)
+              ODOM, AMCL_POSE, MAP)
 SUMMARY = """
 Planner: allocates tasks to agents with the learned policy (or a peer planner) from
 the task server's latched topics, the operator's state and the agents' odometry."""
@@ -150,6 +153,8 @@ class Planner(Node):
                 self._explicit_error = str(exc)
                 self.get_logger().warning(f'{exc}; deciding greedy (fallback:=greedy)')
         self.core = PlannerCore(self._names, cfg.core_settings())
+        # The map (map_file, else the map topic): every policy's costs and legs are its paths.
+        self._map = MapSource(self, self._guard, cfg.map_settings(), self._on_map)
         # The operator's overrides adapt the policy; operator/save_policy writes it.
         self._guided = GuidedLearning(self.core, cfg.world_size, cfg.guided_policy_dir,
                                       cfg.guided_learning)
@@ -279,13 +284,21 @@ class Planner(Node):
         for i in decision.goals:
             self._send_goal(i)
         late = self._deadlines.check(self.core, decision.time, self._clock_s())
-        self._pubs[EXPLANATION].publish(String(data=with_late(
-            explanation_json(self._names, decision), late)))
+        self._pubs[EXPLANATION].publish(String(data=with_field(with_late(
+            explanation_json(self._names, decision), late), 'unreachable',
+            self.core.unreachable_tasks())))
         if decision.changed:
             text = ', '.join(f'{a} -> {"none" if j < 0 else f"task {j}"}'
                              for a, j in zip(self._names, decision.alloc.tolist()))
             self.get_logger().info(f'allocation {text} ({decision.decided_by}, '
                                    f'{decision.trigger})')
+
+    def _on_map(self, grid, paths) -> None:
+        self.core.set_paths(paths, WorldBounds(*grid.bounds).cost_scale)
+        self.get_logger().info(
+            f'map {grid.width} x {grid.height} at {grid.resolution:g} m from '
+            f'({grid.origin_x:g}, {grid.origin_y:g}): '
+            + ('path costs' if self._cfg.path_costs else 'straight-line costs on the map'))
 
     def _republish_allocation(self) -> None:
         # Another publisher's message was the last one everybody got: say ours again, with the
@@ -445,7 +458,7 @@ class Planner(Node):
         self._pubs[MARKERS].publish(mission_markers(
             snap.xy, snap.status, self.core.odom_xy, self.core.alloc, self._names,
             frame_id=self._cfg.frame_id, stamp=self.get_clock().now().to_msg(),
-            available=self.core.available(now), world_size=self._cfg.world_size,
+            available=self.core.available(now), world_size=self.core.settings.world_size,
             operator=self.core.operator))
 
     def _publish_diagnostics(self, now: float) -> None:

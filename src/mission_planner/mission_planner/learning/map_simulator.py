@@ -26,8 +26,8 @@ from mission_common.mission import Mission, random_mission
 from mission_common.path_costs import advance, PathCosts, PlanningGrid
 from mission_common.progress import update_progress
 from mission_common.world import WorldBounds
-from mission_planner.policy_protocol import decide_with_scene, Scene
-from mission_planner.simulator import count_dual, EpisodeResult
+from mission_planner.learning.simulator import count_dual, EpisodeResult
+from mission_planner.policy.protocol import decide_with_scene, Scene
 
 #: The ROS defaults: 1.48 m/s at 2 decisions a second.
 MAP_SPEED = 1.48
