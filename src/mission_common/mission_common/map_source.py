@@ -71,7 +71,9 @@ def resolve_map_file(path: str) -> Path:
     given = Path(path).expanduser()
     if given.is_absolute() or given.exists():
         return given
-    shipped = package_file('mission_planner', Path('maps', given))
+    # The source tree's mission_planner beside this package (a run from the sources).
+    shipped = package_file('mission_planner', Path('maps', given),
+                           Path(__file__).resolve().parents[2] / 'mission_planner')
     return given if shipped is None else shipped
 
 

@@ -130,7 +130,7 @@ class PlanningGrid:
 
 
 def _grid_graph(free: np.ndarray, resolution: float):
-    """Build the undirected 8-connected graph of the free cells, edge weights in metres.
+    """Build the 8-connected graph of the free cells (both directions), weights in metres.
 
     A diagonal move needs both cells beside it free, so a path never squeezes between two
     blocked cells that touch at a corner.
@@ -150,7 +150,11 @@ def _grid_graph(free: np.ndarray, resolution: float):
     edges(index[:-1, :-1], index[1:, 1:], square, resolution * _SQRT2)
     edges(index[:-1, 1:], index[1:, :-1], square, resolution * _SQRT2)
     n = rows * cols
-    return coo_matrix((np.concatenate(weights), (np.concatenate(heads), np.concatenate(tails))),
+    heads, tails = np.concatenate(heads), np.concatenate(tails)
+    weights = np.concatenate(weights)
+    # Both directions stored: a directed search does not symmetrise the graph on every call.
+    return coo_matrix((np.concatenate([weights, weights]),
+                       (np.concatenate([heads, tails]), np.concatenate([tails, heads]))),
                       shape=(n, n)).tocsr()
 
 
@@ -216,7 +220,7 @@ class PathCosts:
         cells = self.task_cells(np.array([new[k] for k in keys]))
         reachable = cells >= 0
         if reachable.any():
-            found, parents = dijkstra(self.grid.graph, directed=False,
+            found, parents = dijkstra(self.grid.graph, directed=True,
                                       indices=cells[reachable], return_predecessors=True)
             offsets = np.hypot(*(np.array([new[k] for k in keys])[reachable]
                                  - self.grid.centres(cells[reachable])).T)

@@ -1,0 +1,181 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
+"""Maps: cost-field speed and memory on a large map, path costs against straight lines.
+
+``--speed``: a generated 4000 x 4000-cell map (rooms with doors), 10 agents, 30 tasks: the
+planning grid and the full cost matrix with the task-to-task legs after the map arrives, one new
+task's costs, a route planner's decision from cached costs, and the process's peak resident
+memory. ``--quality``: on each shipped map and on the generated family (map seeds from
+``--family-seed`` on, never the ones the generator was built with), the default planner of the
+fleet shape with path costs against ``path_costs:=false`` (straight lines on the same map,
+robots driving the same paths) on paired missions (``mission_planner.learning.map_simulator``).
+Run with ``--episodes 300`` for the figures in docs/results.md.
+
+    python bench/bench_maps.py --speed
+    python bench/bench_maps.py --quality --episodes 300 --cells 3x8,5x16 --seed 4242
+"""
+
+import argparse
+import json
+import os
+import resource
+import time
+
+import numpy as np
+
+from mission_common import map_gen
+from mission_common.maps import GridMap, load_map
+from mission_common.path_costs import PathCosts, PlanningGrid
+from mission_common.world import WorldBounds
+from mission_planner.learning.map_simulator import (
+    map_episode_mission,
+    MapWorld,
+    run_map_episode,
+    wander_rng,
+)
+from mission_planner.peers.registry import make_peer
+from mission_planner.policy.protocol import Scene
+
+MAPS = os.path.join(os.path.dirname(__file__), '..', 'src', 'mission_planner', 'maps')
+SHIPPED = ('warehouse', 'office', 'cave')
+
+
+def big_map(seed: int, cells: int = 4000, resolution: float = 0.05) -> GridMap:
+    """Build a ``cells`` x ``cells`` map of rooms with doors (the family builder, scaled up)."""
+    side = cells * resolution
+    small = map_gen.family_map(np.random.default_rng(seed), side=side, resolution=1.0,
+                               door=3.0)
+    # Each 1 m cell of the builder's map becomes a block of fine cells: walls 1 m thick.
+    factor = int(round(1.0 / resolution))
+    return GridMap(np.kron(small.data, np.ones((factor, factor), dtype=np.int8)), resolution)
+
+
+def speed(args) -> dict:
+    grid = big_map(args.seed)
+    rng = np.random.default_rng(args.seed)
+    start = time.perf_counter()
+    planning = PlanningGrid(grid, robot_radius=0.3)
+    grid_s = time.perf_counter() - start
+    agents = map_gen.sample_free(rng, planning, 10)
+    tasks = map_gen.sample_free(rng, planning, 30)
+    paths = PathCosts(planning)
+    start = time.perf_counter()
+    lengths = paths.lengths(agents, tasks)
+    legs = paths.legs(tasks)
+    costs_s = time.perf_counter() - start
+    new_task = map_gen.sample_free(rng, planning, 1)
+    start = time.perf_counter()
+    paths.lengths(agents, np.vstack([tasks, new_task]))
+    new_task_s = time.perf_counter() - start
+    moved = agents + rng.uniform(-0.2, 0.2, agents.shape)
+    start = time.perf_counter()
+    for _ in range(20):
+        paths.lengths(moved, tasks)
+    lookup_s = (time.perf_counter() - start) / 20
+    scale = WorldBounds(*grid.bounds).cost_scale
+    decide = {}
+    for name in ('auction_ls', 'fleet'):
+        policy = make_peer(name)
+        scene = Scene(moved, tasks, 0.74, np.full(30, 0.05), start_length=lengths,
+                      between_length=legs)
+        samples = []
+        for _ in range(10):
+            t0 = time.thread_time()
+            policy.decide(np.full(10, -1), lengths / scale, np.zeros(30, bool), scene=scene)
+            samples.append(time.thread_time() - t0)
+        decide[name] = {'p50_ms': 1e3 * float(np.median(samples)),
+                        'max_ms': 1e3 * float(np.max(samples))}
+    return {'cells': f'{grid.width}x{grid.height}', 'resolution_m': grid.resolution,
+            'planning_cells': f'{planning.shape[1]}x{planning.shape[0]}',
+            'planning_resolution_m': planning.resolution,
+            'unreachable_pairs': int(np.isinf(lengths).sum()),
+            'grid_s': grid_s, 'cost_matrix_and_legs_s': costs_s,
+            'after_map_total_s': grid_s + costs_s, 'new_task_s': new_task_s,
+            'agent_move_lookup_s': lookup_s, 'decision_from_cached_costs': decide,
+            'peak_rss_mb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
+
+
+def paired(world_for_episode, n, m, episodes, seed, policy) -> dict:
+    """Paired episodes, path costs vs straight lines, on ``world_for_episode(e)``."""
+    steps = {True: [], False: []}
+    bad = livelocks = 0
+    for e in range(episodes):
+        world = world_for_episode(e)
+        mission = map_episode_mission(world, seed, e, n, m)
+        for arm in (True, False):
+            result = run_map_episode(make_peer(policy), mission, world.with_path_costs(arm),
+                                     wander_rng(seed, e))
+            steps[arm].append(result.steps)
+            bad += result.dual_allocations
+            livelocks += int(result.livelock)
+        world.motion.forget()
+    path, straight = np.array(steps[True], float), np.array(steps[False], float)
+    diff = path - straight
+    half = 1.96 * diff.std(ddof=1) / np.sqrt(diff.size)
+    return {'episodes': episodes, 'path_steps': path.mean(), 'straight_steps': straight.mean(),
+            'path_ci95': 1.96 * path.std(ddof=1) / np.sqrt(path.size),
+            'straight_ci95': 1.96 * straight.std(ddof=1) / np.sqrt(straight.size),
+            'diff': diff.mean(), 'diff_ci95': half,
+            'change_pct': 100 * diff.mean() / straight.mean(),
+            'change_ci95_pct': 100 * half / straight.mean(),
+            'path_median': float(np.median(path)), 'straight_median': float(np.median(straight)),
+            'unreachable_or_dual_allocations': bad, 'livelocks': livelocks}
+
+
+def quality(args) -> dict:
+    cells = [tuple(int(v) for v in c.split('x')) for c in args.cells.split(',')]
+    worlds = {name: MapWorld(load_map(os.path.join(MAPS, f'{name}.yaml'))) for name in SHIPPED}
+    family = [MapWorld(map_gen.family_map(np.random.default_rng(args.family_seed + k)))
+              for k in range(args.family_maps)]
+    out = {}
+    for n, m in cells:
+        for name, world in worlds.items():
+            out[f'{name} {n}x{m}'] = paired(lambda e, w=world: w, n, m, args.episodes,
+                                             args.seed, args.policy)
+            print(name, n, m, _row(out[f'{name} {n}x{m}']), flush=True)
+        out[f'family {n}x{m}'] = paired(lambda e: family[e % len(family)], n, m,
+                                        args.episodes, args.seed, args.policy)
+        print('family', n, m, _row(out[f'family {n}x{m}']), flush=True)
+    return out
+
+
+def _row(r) -> str:
+    return (f"path {r['path_steps']:.2f} ± {r['path_ci95']:.2f}, straight "
+            f"{r['straight_steps']:.2f} ± {r['straight_ci95']:.2f}, paired "
+            f"{r['diff']:+.2f} ± {r['diff_ci95']:.2f} ({r['change_pct']:+.1f}% ± "
+            f"{r['change_ci95_pct']:.1f}%), medians {r['path_median']:g} / "
+            f"{r['straight_median']:g}, bad allocations {r['unreachable_or_dual_allocations']}, "
+            f"live-locks {r['livelocks']}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--speed', action='store_true')
+    parser.add_argument('--quality', action='store_true')
+    parser.add_argument('--episodes', type=int, default=20)
+    parser.add_argument('--cells', default='3x8,5x16')
+    parser.add_argument('--policy', default='fleet')
+    parser.add_argument('--seed', type=int, default=4242)
+    parser.add_argument('--family-seed', type=int, default=9000)
+    parser.add_argument('--family-maps', type=int, default=10)
+    parser.add_argument('--json', default='')
+    args = parser.parse_args()
+    if not (args.speed or args.quality):
+        args.speed = True
+    print(f'load average {os.getloadavg()[0]:.2f}, {time.strftime("%Y-%m-%d %H:%M")}',
+          flush=True)
+    results = {}
+    if args.speed:
+        results['speed'] = speed(args)
+        print(json.dumps(results['speed'], indent=1), flush=True)
+    if args.quality:
+        results['quality'] = quality(args)
+    print(f'load average {os.getloadavg()[0]:.2f}', flush=True)
+    if args.json:
+        with open(args.json, 'w') as f:
+            json.dump(results, f, indent=1)
+
+
+if __name__ == '__main__':
+    main()
