@@ -133,3 +133,17 @@ def test_open_world_mission_is_unchanged_by_the_scene_lengths():
     planner = make_peer('auction_ls')
     assert planner.decide(np.array([-1]), np.array([[0.5]]), np.zeros(1, bool),
                           scene=scene).tolist() == [0]
+
+
+def test_cli_scale_and_mismatch_on_a_map(capsys, tmp_path):
+    from mission_planner.cli.commands import main
+
+    assert main(['scale', '--map', str(MAPS / 'office.yaml'), '--agents', '2', '--tasks', '3',
+                 '--episodes', '2', '--policies', 'greedy', 'auction_ls', '--quiet']) == 0
+    out = capsys.readouterr().out
+    assert '| auction_ls | 2 |' in out and '| greedy path_costs:=false | 2 |' in out
+    assert main(['mismatch', '--map', 'family', '--agents', '2', '--tasks', '2',
+                 '--episodes', '2', '--policy', 'greedy']) == 0
+    assert 'greedy path_costs:=false' in capsys.readouterr().out
+    assert main(['scale', '--map', str(tmp_path / 'none.yaml'), '--episodes', '1']) == 2
+    assert 'cannot read map file' in capsys.readouterr().err

@@ -133,6 +133,8 @@ def cmd_train(args) -> int:
 
 def cmd_evaluate(args) -> int:
     policies = [load_policy(p) for p in args.policy]
+    if args.map:
+        return _evaluate_on_map(args, policies)
     with tqdm(total=len(policies), desc='evaluate', disable=args.quiet, leave=False) as bar:
         rows = table3(policies, args.episodes, args.seed, speed=args.speed,
                       max_steps=args.max_steps, progress=lambda _: bar.update())
@@ -143,6 +145,19 @@ def cmd_evaluate(args) -> int:
     if args.json:
         _write_json(args.json, {'rows': rows})
     return 0
+
+
+def _evaluate_on_map(args, policies) -> int:
+    """``evaluate --map``: each learned policy against greedy on its fleet shape, on the map."""
+    from mission_planner.policy.greedy import GreedyPolicy
+
+    status = 0
+    for path, policy in zip(args.policy, policies):
+        n, m = policy.enc.n_agents, policy.enc.n_tasks
+        args.agents, args.tasks = (n,), (m,)
+        status |= cmd_on_map(args, {'greedy': GreedyPolicy, Path(path).name: (
+            lambda p=path: load_policy(p))})
+    return status
 
 
 def _write_json(path, data):
@@ -158,6 +173,10 @@ def _json_default(value):
 
 
 def cmd_table3(args) -> int:
+    if args.map:
+        args.policy = [shipped_policy_path(2, m, args.encodings[0] if args.encodings
+                                           else DEFAULT_ENCODING) for m in TASK_COUNTS]
+        return _evaluate_on_map(args, [load_policy(p) for p in args.policy])
     start = time.perf_counter()
     encodings = args.encodings or list(SHIPPED_ENCODINGS)
     policies, training, results_2x2 = [], {}, {}
@@ -239,6 +258,42 @@ def cmd_ship(args) -> int:
     return 0
 
 
+def cmd_on_map(args, policies) -> int:
+    """``--map``: each policy on paired map episodes (path costs), and straight lines."""
+    # Deferred: the maps and the peers (scipy) load only for a map run.
+    from mission_planner.experiments.map_eval import (
+        format_rows,
+        map_worlds,
+        paired_row,
+        run_on_maps,
+    )
+
+    try:
+        worlds = map_worlds(args.map)
+    except ValueError as exc:     # MapError: the file, one line
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    report = {}
+    for n in args.agents:
+        for m in args.tasks:
+            runs = {name: run_on_maps(make, worlds, n, m, args.episodes, args.seed)
+                    for name, make in policies.items()}
+            first = next(iter(policies))
+            runs['straight'] = run_on_maps(policies[first], worlds, n, m, args.episodes,
+                                           args.seed, path_costs=False)
+            base = runs[first]
+            rows = [paired_row(name if name != 'straight' else f'{first} path_costs:=false',
+                               run, None if name == first else base)
+                    for name, run in runs.items()]
+            report[f'{n}x{m}'] = rows
+            print(f'\n{n} agents x {m} tasks on {args.map}, {args.episodes} paired episodes, '
+                  f'seed {args.seed}')
+            print(format_rows(rows, first))
+    if args.json:
+        _write_json(args.json, report)
+    return 0
+
+
 def cmd_scale(args) -> int:
     # Deferred: the peers and the benchmark (scipy) load only for this command.
     from mission_planner.experiments import scale_report
@@ -253,6 +308,10 @@ def cmd_scale(args) -> int:
         print(f'error: unknown policies {unknown}: expected some of '
               f'{" ".join(allowed)}', file=sys.stderr)
         return 2
+    if args.map:
+        from mission_planner.peers.registry import make_peer
+        return cmd_on_map(args, {name: (lambda name=name: make_peer(name))
+                                 for name in policies})
     if args.ortools_episodes > 0 and 'ortools' not in PEER_NAMES:
         print('error: the ortools column needs the optional ortools package '
               '(pip install ortools)', file=sys.stderr)
@@ -289,6 +348,14 @@ def cmd_scale(args) -> int:
 
 
 def cmd_mismatch(args) -> int:
+    if args.map:
+        # On a map the mismatch is the planner's belief: straight lines where robots drive
+        # paths (the straight row), against path costs.
+        from mission_planner.peers.registry import make_peer
+
+        name = args.policy or 'fleet'
+        args.agents, args.tasks = (args.agents,), (args.tasks,)
+        return cmd_on_map(args, {name: lambda: make_peer(name)})
     # Deferred: the peers (scipy) load only for this command.
     from mission_planner.experiments.mismatch import MismatchSpec, parse_zones, run_paired, summary
     from mission_planner.peers.registry import make_peer, PEER_NAMES
@@ -366,6 +433,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--max-steps', type=int, default=100, help='step cap (live-lock)')
     p.add_argument('--json', default=None)
     p.add_argument('--quiet', action='store_true')
+    _map_option(p)
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser('table3', help='train and evaluate 2 agents x 1..4 tasks (Table III)')
@@ -379,6 +447,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--jobs', type=int, default=DEFAULT_JOBS,
                    help='training processes (results do not depend on it)')
     p.add_argument('--quiet', action='store_true')
+    _map_option(p)
     p.set_defaults(func=cmd_table3)
 
     p = sub.add_parser('ship', help='retrain every shipped policy into DIR')
@@ -410,6 +479,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--jobs', type=int, default=DEFAULT_JOBS,
                    help='processes (results do not depend on it)')
     p.add_argument('--quiet', action='store_true', help='no progress bar')
+    _map_option(p)
     p.set_defaults(func=cmd_scale)
     p = sub.add_parser('mismatch', help='observer correction on vs off when the true speeds '
                        'and paths differ from the model (paired)')
@@ -428,11 +498,19 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the on arm's observer goes on from one episode to the next (a running "
                    'planner in one world, or one with model_file)')
     p.add_argument('--json', default=None)
+    _map_option(p)
     p.set_defaults(func=cmd_mismatch)
     sub.add_parser('op', help='send an operator command to the running task server '
                               '(cancel, assign, release, forbid, allow, priority, state; '
                               'mission-planner op --help; run by mission_planner.cli.console)')
     return parser
+
+
+def _map_option(p) -> None:
+    p.add_argument('--map', default='',
+                   help='run on a map: a map_server YAML (a shipped name: warehouse.yaml, '
+                        "office.yaml, cave.yaml) or 'family' (generated maps); paired map "
+                        'episodes with path costs, and the first policy with straight lines')
 
 
 def main(argv=None) -> int:
