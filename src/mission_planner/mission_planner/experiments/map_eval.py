@@ -10,11 +10,12 @@ cost sources meet the same missions and the same random motion.
 """
 
 import math
+from pathlib import Path
+import sys
 
 import numpy as np
 
 from mission_common import map_gen
-from mission_common.map_source import resolve_map_file
 from mission_common.maps import load_map
 from mission_planner.learning.map_simulator import (
     map_episode_mission,
@@ -29,12 +30,24 @@ FAMILY_MAPS = 10
 FAMILY_SEED = 9000
 
 
+def shipped_map(spec: str) -> Path:
+    """``spec`` as given if it exists, else the shipped map of that name (installed or source)."""
+    given = Path(spec).expanduser()
+    if given.is_absolute() or given.exists():
+        return given
+    for folder in (Path(sys.prefix, 'share', 'mission_planner', 'maps'),
+                   Path(__file__).resolve().parents[2] / 'maps'):
+        if (folder / given).exists():
+            return folder / given
+    return given
+
+
 def map_worlds(spec: str, *, robot_radius: float = 0.2) -> list:
     """Return the worlds of ``--map``: a map_server YAML (shipped names too) or ``family``."""
     if spec == 'family':
         return [MapWorld(map_gen.family_map(np.random.default_rng(FAMILY_SEED + k)),
                          robot_radius=robot_radius) for k in range(FAMILY_MAPS)]
-    return [MapWorld(load_map(resolve_map_file(spec)), robot_radius=robot_radius)]
+    return [MapWorld(load_map(shipped_map(spec)), robot_radius=robot_radius)]
 
 
 def run_on_maps(make_policy, worlds, n_agents: int, n_tasks: int, episodes: int, seed: int,
