@@ -1,0 +1,124 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
+r"""Through ROS on a map: the default planner with path costs against ``path_costs:=false``.
+
+Four robots that are not this project's agents (``tests/map_robots.PathRobot``: goal_pose in,
+odom out, each planning its own path on the map it reads from ``map``), the map published by a
+node of its own, twelve seeded tasks on free cells of a 16 m x 10 m map with a wall (negative
+coordinates), the task server and the planner at their defaults but for the map and the speed.
+Each seed runs twice, with path costs and with straight lines on the same map; mission time is
+from the first allocation to the last task done; the paired difference is reported with its 95%
+half width, and every allocation message is checked for two agents on one task. Run::
+
+    ROS_DOMAIN_ID=72 .venv/bin/python bench/bench_maps_ros.py --missions 20 --seed 3100
+"""
+
+import argparse
+import json
+import math
+import os
+from pathlib import Path
+import tempfile
+import time
+
+import bench_env  # noqa: F401 (first: source-tree packages, local DDS)
+import numpy as np
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.logging import LoggingSeverity
+from std_msgs.msg import Int32MultiArray
+
+from map_robots import AGENTS, BOUNDS, MapPublisher, PathRobot, SPEED, wall_map, wall_mission
+from mission_common import qos
+from mission_common.testing import overrides, spin_until
+from mission_planner.learning.simulator import count_dual
+from mission_planner.node.planner_node import Planner
+from task_server.task_server_node import TaskServer
+
+
+def one_mission(seed: int, path_costs: bool, folder: Path, timeout: float):
+    """Run one mission; return ``(seconds or nan, dual allocations, blocked visits, label)``."""
+    mission_file = folder / f'wall_{seed}.yaml'
+    context = Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    nodes = []
+    try:
+        nodes.append(MapPublisher(wall_map(), context=context))
+        mission = wall_mission(seed, mission_file)
+        robots = [PathRobot(a.name, (a.x, a.y), speed=SPEED, context=context)
+                  for a in mission.agents]
+        nodes += robots
+        shared = dict(agents=AGENTS, world_bounds=BOUNDS, path_costs=path_costs)
+        server = TaskServer(context=context, parameter_overrides=overrides(
+            mission_file=str(mission_file), task_radius=0.1, **shared))
+        nodes.append(server)
+        allocs = []
+        probe = rclpy.create_node('map_probe', context=context)
+        nodes.append(probe)
+        probe.create_subscription(Int32MultiArray, 'allocations', lambda msg: allocs.append(
+            (time.monotonic(), list(msg.data))), qos.LATCHED)
+        planner = Planner(context=context, parameter_overrides=overrides(
+            agent_speed=SPEED, task_radius=0.1, **shared))
+        nodes.append(planner)
+        for node in nodes:
+            node.get_logger().set_level(LoggingSeverity.WARN)
+            executor.add_node(node)
+        complete = spin_until(executor, lambda: server.board.complete, timeout, 0.01)
+        end = time.monotonic()
+        first = next((at for at, a in allocs if any(j >= 0 for j in a)), None)
+        dual = sum(int(count_dual(np.asarray(a))) for _, a in allocs)
+        seconds = end - first if complete and first is not None else math.nan
+        return seconds, dual, sum(r.blocked_visits for r in robots), \
+            planner.policy_description()
+    finally:
+        for node in nodes:
+            executor.remove_node(node)
+            node.destroy_node()
+        executor.shutdown()
+        rclpy.try_shutdown(context=context)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--missions', type=int, default=20)
+    parser.add_argument('--seed', type=int, default=3100)
+    parser.add_argument('--timeout', type=float, default=90.0)
+    parser.add_argument('--json', default='')
+    args = parser.parse_args()
+    print(f'load average {os.getloadavg()[0]:.2f}, {time.strftime("%Y-%m-%d %H:%M")}',
+          flush=True)
+    times = {True: [], False: []}
+    dual = blocked = 0
+    label = ''
+    with tempfile.TemporaryDirectory() as folder:
+        for seed in range(args.seed, args.seed + args.missions):
+            for arm in (True, False):
+                seconds, d, b, label = one_mission(seed, arm, Path(folder), args.timeout)
+                times[arm].append(seconds)
+                dual += d
+                blocked += b
+            print(f'  mission {seed}: path costs {times[True][-1]:6.2f} s, straight '
+                  f'{times[False][-1]:6.2f} s', flush=True)
+    path, straight = np.array(times[True]), np.array(times[False])
+    diff = path - straight
+    ok = np.isfinite(diff)
+    half = 1.96 * diff[ok].std(ddof=1) / math.sqrt(ok.sum()) if ok.sum() > 1 else math.nan
+    out = {'missions': args.missions, 'policy': label,
+           'complete': {'path': int(np.isfinite(path).sum()),
+                        'straight': int(np.isfinite(straight).sum())},
+           'mean_seconds': {'path': float(np.nanmean(path)),
+                            'straight': float(np.nanmean(straight))},
+           'diff_seconds': float(diff[ok].mean()), 'diff_half_width': float(half),
+           'change_pct': 100.0 * float(diff[ok].mean()) / float(np.nanmean(straight)),
+           'dual_allocations': dual, 'robot_visits_to_blocked_cells': blocked}
+    print(json.dumps(out, indent=1))
+    print(f'load average {os.getloadavg()[0]:.2f}', flush=True)
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=1))
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,57 @@
+# Copyright 2026 Mission Planner Maintainers
+# SPDX-License-Identifier: Apache-2.0
+
+"""Through ROS on a map: map from a separate publisher, outside robots driving their own paths.
+
+Four robots that are not this project's agents (``map_robots.PathRobot``: goal_pose in, odom
+out, their own path on the map) and twelve tasks on a map with a wall; the map comes from a
+node of its own on ``map``. Every mission completes with no dual allocation, the tasks'
+negative coordinates included.
+"""
+
+from std_msgs.msg import Int32MultiArray
+
+from map_robots import AGENTS, BOUNDS, MapPublisher, PathRobot, SPEED, wall_map, wall_mission
+from mission_common import qos
+from mission_planner.node.planner_node import Planner
+from ros_helpers import overrides, spin_until
+from task_server.task_server_node import TaskServer
+
+
+def run_on_map(spawn, executor, make_node, tmp_path, seed: int, path_costs: bool = True,
+               timeout: float = 60.0) -> dict:
+    """Run one 4 x 12 mission through ROS; return what it did."""
+    mission = wall_mission(seed, tmp_path / f'wall_{seed}.yaml')
+    spawn(MapPublisher, grid=wall_map())
+    robots = [spawn(PathRobot, name=a.name, xy=(a.x, a.y), speed=SPEED)
+              for a in mission.agents]
+    shared = dict(agents=AGENTS, world_bounds=BOUNDS, path_costs=path_costs)
+    server = spawn(TaskServer, parameter_overrides=overrides(
+        mission_file=str(tmp_path / f'wall_{seed}.yaml'), task_radius=0.1, **shared))
+    dual = []
+
+    def on_alloc(msg):
+        taken = [j for j in msg.data if j >= 0]
+        dual.append(len(taken) - len(set(taken)))
+
+    probe = make_node('allocations_probe')
+    executor.add_node(probe)
+    probe.create_subscription(Int32MultiArray, '/allocations', on_alloc, qos.LATCHED)
+    planner = spawn(Planner, parameter_overrides=overrides(
+        agent_speed=SPEED, task_radius=0.1, **shared))
+    assert spin_until(executor, lambda: server.map_grid is not None
+                      and planner.core.paths.on_map, 10.0)
+    start = planner.get_clock().now().nanoseconds
+    complete = spin_until(executor, lambda: server.board.complete, timeout)
+    seconds = (planner.get_clock().now().nanoseconds - start) * 1e-9
+    return {'complete': complete, 'seconds': seconds, 'dual': sum(dual),
+            'blocked_visits': sum(r.blocked_visits for r in robots),
+            'rejected': dict(server.rejected), 'planner_rejected': dict(planner.rejected)}
+
+
+def test_four_outside_robots_complete_twelve_tasks_on_a_map_with_a_wall(spawn, executor,
+                                                                         make_node, tmp_path):
+    result = run_on_map(spawn, executor, make_node, tmp_path, seed=21)
+    assert result['complete'], result
+    assert result['dual'] == 0 and result['blocked_visits'] == 0
+    assert not result['rejected'] and not result['planner_rejected']
