@@ -12,6 +12,7 @@ from mission_common.costs import distances
 from mission_common.maps import FREE, GridMap, load_map, OCCUPIED
 from mission_common.mission import AgentSpec, Mission, TaskSpec
 from mission_common.path_costs import PathCosts, PlanningGrid
+from mission_common.world import WorldBounds
 from mission_planner.core.planner_core import CoreSettings, PlannerCore
 from mission_planner.learning.map_simulator import (
     map_episode_mission,
@@ -54,7 +55,11 @@ def test_core_live_costs_follow_the_path_and_mask_unreachable_pairs():
     grid = _wall_map()
     core = PlannerCore(('robot1', 'robot2'), CoreSettings(world_size=10.0))
     paths = PathCosts(PlanningGrid(grid, robot_radius=0.2))
-    core.set_paths(paths, 10.0)
+    core.set_paths(paths, WorldBounds(*grid.bounds))
+    assert core.settings.world_size == 10.0
+    # The observer's regions tile the map: its lower-left corner is region (0, 0), not clamped.
+    assert core.model.observer.region((-4.9, -4.9)) == (0, 0)
+    assert core.model.observer.region((4.9, 4.9)) == (3, 3)
     tasks = np.array([[1.0, -4.0], [-3.0, 0.0]])
     ref = np.array([[-1.0, -4.0], [3.0, 0.0]])
     for i, xy in enumerate(ref):

@@ -36,6 +36,7 @@ import numpy as np
 from mission_common.operator_state import OperatorState
 from mission_common.path_costs import PathCosts
 from mission_common.progress import CANCELLED
+from mission_common.world import WorldBounds
 from mission_planner.core.allocation import (
     AllocationError,
     check_allocation,
@@ -114,10 +115,14 @@ class PlannerCore:
         self.settings = replace(self.settings, **changes)
         self.model.configure(self.settings.speed, self.settings.observer)
 
-    def set_paths(self, paths: PathCosts, cost_scale: float) -> None:
-        """Decide on a map: ``paths`` gives lengths, costs are divided by ``cost_scale``."""
+    def set_paths(self, paths: PathCosts, bounds: WorldBounds) -> None:
+        """Decide on a map: ``paths`` gives lengths, costs are divided by the bounds' scale.
+
+        The observer's regions tile the bounds.
+        """
         self.paths = paths
-        self.update_settings(world_size=float(cost_scale))
+        self.model.observer.set_world(bounds)
+        self.update_settings(world_size=float(bounds.cost_scale))
         self._trigger.forget()
 
     def unreachable_tasks(self) -> list:

@@ -294,7 +294,7 @@ class Planner(Node):
                                    f'{decision.trigger})')
 
     def _on_map(self, grid, paths) -> None:
-        self.core.set_paths(paths, WorldBounds(*grid.bounds).cost_scale)
+        self.core.set_paths(paths, WorldBounds(*grid.bounds))
         self.get_logger().info(
             f'map {grid.width} x {grid.height} at {grid.resolution:g} m from '
             f'({grid.origin_x:g}, {grid.origin_y:g}): '

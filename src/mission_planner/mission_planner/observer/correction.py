@@ -144,7 +144,7 @@ class ModelCorrection:
         from there; the cost itself stays the exact live distance).
         """
         obs = self.observer
-        cell = obs.world_size / (8 * obs.params.grid)
+        cell = max(obs.extent) / (8 * obs.params.grid)
         task_key = np.asarray(task_xy, dtype=float).tobytes()
         rows = []
         for i, (x, y) in enumerate(np.asarray(agent_xy, dtype=float).tolist()):

@@ -72,6 +72,10 @@ class ProgressObserver:
         self.params = params
         self.n_agents = n_agents
         self.world_size = float(world_size)
+        #: The regions tile the rectangle from ``origin`` of size ``extent`` (the world's
+        #: bounds, :meth:`set_world`); by default ``[0, world_size]^2``.
+        self.origin = (0.0, 0.0)
+        self.extent = (self.world_size, self.world_size)
         self.speed = float(speed)
         regions = params.grid * params.grid
         # The fit's sufficient statistics per (agent, region): every sample is one agent in one
@@ -138,10 +142,16 @@ class ProgressObserver:
         """Each region's estimated progress factor, ``(grid, grid)`` indexed ``[ix, iy]``."""
         return np.exp(self.log_s)
 
+    def set_world(self, bounds) -> None:
+        """Tile ``bounds`` (a :class:`mission_common.world.WorldBounds`) with the regions."""
+        self.origin = (float(bounds.x_min), float(bounds.y_min))
+        self.extent = (float(bounds.width), float(bounds.height))
+
     def region(self, xy) -> tuple:
         """Return the region indices ``(ix, iy)`` of the point ``xy`` (clamped to the world)."""
         g = self.params.grid
-        cell = np.clip((np.asarray(xy, dtype=float) / self.world_size * g).astype(int), 0, g - 1)
+        xy = np.asarray(xy, dtype=float) - self.origin
+        cell = np.clip((xy / self.extent * g).astype(int), 0, g - 1)
         return int(cell[0]), int(cell[1])
 
     def reset_agent(self, i: int) -> None:
@@ -241,14 +251,16 @@ class ProgressObserver:
         a = np.where(seen[:, None], a, 0.0)
         frac = (np.arange(points) + 0.5) / points
         g = self.params.grid
-        per_unit = g / self.world_size
+        (ox, oy), (ex, ey) = self.origin, self.extent
 
-        def cells(start, end):   # (len(a), len(b), points) cell index along one axis
+        def cells(start, end, low, per_unit):   # (len(a), len(b), points) index on one axis
             along = start[:, None, None] + (end[None, :, None] - start[:, None, None]) * frac
+            if low:
+                along = along - low
             return np.minimum(np.maximum((along * per_unit).astype(np.int64), 0), g - 1)
 
         # One flat gather per point (a third of the time of a 2-D one with np.clip).
-        flat = cells(a[:, 0], b[:, 0]) * g + cells(a[:, 1], b[:, 1])
+        flat = cells(a[:, 0], b[:, 0], ox, g / ex) * g + cells(a[:, 1], b[:, 1], oy, g / ey)
         inv_s = np.exp(-self.log_s).reshape(-1).take(flat).mean(-1)   # 1 / harmonic mean
         inv_s[~seen] = 1.0
         return inv_s
