@@ -113,3 +113,18 @@ def test_the_planner_draws_the_operator_state_and_explains_with_peer_scores(stac
         'why'] == 'pinned', 3.0)
     last = explanations[-1]
     assert last['score_kind'] == 'makespan' and last['top_actions'][0]['alloc'][1] == 2
+
+
+def test_planned_paths_are_line_strips_from_the_agent_along_its_route():
+    routes = {0: np.array([[1.0, 3.0], [2.0, 3.0]])}
+    markers = mission_markers(np.array([[2.0, 3.0]]), np.array([1]),
+                              np.array([[1.0, 1.0], [3.0, 1.0]]), np.array([0, -1]),
+                              ['robot1', 'robot2'], frame_id='map', stamp=Time(),
+                              routes=routes).markers
+    paths = {m.id: m for m in markers if m.ns == 'paths'}
+    assert paths[0].type == Marker.LINE_STRIP and paths[0].action == Marker.ADD
+    assert [(p.x, p.y) for p in paths[0].points] == [(1.0, 1.0), (1.0, 3.0), (2.0, 3.0)]
+    assert paths[1].action == Marker.DELETE
+    plain = mission_markers(np.array([[2.0, 3.0]]), np.array([1]), np.array([[1.0, 1.0]]),
+                            np.array([0]), ['robot1'], frame_id='map', stamp=Time()).markers
+    assert not [m for m in plain if m.ns == 'paths']

@@ -145,7 +145,8 @@ def operator_markers(task_xy, status, agent_xy, operator, *, frame_id: str, stam
 
 
 def mission_markers(task_xy, status, agent_xy, alloc, agent_names, *, frame_id: str, stamp,
-                    available=None, world_size: float = 4.0, operator=None) -> MarkerArray:
+                    available=None, world_size: float = 4.0, operator=None,
+                    routes=None) -> MarkerArray:
     """Build the markers of one mission state.
 
     :param task_xy: ``(m, 2)`` task positions; :param status: ``(m,)`` 0 open, 1 in progress,
@@ -153,6 +154,8 @@ def mission_markers(task_xy, status, agent_xy, alloc, agent_names, *, frame_id: 
     :param alloc: ``(n,)`` task per agent, -1 none. :param available: ``(n,)`` bool.
     :param world_size: sets the marker sizes (a few percent of the world).
     :param operator: the operator's state, for :func:`operator_markers` (None: none drawn).
+    :param routes: on a map, ``{agent index: (k, 2) waypoints}``: each allocated agent's planned
+        path to its task (a line strip in ``paths``); None: no path markers.
     """
     task_xy = np.asarray(task_xy, dtype=float).reshape(-1, 2)
     agent_xy = np.asarray(agent_xy, dtype=float).reshape(-1, 2)
@@ -202,6 +205,24 @@ def mission_markers(task_xy, status, agent_xy, alloc, agent_names, *, frame_id: 
         else:
             arrow.action = Marker.DELETE
         out.markers.append(arrow)
+    if routes is not None:
+        out.markers += _path_markers(agent_xy, routes, frame_id, stamp, size)
     out.markers += operator_markers(task_xy, status, agent_xy, operator, frame_id=frame_id,
                                     stamp=stamp, world_size=world_size)
+    return out
+
+
+def _path_markers(agent_xy, routes, frame_id, stamp, size) -> list:
+    """One line strip per agent along its planned path (deleted for an agent without one)."""
+    out = []
+    for i, (x, y) in enumerate(agent_xy):
+        line = _marker('paths', i, Marker.LINE_STRIP, frame_id, stamp, (size * 0.1, 0, 0))
+        route = routes.get(i)
+        if route is None or not len(route) or not (math.isfinite(x) and math.isfinite(y)):
+            line.action = Marker.DELETE
+        else:
+            line.points = [Point(x=float(px), y=float(py), z=size * 0.2)
+                           for px, py in np.vstack([[x, y], route])]
+            line.color = _colour(AGENT_COLOURS[i % len(AGENT_COLOURS)] + (0.6,))
+        out.append(line)
     return out

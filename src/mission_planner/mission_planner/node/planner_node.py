@@ -48,6 +48,7 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
+import numpy as np
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
@@ -459,7 +460,16 @@ class Planner(Node):
             snap.xy, snap.status, self.core.odom_xy, self.core.alloc, self._names,
             frame_id=self._cfg.frame_id, stamp=self.get_clock().now().to_msg(),
             available=self.core.available(now), world_size=self.core.settings.world_size,
-            operator=self.core.operator))
+            operator=self.core.operator, routes=self._planned_routes()))
+
+    def _planned_routes(self):
+        """Each allocated agent's path to its task on the map (None off the map)."""
+        paths, snap = self.core.paths, self.core.snapshot
+        if not paths.on_map or snap is None:
+            return None
+        xy = self.core.odom_xy
+        return {i: paths.route(xy[i], snap.xy[j]) for i, j in enumerate(self.core.alloc.tolist())
+                if 0 <= j < snap.n_tasks and np.isfinite(xy[i]).all()}
 
     def _publish_diagnostics(self, now: float) -> None:
         level, notes, values = allocation_report(
