@@ -44,16 +44,17 @@ class MapWorld:
 
     def __init__(self, grid: GridMap, *, robot_radius: float = 0.2,
                  planning_resolution: float = 0.0, path_costs: bool = True,
-                 planning: PlanningGrid | None = None):
+                 planning: PlanningGrid | None = None, motion: PathCosts | None = None):
         self.map = grid
         self.planning = planning or PlanningGrid(grid, robot_radius, planning_resolution)
-        self.motion = PathCosts(self.planning)
+        self.motion = motion or PathCosts(self.planning)
         self.belief = self.motion if path_costs else PathCosts(self.planning, path_costs=False)
         self.bounds = WorldBounds(*grid.bounds)
 
     def with_path_costs(self, path_costs: bool) -> 'MapWorld':
-        """Return the same map and grid with the other cost source (shares the grid)."""
-        return MapWorld(self.map, path_costs=path_costs, planning=self.planning)
+        """Return the same map with the other cost source (sharing the grid and the routes)."""
+        return MapWorld(self.map, path_costs=path_costs, planning=self.planning,
+                        motion=self.motion)
 
     @property
     def cost_scale(self) -> float:
