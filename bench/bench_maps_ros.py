@@ -9,12 +9,19 @@ node of its own, twelve seeded tasks on free cells of a 16 m x 10 m map with a w
 coordinates), the task server and the planner at their defaults but for the map and the speed.
 Each seed runs twice, with path costs and with straight lines on the same map; mission time is
 from the first allocation to the last task done; the paired difference is reported with its 95%
-half width, and every allocation message is checked for two agents on one task. Run::
+half width, and every allocation message is checked for two agents on one task.
+
+``--parity N``: sim-to-ROS parity on the shipped warehouse map: N seeded 2 x 6 missions through
+the one-process ``mission`` (task server, agent_sim agents driving the grid's paths, the
+default planner) and in the map simulator (the same mission, the same planner, the wander
+averaged over 5 seeds); mean decision steps. Run::
 
     ROS_DOMAIN_ID=72 .venv/bin/python bench/bench_maps_ros.py --missions 20 --seed 3100
+    ROS_DOMAIN_ID=72 .venv/bin/python bench/bench_maps_ros.py --missions 0 --parity 10
 """
 
 import argparse
+from dataclasses import replace
 import json
 import math
 import os
@@ -32,10 +39,16 @@ from std_msgs.msg import Int32MultiArray
 
 from map_robots import AGENTS, BOUNDS, MapPublisher, PathRobot, SPEED, wall_map, wall_mission
 from mission_common import qos
+from mission_common.maps import load_map
 from mission_common.testing import overrides, spin_until
+from mission_planner.experiments.map_eval import shipped_map
+from mission_planner.learning.map_simulator import MAP_SPEED, MapWorld, run_map_episode
 from mission_planner.learning.simulator import count_dual
+from mission_planner.node.mission_main import run_mission
 from mission_planner.node.planner_node import Planner
-from task_server.task_server_node import TaskServer
+from mission_planner.peers.registry import make_peer
+from mission_planner.policy.resolution import NO_POLICY_PEER
+from task_server.task_server_node import build_mission, TaskServer, TaskServerConfig
 
 
 def one_mission(seed: int, path_costs: bool, folder: Path, timeout: float):
@@ -81,15 +94,50 @@ def one_mission(seed: int, path_costs: bool, folder: Path, timeout: float):
         rclpy.try_shutdown(context=context)
 
 
+def parity(missions: int, seed0: int) -> dict:
+    """Sim-to-ROS parity on the warehouse map (see the module docstring)."""
+    world = MapWorld(load_map(shipped_map('warehouse.yaml')))
+    rows = []
+    for seed in range(seed0, seed0 + missions):
+        config = TaskServerConfig(random_tasks=6, seed=seed, map_file='warehouse.yaml')
+        built = build_mission(config, world.motion)
+        # The ROS agents drive at their speed parameter (1.48 m/s), not the mission's.
+        mission = replace(built, agents=tuple(replace(a, speed=MAP_SPEED) for a in built.agents))
+        sim = [run_map_episode(make_peer(NO_POLICY_PEER), mission, world,
+                               np.random.default_rng(1000 + k)).steps for k in range(5)]
+        result = run_mission(['--ros-args', '-p', 'map_file:=warehouse.yaml',
+                              '-p', 'random_tasks:=6', '-p', f'seed:={seed}'],
+                             timeout=120.0, echo=None)
+        dual = sum(int(count_dual(np.asarray(a))) for a in result.allocations)
+        rows.append({'seed': seed, 'ros_steps': result.steps, 'sim_steps': float(np.mean(sim)),
+                     'complete': result.complete, 'dual': dual, 'policy': result.policy})
+        print(f'  parity mission {seed}: ROS {result.steps} steps, sim {np.mean(sim):.2f}',
+              flush=True)
+    ros = float(np.mean([r['ros_steps'] for r in rows]))
+    sim = float(np.mean([r['sim_steps'] for r in rows]))
+    return {'missions': missions, 'ros_mean_steps': ros, 'sim_mean_steps': sim,
+            'diff_pct': 100.0 * (ros - sim) / sim,
+            'complete': sum(r['complete'] for r in rows), 'dual': sum(r['dual'] for r in rows),
+            'rows': rows}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--missions', type=int, default=20)
     parser.add_argument('--seed', type=int, default=3100)
     parser.add_argument('--timeout', type=float, default=90.0)
+    parser.add_argument('--parity', type=int, default=0)
     parser.add_argument('--json', default='')
     args = parser.parse_args()
     print(f'load average {os.getloadavg()[0]:.2f}, {time.strftime("%Y-%m-%d %H:%M")}',
           flush=True)
+    if args.parity:
+        out = parity(args.parity, args.seed)
+        print(json.dumps({k: v for k, v in out.items() if k != 'rows'}, indent=1), flush=True)
+        if args.json:
+            Path(args.json).write_text(json.dumps(out, indent=1))
+    if not args.missions:
+        return
     times = {True: [], False: []}
     dual = blocked = 0
     label = ''
