@@ -128,3 +128,8 @@ def test_planned_paths_are_line_strips_from_the_agent_along_its_route():
     plain = mission_markers(np.array([[2.0, 3.0]]), np.array([1]), np.array([[1.0, 1.0]]),
                             np.array([0]), ['robot1'], frame_id='map', stamp=Time()).markers
     assert not [m for m in plain if m.ns == 'paths']
+    cut = mission_markers(np.array([[2.0, 3.0], [1.0, 2.0]]), np.array([0, 0]),
+                          np.array([[1.0, 1.0]]), np.array([-1]), ['robot1'], frame_id='map',
+                          stamp=Time(), unreachable={1}).markers
+    labels = {m.id: m.text for m in cut if m.ns == 'task_labels'}
+    assert labels == {0: 'task 0', 1: 'task 1 (unreachable)'}

@@ -8,7 +8,7 @@ planner node publishes it on ``mission/markers`` without touching message fields
 Namespaces (stable ids, so RViz updates markers in place):
 
 - ``tasks``: a cylinder per task (id = task index), grey open, orange in progress, green done,
-  dark red translucent cancelled;
+  dark red translucent cancelled, black when no agent can reach it on the map;
 - ``task_labels``: the task index above it;
 - ``agents``: a sphere per agent (id = agent index), in the agent's colour, grey when
   unavailable (stale odometry) or not seen yet;
@@ -44,6 +44,8 @@ AGENT_COLOURS = ((0.12, 0.47, 0.71), (0.84, 0.15, 0.16), (0.58, 0.40, 0.74),
 UNAVAILABLE = (0.3, 0.3, 0.3, 0.6)
 FORBIDDEN = (0.9, 0.1, 0.1, 0.9)
 WHITE = (1.0, 1.0, 1.0, 1.0)
+#: A task no agent can reach on the map (a closed room, a new obstacle): open, but black.
+UNREACHABLE = (0.05, 0.05, 0.05, 0.9)
 #: Dashes of a forbidden pair's line (drawn and blank parts alternate).
 DASHES = 8
 
@@ -146,7 +148,7 @@ def operator_markers(task_xy, status, agent_xy, operator, *, frame_id: str, stam
 
 def mission_markers(task_xy, status, agent_xy, alloc, agent_names, *, frame_id: str, stamp,
                     available=None, world_size: float = 4.0, operator=None,
-                    routes=None) -> MarkerArray:
+                    routes=None, unreachable=()) -> MarkerArray:
     """Build the markers of one mission state.
 
     :param task_xy: ``(m, 2)`` task positions; :param status: ``(m,)`` 0 open, 1 in progress,
@@ -156,6 +158,7 @@ def mission_markers(task_xy, status, agent_xy, alloc, agent_names, *, frame_id: 
     :param operator: the operator's state, for :func:`operator_markers` (None: none drawn).
     :param routes: on a map, ``{agent index: (k, 2) waypoints}``: each allocated agent's planned
         path to its task (a line strip in ``paths``); None: no path markers.
+    :param unreachable: open tasks no agent can reach on the map (drawn black, labelled so).
     """
     task_xy = np.asarray(task_xy, dtype=float).reshape(-1, 2)
     agent_xy = np.asarray(agent_xy, dtype=float).reshape(-1, 2)
@@ -168,12 +171,13 @@ def mission_markers(task_xy, status, agent_xy, alloc, agent_names, *, frame_id: 
     for j, (x, y) in enumerate(task_xy):
         m = _place(_marker('tasks', j, Marker.CYLINDER, frame_id, stamp,
                            (size, size, size * 0.5)), x, y, size * 0.25)
-        m.color = _colour(STATUS_COLOURS.get(int(status[j]) if j < len(status) else 0,
-                                             STATUS_COLOURS[0]))
+        cut_off = j in unreachable
+        m.color = _colour(UNREACHABLE if cut_off else STATUS_COLOURS.get(
+            int(status[j]) if j < len(status) else 0, STATUS_COLOURS[0]))
         out.markers.append(m)
         label = _place(_marker('task_labels', j, Marker.TEXT_VIEW_FACING, frame_id, stamp,
                                (0, 0, size)), x, y, size * 1.2)
-        label.text = f'task {j}'
+        label.text = f'task {j}' + (' (unreachable)' if cut_off else '')
         label.color = _colour(WHITE)
         out.markers.append(label)
     for i in range(n):

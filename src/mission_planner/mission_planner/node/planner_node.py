@@ -460,7 +460,8 @@ class Planner(Node):
             snap.xy, snap.status, self.core.odom_xy, self.core.alloc, self._names,
             frame_id=self._cfg.frame_id, stamp=self.get_clock().now().to_msg(),
             available=self.core.available(now), world_size=self.core.settings.world_size,
-            operator=self.core.operator, routes=self._planned_routes()))
+            operator=self.core.operator, routes=self._planned_routes(),
+            unreachable=set(self.core.unreachable_tasks())))
 
     def _planned_routes(self):
         """Each allocated agent's path to its task on the map (None off the map)."""
