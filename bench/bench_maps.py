@@ -96,9 +96,13 @@ def speed(args) -> dict:
             'peak_rss_mb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
 
 
-def paired(world_for_episode, n, m, episodes, seed, policy) -> dict:
-    """Paired episodes, path costs vs straight lines, on ``world_for_episode(e)``."""
+def paired(world_for_episode, n, m, episodes, seed, policy, optimal_episodes=0) -> dict:
+    """Paired episodes, path costs vs straight lines, on ``world_for_episode(e)``.
+
+    The exact optimum (``optimal``, on path costs) on the first ``optimal_episodes``.
+    """
     steps = {True: [], False: []}
+    optimum = []
     bad = livelocks = 0
     for e in range(episodes):
         world = world_for_episode(e)
@@ -109,8 +113,18 @@ def paired(world_for_episode, n, m, episodes, seed, policy) -> dict:
             steps[arm].append(result.steps)
             bad += result.dual_allocations
             livelocks += int(result.livelock)
+        if e < optimal_episodes:
+            optimum.append(run_map_episode(make_peer('optimal'), mission, world,
+                                           wander_rng(seed, e)).steps)
         world.motion.forget()
     path, straight = np.array(steps[True], float), np.array(steps[False], float)
+    gap = {}
+    if optimum:
+        k = len(optimum)
+        opt = np.array(optimum, float)
+        gap = {'optimal_episodes': k, 'optimal_steps': float(opt.mean()),
+               'path_over_optimal_pct': 100 * float(path[:k].mean() / opt.mean() - 1),
+               'straight_over_optimal_pct': 100 * float(straight[:k].mean() / opt.mean() - 1)}
     diff = path - straight
     half = 1.96 * diff.std(ddof=1) / np.sqrt(diff.size)
     return {'episodes': episodes, 'path_steps': path.mean(), 'straight_steps': straight.mean(),
@@ -120,7 +134,7 @@ def paired(world_for_episode, n, m, episodes, seed, policy) -> dict:
             'change_pct': 100 * diff.mean() / straight.mean(),
             'change_ci95_pct': 100 * half / straight.mean(),
             'path_median': float(np.median(path)), 'straight_median': float(np.median(straight)),
-            'unreachable_or_dual_allocations': bad, 'livelocks': livelocks}
+            'unreachable_or_dual_allocations': bad, 'livelocks': livelocks, **gap}
 
 
 def quality(args) -> dict:
@@ -132,10 +146,11 @@ def quality(args) -> dict:
     for n, m in cells:
         for name, world in worlds.items():
             out[f'{name} {n}x{m}'] = paired(lambda e, w=world: w, n, m, args.episodes,
-                                             args.seed, args.policy)
+                                             args.seed, args.policy, args.optimal_episodes)
             print(name, n, m, _row(out[f'{name} {n}x{m}']), flush=True)
         out[f'family {n}x{m}'] = paired(lambda e: family[e % len(family)], n, m,
-                                        args.episodes, args.seed, args.policy)
+                                        args.episodes, args.seed, args.policy,
+                                        args.optimal_episodes)
         print('family', n, m, _row(out[f'family {n}x{m}']), flush=True)
     return out
 
@@ -146,7 +161,10 @@ def _row(r) -> str:
             f"{r['diff']:+.2f} ± {r['diff_ci95']:.2f} ({r['change_pct']:+.1f}% ± "
             f"{r['change_ci95_pct']:.1f}%), medians {r['path_median']:g} / "
             f"{r['straight_median']:g}, bad allocations {r['unreachable_or_dual_allocations']}, "
-            f"live-locks {r['livelocks']}")
+            f"live-locks {r['livelocks']}"
+            + (f", optimum {r['optimal_steps']:.2f} on {r['optimal_episodes']} (path "
+               f"+{r['path_over_optimal_pct']:.1f}%, straight "
+               f"+{r['straight_over_optimal_pct']:.1f}%)" if 'optimal_steps' in r else ''))
 
 
 def main() -> None:
@@ -159,6 +177,8 @@ def main() -> None:
     parser.add_argument('--seed', type=int, default=4242)
     parser.add_argument('--family-seed', type=int, default=9000)
     parser.add_argument('--family-maps', type=int, default=10)
+    parser.add_argument('--optimal-episodes', type=int, default=0,
+                        help='the exact optimum (path costs) on the first episodes of a cell')
     parser.add_argument('--json', default='')
     args = parser.parse_args()
     if not (args.speed or args.quality):

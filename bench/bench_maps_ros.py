@@ -51,7 +51,8 @@ from mission_planner.policy.resolution import NO_POLICY_PEER
 from task_server.task_server_node import build_mission, TaskServer, TaskServerConfig
 
 
-def one_mission(seed: int, path_costs: bool, folder: Path, timeout: float):
+def one_mission(seed: int, path_costs: bool, folder: Path, timeout: float,
+                wall_top: float = 3.0):
     """Run one mission; return ``(seconds or nan, dual allocations, blocked visits, label)``."""
     mission_file = folder / f'wall_{seed}.yaml'
     context = Context()
@@ -59,8 +60,8 @@ def one_mission(seed: int, path_costs: bool, folder: Path, timeout: float):
     executor = SingleThreadedExecutor(context=context)
     nodes = []
     try:
-        nodes.append(MapPublisher(wall_map(), context=context))
-        mission = wall_mission(seed, mission_file)
+        nodes.append(MapPublisher(wall_map(wall_top), context=context))
+        mission = wall_mission(seed, mission_file, wall_top)
         robots = [PathRobot(a.name, (a.x, a.y), speed=SPEED, context=context)
                   for a in mission.agents]
         nodes += robots
@@ -127,6 +128,8 @@ def main() -> None:
     parser.add_argument('--seed', type=int, default=3100)
     parser.add_argument('--timeout', type=float, default=90.0)
     parser.add_argument('--parity', type=int, default=0)
+    parser.add_argument('--wall-top', type=float, default=3.0,
+                        help='the wall runs from the bottom (y = -5) up to here (the top: 5)')
     parser.add_argument('--json', default='')
     args = parser.parse_args()
     print(f'load average {os.getloadavg()[0]:.2f}, {time.strftime("%Y-%m-%d %H:%M")}',
@@ -144,7 +147,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         for seed in range(args.seed, args.seed + args.missions):
             for arm in (True, False):
-                seconds, d, b, label = one_mission(seed, arm, Path(folder), args.timeout)
+                seconds, d, b, label = one_mission(seed, arm, Path(folder), args.timeout,
+                                                   args.wall_top)
                 times[arm].append(seconds)
                 dual += d
                 blocked += b
@@ -154,7 +158,7 @@ def main() -> None:
     diff = path - straight
     ok = np.isfinite(diff)
     half = 1.96 * diff[ok].std(ddof=1) / math.sqrt(ok.sum()) if ok.sum() > 1 else math.nan
-    out = {'missions': args.missions, 'policy': label,
+    out = {'missions': args.missions, 'policy': label, 'wall_top': args.wall_top,
            'complete': {'path': int(np.isfinite(path).sum()),
                         'straight': int(np.isfinite(straight).sum())},
            'mean_seconds': {'path': float(np.nanmean(path)),

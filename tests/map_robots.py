@@ -28,18 +28,18 @@ BOUNDS = [-8.0, -5.0, 8.0, 5.0]
 SPEED = 3.0
 
 
-def wall_map() -> GridMap:
-    """16 m x 10 m from (-8, -5): a wall at x = 0 .. 0.2 from the bottom up to y = 3."""
+def wall_map(wall_top: float = 3.0) -> GridMap:
+    """16 m x 10 m from (-8, -5): a wall at x = 0 .. 0.2 from the bottom up to ``wall_top``."""
     cells = np.full((100, 160), FREE, dtype=np.int8)
-    cells[:80, 80:82] = OCCUPIED
+    cells[:int(round((wall_top + 5.0) / 0.1)), 80:82] = OCCUPIED
     cells[0, :] = cells[-1, :] = OCCUPIED
     cells[:, 0] = cells[:, -1] = OCCUPIED
     return GridMap(cells, 0.1, -8.0, -5.0)
 
 
-def wall_mission(seed: int, path) -> Mission:
+def wall_mission(seed: int, path, wall_top: float = 3.0) -> Mission:
     rng = np.random.default_rng(seed)
-    grid = PlanningGrid(wall_map(), 0.3)
+    grid = PlanningGrid(wall_map(wall_top), 0.3)
     xy = map_gen.sample_free(rng, grid, len(AGENTS) + 12)
     mission = Mission(tuple(AgentSpec(n, *map(float, p), SPEED) for n, p in zip(AGENTS, xy)),
                       tuple(TaskSpec(f'task{j}', *map(float, p), radius=0.1)
