@@ -96,6 +96,28 @@ def speed(args) -> dict:
             'peak_rss_mb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
 
 
+def memory(args) -> dict:
+    """Peak resident memory of the one-process ``mission`` on the big map, 10 x 30."""
+    # Deferred: ROS only for this part (the rest of the benchmark is pure).
+    import tempfile
+
+    from mission_common.maps import save_map
+    from mission_planner.node.mission_main import run_mission
+
+    with tempfile.TemporaryDirectory() as folder:
+        path = save_map(big_map(args.seed), os.path.join(folder, 'big.yaml'))
+        before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+        agents = ','.join(f'robot{k}' for k in range(1, 11))
+        start = time.perf_counter()
+        result = run_mission(['--ros-args', '-p', f'map_file:={path}', '-p',
+                              f'agents:=[{agents}]', '-p', 'random_tasks:=30'],
+                             timeout=args.memory_seconds, echo=None)
+    return {'peak_rss_mb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+            'rss_before_mb': before, 'seconds': time.perf_counter() - start,
+            'decisions': result.decisions, 'tasks_done': len(result.completed),
+            'error': result.error}
+
+
 def paired(world_for_episode, n, m, episodes, seed, policy, optimal_episodes=0) -> dict:
     """Paired episodes, path costs vs straight lines, on ``world_for_episode(e)``.
 
@@ -171,6 +193,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--speed', action='store_true')
     parser.add_argument('--quality', action='store_true')
+    parser.add_argument('--memory', action='store_true',
+                        help='peak RSS of the one-process mission on the big map, 10 x 30')
+    parser.add_argument('--memory-seconds', type=float, default=30.0)
     parser.add_argument('--episodes', type=int, default=20)
     parser.add_argument('--cells', default='3x8,5x16')
     parser.add_argument('--policy', default='fleet')
@@ -181,7 +206,7 @@ def main() -> None:
                         help='the exact optimum (path costs) on the first episodes of a cell')
     parser.add_argument('--json', default='')
     args = parser.parse_args()
-    if not (args.speed or args.quality):
+    if not (args.speed or args.quality or args.memory):
         args.speed = True
     print(f'load average {os.getloadavg()[0]:.2f}, {time.strftime("%Y-%m-%d %H:%M")}',
           flush=True)
@@ -189,6 +214,9 @@ def main() -> None:
     if args.speed:
         results['speed'] = speed(args)
         print(json.dumps(results['speed'], indent=1), flush=True)
+    if args.memory:
+        results['memory'] = memory(args)
+        print(json.dumps(results['memory'], indent=1), flush=True)
     if args.quality:
         results['quality'] = quality(args)
     print(f'load average {os.getloadavg()[0]:.2f}', flush=True)

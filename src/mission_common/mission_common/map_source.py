@@ -11,7 +11,9 @@ good map kept. The parameter fields every node with a map declares are here too.
 """
 
 from array import array
+from collections import OrderedDict
 from dataclasses import dataclass
+import hashlib
 from pathlib import Path
 from typing import Callable
 
@@ -62,8 +64,53 @@ class MapSettings:
     frame_id: str = 'map'
 
     def planning(self, grid: GridMap) -> PathCosts:
-        return PathCosts(PlanningGrid(grid, self.robot_radius, self.planning_resolution),
+        """Return a cost source of its own over the (process-wide shared) planning grid."""
+        return PathCosts(shared_planning_grid(grid, self.robot_radius,
+                                              self.planning_resolution),
                          path_costs=self.path_costs)
+
+
+#: The planning grids of this process, newest last: the nodes of one process (``mission``)
+#: that read the same map hold one grid, not one each.
+_GRIDS: OrderedDict = OrderedDict()
+_GRIDS_KEPT = 2
+
+
+_FILES: OrderedDict = OrderedDict()
+
+
+def shared_map_file(path: Path, frame_id: str) -> GridMap:
+    """Return :func:`~mission_common.maps.load_map` of ``path``, read once per process.
+
+    Read again when the YAML file changed since (a new modification time).
+    """
+    path = Path(path)
+    try:
+        stamp = path.stat().st_mtime_ns
+    except OSError:
+        stamp = None        # load_map names the problem
+    key = (str(path.resolve()), stamp, frame_id)
+    found = _FILES.get(key)
+    if found is None:
+        found = _FILES[key] = load_map(path, frame_id)
+        while len(_FILES) > _GRIDS_KEPT:
+            _FILES.popitem(last=False)
+    return found
+
+
+def shared_planning_grid(grid: GridMap, robot_radius: float,
+                         planning_resolution: float) -> PlanningGrid:
+    """Return the planning grid of ``grid``, made once per process for equal maps."""
+    digest = hashlib.blake2b(grid.data.tobytes(), digest_size=16).hexdigest()
+    key = (digest, grid.data.shape, grid.resolution, grid.origin_x, grid.origin_y,
+           float(robot_radius), float(planning_resolution))
+    found = _GRIDS.get(key)
+    if found is None:
+        found = _GRIDS[key] = PlanningGrid(grid, robot_radius, planning_resolution)
+        while len(_GRIDS) > _GRIDS_KEPT:
+            _GRIDS.popitem(last=False)
+    _GRIDS.move_to_end(key)
+    return found
 
 
 def resolve_map_file(path: str) -> Path:
@@ -135,7 +182,7 @@ class MapSource:
         self.updates = 0
         self._pub = None
         if settings.map_file:
-            self._take(load_map(resolve_map_file(settings.map_file), settings.frame_id))
+            self._take(shared_map_file(resolve_map_file(settings.map_file), settings.frame_id))
             if publish:
                 self._pub = node.create_publisher(MAP.msg_type, MAP.name, MAP.qos)
                 self._pub.publish(map_msg(self.grid, node.get_clock().now().to_msg()))
@@ -152,7 +199,8 @@ class MapSource:
             self._take(grid)
 
     def _take(self, grid: GridMap) -> None:
-        self.grid = grid
         self.paths = self._settings.planning(grid)
+        # The shared grid's map: this node's own copy of an equal map is let go.
+        self.grid = self.paths.grid.map
         self.updates += 1
         self._on_map(grid, self.paths)

@@ -164,31 +164,43 @@ def occupancy_from_image(pixels: np.ndarray, params: MapFileParams,
     :param pixels: ``(h, w)`` or ``(h, w, channels)`` 0..255 colour channels (no alpha).
     :param alpha: ``(h, w)`` 0..255 opacity, or None for an opaque image.
     """
-    pixels = np.asarray(pixels, dtype=float)
+    pixels = np.asarray(pixels)
     channels = pixels[..., None] if pixels.ndim == 2 else pixels
+    parts = [channels]
     if params.mode == 'trinary' and alpha is not None:
         # map_io averages the opacity in with the colours in trinary mode.
-        channels = np.concatenate([channels, np.asarray(alpha, float)[..., None]], axis=-1)
-    shade = channels.mean(axis=-1) / 255.0
+        parts.append(np.asarray(alpha)[..., None])
+    count = sum(part.shape[-1] for part in parts)
+    # A cell depends on the channels' sum only: one lookup table over every possible sum
+    # (the map's own arithmetic, on 255 * count + 1 values, not on every pixel).
+    total = sum(part.astype(np.uint16).sum(axis=-1, dtype=np.uint16) for part in parts)
+    table = _cell_table(params, count)
+    cells = table[total]
+    if params.mode == 'scale' and alpha is not None:
+        cells[np.asarray(alpha) < 255] = UNKNOWN
+    return cells[::-1].copy()
+
+
+def _cell_table(params: MapFileParams, count: int) -> np.ndarray:
+    """Cell value of each channel sum ``0 .. 255 * count`` (map_io's thresholds and modes)."""
+    shade = np.arange(255 * count + 1, dtype=float) / count / 255.0
     occ = shade if params.negate else 1.0 - shade
     cells = np.full(shade.shape, UNKNOWN, dtype=np.int8)
     if params.mode == 'raw':
         value = np.round(shade * 255.0)
         ok = (value >= FREE) & (value <= OCCUPIED)
         cells[ok] = value[ok].astype(np.int8)
-    else:
-        occupied = occ > params.occupied_thresh
-        free = occ < params.free_thresh
-        cells[occupied] = OCCUPIED
-        cells[free & ~occupied] = FREE
-        if params.mode == 'scale':
-            between = ~occupied & ~free
-            span = params.occupied_thresh - params.free_thresh
-            scaled = np.rint((occ - params.free_thresh) / (span if span > 0 else 1.0) * 100.0)
-            cells[between] = scaled[between].astype(np.int8)
-            if alpha is not None:
-                cells[np.asarray(alpha) < 255] = UNKNOWN
-    return cells[::-1].copy()
+        return cells
+    occupied = occ > params.occupied_thresh
+    free = occ < params.free_thresh
+    cells[occupied] = OCCUPIED
+    cells[free & ~occupied] = FREE
+    if params.mode == 'scale':
+        between = ~occupied & ~free
+        span = params.occupied_thresh - params.free_thresh
+        scaled = np.rint((occ - params.free_thresh) / (span if span > 0 else 1.0) * 100.0)
+        cells[between] = scaled[between].astype(np.int8)
+    return cells
 
 
 def read_map_image(params: MapFileParams) -> np.ndarray:

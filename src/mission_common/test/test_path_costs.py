@@ -135,3 +135,16 @@ def test_cost_matrix_takes_path_lengths_unreachable_is_inf():
     assert (cost[:, 1] == 0).all()       # done: 0 whatever the reachability
     straight = cost_matrix(agents, tasks, np.zeros(2, bool))
     np.testing.assert_array_equal(straight, distances(agents, mission_tasks))
+
+
+def test_nodes_of_one_process_share_the_planning_grid_of_an_equal_map():
+    from mission_common.map_source import MapSettings
+
+    settings = MapSettings(robot_radius=0.2)
+    a = settings.planning(_wall_map())
+    b = settings.planning(_wall_map())          # an equal map, another object
+    assert a.grid is b.grid and a is not b      # one grid, a cost source each
+    c = MapSettings(robot_radius=0.4).planning(_wall_map())
+    assert c.grid is not a.grid
+    closed = settings.planning(_wall_map(door=False))
+    assert closed.grid is not a.grid
