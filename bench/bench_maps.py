@@ -26,6 +26,7 @@ import numpy as np
 
 from mission_common import map_gen
 from mission_common.maps import GridMap, load_map
+from mission_common.mission import TaskSpec
 from mission_common.path_costs import PathCosts, PlanningGrid
 from mission_common.world import WorldBounds
 from mission_planner.learning.map_simulator import (
@@ -39,6 +40,8 @@ from mission_planner.policy.protocol import Scene
 
 MAPS = os.path.join(os.path.dirname(__file__), '..', 'src', 'mission_planner', 'maps')
 SHIPPED = ('warehouse', 'office', 'cave')
+#: A pose in the office's doorless room.
+OFFICE_CLOSED_ROOM = (21.0, 13.0)
 
 
 def big_map(seed: int, cells: int = 4000, resolution: float = 0.05) -> GridMap:
@@ -118,10 +121,12 @@ def memory(args) -> dict:
             'error': result.error}
 
 
-def paired(world_for_episode, n, m, episodes, seed, policy, optimal_episodes=0) -> dict:
+def paired(world_for_episode, n, m, episodes, seed, policy, optimal_episodes=0,
+           closed_room=None) -> dict:
     """Paired episodes, path costs vs straight lines, on ``world_for_episode(e)``.
 
-    The exact optimum (``optimal``, on path costs) on the first ``optimal_episodes``.
+    The exact optimum (``optimal``, on path costs) on the first ``optimal_episodes``;
+    ``closed_room`` ``(x, y)``: every mission's last task is there instead (unreachable).
     """
     steps = {True: [], False: []}
     optimum = []
@@ -129,6 +134,9 @@ def paired(world_for_episode, n, m, episodes, seed, policy, optimal_episodes=0) 
     for e in range(episodes):
         world = world_for_episode(e)
         mission = map_episode_mission(world, seed, e, n, m)
+        if closed_room is not None:
+            mission = mission.with_tasks(mission.tasks[:-1] + (
+                TaskSpec('closed_room', *closed_room, radius=0.05),))
         for arm in (True, False):
             result = run_map_episode(make_peer(policy), mission, world.with_path_costs(arm),
                                      wander_rng(seed, e))
@@ -170,6 +178,10 @@ def quality(args) -> dict:
             out[f'{name} {n}x{m}'] = paired(lambda e, w=world: w, n, m, args.episodes,
                                              args.seed, args.policy, args.optimal_episodes)
             print(name, n, m, _row(out[f'{name} {n}x{m}']), flush=True)
+        out[f'office closed room {n}x{m}'] = paired(
+            lambda e: worlds['office'], n, m, args.closed_room_episodes, args.seed, args.policy,
+            closed_room=OFFICE_CLOSED_ROOM)
+        print('office closed room', n, m, _row(out[f'office closed room {n}x{m}']), flush=True)
         out[f'family {n}x{m}'] = paired(lambda e: family[e % len(family)], n, m,
                                         args.episodes, args.seed, args.policy,
                                         args.optimal_episodes)
@@ -202,6 +214,8 @@ def main() -> None:
     parser.add_argument('--seed', type=int, default=4242)
     parser.add_argument('--family-seed', type=int, default=9000)
     parser.add_argument('--family-maps', type=int, default=10)
+    parser.add_argument('--closed-room-episodes', type=int, default=20,
+                        help='office missions with one task in the doorless room')
     parser.add_argument('--optimal-episodes', type=int, default=0,
                         help='the exact optimum (path costs) on the first episodes of a cell')
     parser.add_argument('--json', default='')
