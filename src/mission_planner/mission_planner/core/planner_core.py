@@ -37,7 +37,9 @@ import math
 import numpy as np
 
 from mission_common.operator_state import OperatorState
+from mission_common.path_costs import PathCosts
 from mission_common.progress import CANCELLED
+from mission_common.world import WorldBounds
 from mission_planner.core.allocation import (
     AllocationError,
     check_allocation,
@@ -106,6 +108,11 @@ class PlannerCore:
         #: The operator's pins, forbids and priorities (``operator/state``).
         self.operator = OperatorState(n)
         self._pin_hold = PinHold()
+        #: The map's cost source (path lengths, or straight lines on the map); off the map the
+        #: straight lines of the snapshot's costs.
+        self.paths = PathCosts.open_world()
+        #: What costs are divided by for the policies: the world size, or the map's cost scale.
+        self._cost_scale = config.world_size
         self.alloc = np.full(n, -1, dtype=np.int64)
         self.last = None
         self.counters = dict.fromkeys(_COUNTERS, 0)
@@ -122,6 +129,33 @@ class PlannerCore:
         """Decide with ``options`` from now on (the node's parameters changed)."""
         self.options = options
         self.model.configure(self.config.speed, options.observer, self.config.nominal_speeds())
+
+    def set_paths(self, paths: PathCosts, bounds: WorldBounds) -> None:
+        """Decide on a map: ``paths`` gives lengths, costs are divided by the bounds' scale.
+
+        The observer's regions tile the bounds.
+        """
+        self.paths = paths
+        self.model.observer.set_world(bounds)
+        self._cost_scale = float(bounds.cost_scale)
+        self._trigger.forget()
+
+    @property
+    def cost_scale(self) -> float:
+        """What costs are divided by for the policies: the world size, or the map's scale."""
+        return self._cost_scale
+
+    def unreachable_tasks(self) -> list:
+        """Return the open tasks no seen agent has a path to on the map (``[]`` off the map)."""
+        snap = self.snapshot
+        if not self.paths.on_map or snap is None or not snap.n_tasks:
+            return []
+        xy = self.odom_xy
+        seen = np.isfinite(xy).all(-1)
+        if not seen.any():
+            return []
+        reach = self.paths.reachable(xy[seen], snap.xy).any(axis=0)
+        return [int(j) for j in np.flatnonzero(~reach & ~snap.done)]
 
     def has_policy_for(self, n_tasks: int) -> bool:
         """Whether :meth:`set_policy` was called for ``n_tasks`` (resolved, maybe to greedy)."""
@@ -298,7 +332,7 @@ class PlannerCore:
 
         In world units, times ``scale``.
         """
-        return live_costs(self.snapshot, self.odom_xy, scale)
+        return live_costs(self.snapshot, self.odom_xy, scale, paths=self.paths)
 
     def agent_task_distance(self, i: int, j: int) -> float:
         """Distance from agent ``i`` to task ``j`` (nan until the agent is seen)."""
@@ -310,11 +344,12 @@ class PlannerCore:
         snap, o, op = self.snapshot, self.options, self.operator
         scene = None
         if policy is not None and policy.plans_routes:
-            scene = decision_scene(snap, self.odom_xy, o.step, self.config.task_radius)
+            scene = decision_scene(snap, self.odom_xy, o.step, self.config.task_radius,
+                                   self.paths)
         priority = op.priority(np.ones(snap.n_tasks)) if op.priorities else None
         inputs = policy_inputs(snap, self.alloc, self.odom_xy, self.available(now),
-                               self.config.world_size, forbidden=op.forbidden, priority=priority,
-                               scene=scene)
+                               self._cost_scale, forbidden=op.forbidden, priority=priority,
+                               scene=scene, paths=self.paths)
         if o.model_correction:
             inputs = self.model.correct(inputs, self.odom_xy, snap.xy)
         elif scene is not None and self.config.speeds:

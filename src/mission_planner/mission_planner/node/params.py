@@ -7,6 +7,15 @@ from dataclasses import dataclass
 import math
 
 from mission_common.fleet import apply_fleet, Fleet, fleet_from_params
+from mission_common.map_source import (
+    map_file_param,
+    MapSettings,
+    path_costs_param,
+    planning_resolution_param,
+    robot_radius_param,
+    world_bounds,
+    world_bounds_param,
+)
 from mission_common.node_params import (
     check_agent_names,
     fleet_file_param,
@@ -56,6 +65,11 @@ class PlannerParams:
         read_only=True)
     world_size: float = param(
         4.0, 'side of the world (m); costs are divided by it for the policy', read_only=True)
+    world_bounds: tuple[float, ...] = world_bounds_param()
+    map_file: str = map_file_param()
+    path_costs: bool = path_costs_param()
+    robot_radius: float = robot_radius_param()
+    planning_resolution: float = planning_resolution_param()
     frame_id: str = param('map', 'frame of task poses, goal poses and markers', read_only=True)
     odom_frame_id: str = param('', 'frame odometry poses must be in; empty = frame_id',
                                read_only=True)
@@ -148,8 +162,15 @@ class PlannerParams:
         if self.model_grid < 1:
             raise ValueError(f'model_grid must be >= 1, got {self.model_grid}')
         require_positive('model_region_prior', self.model_region_prior)
+        world_bounds(self.world_size, self.world_bounds, None)
+        require_non_negative('robot_radius', self.robot_radius)
+        require_non_negative('planning_resolution', self.planning_resolution)
         if self.fleet and self.fleet_file:
             raise ValueError('give the fleet once: fleet or fleet_file, not both')
+
+    def map_settings(self) -> MapSettings:
+        return MapSettings(self.map_file, self.path_costs, self.robot_radius,
+                           self.planning_resolution, self.frame_id)
 
     def fleet_spec(self) -> Fleet | None:
         """Return the fleet of ``fleet`` / ``fleet_file`` (None without one); FleetError."""
@@ -175,7 +196,8 @@ class PlannerParams:
         ``fleet`` gives each agent's modelled speed.
         """
         speeds = fleet.speeds(self.agent_speed) if fleet is not None else ()
-        return Configuration(world_size=self.world_size, speed=self.agent_speed,
+        cost_scale = world_bounds(self.world_size, self.world_bounds, None).cost_scale
+        return Configuration(world_size=cost_scale, speed=self.agent_speed,
                              task_radius=self.task_radius, speeds=speeds)
 
     def core_options(self) -> Options:

@@ -49,6 +49,7 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
+import numpy as np
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
@@ -57,6 +58,7 @@ from std_msgs.msg import String
 
 from mission_common import messages
 from mission_common.input_guard import diagnostic_array, diagnostic_status, InputGuard, RateLimiter
+from mission_common.map_source import MapSource
 from mission_common.node_main import (
     EXECUTORS,
     EXIT_STARTUP,
@@ -79,6 +81,7 @@ from mission_common.topics import (
     DIAGNOSTICS,
     EXPLANATION,
     GOAL_POSE,
+    MAP,
     MARKERS,
     ODOM,
     OPERATOR_STATE,
@@ -88,7 +91,8 @@ from mission_common.topics import (
     TASK_STATUS,
     TASK_WINDOWS,
 )
-from mission_planner.core.explanation import explanation_json
+from mission_common.world import WorldBounds
+from mission_planner.core.explanation import explanation_json, with_field
 from mission_planner.core.planner_core import check_allocation, PlannerCore
 from mission_planner.guided.learning import GuidedLearning, SAVE_RATE
 from mission_planner.learning.policy_file import PolicyFileError
@@ -102,7 +106,7 @@ from mission_planner.policy.resolution import PolicyResolver
 
 PUBLISHES = (ALLOCATIONS, GOAL_POSE, EXPLANATION, MARKERS, DIAGNOSTICS)
 SUBSCRIBES = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_WINDOWS, OPERATOR_STATE, SAVE_POLICY,
-              ODOM, AMCL_POSE)
+              ODOM, AMCL_POSE, MAP)
 SUMMARY = """
 Planner: allocates tasks to agents with the learned policy (or a peer planner) from
 the task server's latched topics, the operator's state and the agents' odometry."""
@@ -157,6 +161,8 @@ class Planner(Node):
                                       cfg.guided_learning)
         self.core = PlannerCore(self._names, cfg.core_configuration(self._fleet),
                                 cfg.core_options(), guided=self._guided)
+        # The map (map_file, else the map topic): every policy's costs and legs are its paths.
+        self._map = MapSource(self, self._guard, cfg.map_settings(), self._on_map)
         self._save_limiter = RateLimiter(SAVE_RATE, 1.0)
         self._sub_save = self.create_subscription(SAVE_POLICY.msg_type, SAVE_POLICY.name,
                                                   self._on_save_policy, SAVE_POLICY.qos)
@@ -280,13 +286,21 @@ class Planner(Node):
         for i in decision.goals:
             self._send_goal(i)
         late = self._deadlines.check(self.core, decision.time, self._clock_s())
-        self._pubs[EXPLANATION].publish(String(data=with_late(
-            explanation_json(self._names, decision), late)))
+        self._pubs[EXPLANATION].publish(String(data=with_field(with_late(
+            explanation_json(self._names, decision), late), 'unreachable',
+            self.core.unreachable_tasks())))
         if decision.changed:
             text = ', '.join(f'{a} -> {"none" if j < 0 else f"task {j}"}'
                              for a, j in zip(self._names, decision.alloc.tolist()))
             self.get_logger().info(f'allocation {text} ({decision.decided_by}, '
                                    f'{decision.trigger})')
+
+    def _on_map(self, grid, paths) -> None:
+        self.core.set_paths(paths, WorldBounds(*grid.bounds))
+        self.get_logger().info(
+            f'map {grid.width} x {grid.height} at {grid.resolution:g} m from '
+            f'({grid.origin_x:g}, {grid.origin_y:g}): '
+            + ('path costs' if self._cfg.path_costs else 'straight-line costs on the map'))
 
     def _republish_allocation(self) -> None:
         # Another publisher's message was the last one everybody got: say ours again, with the
@@ -441,8 +455,18 @@ class Planner(Node):
         self._pubs[MARKERS].publish(mission_markers(
             snap.xy, snap.status, self.core.odom_xy, self.core.alloc, self._names,
             frame_id=self._cfg.frame_id, stamp=self.get_clock().now().to_msg(),
-            available=self.core.available(now), world_size=self._cfg.world_size,
-            operator=self.core.operator))
+            available=self.core.available(now), world_size=self.core.cost_scale,
+            operator=self.core.operator, routes=self._planned_routes(),
+            unreachable=set(self.core.unreachable_tasks())))
+
+    def _planned_routes(self):
+        """Each allocated agent's path to its task on the map (None off the map)."""
+        paths, snap = self.core.paths, self.core.snapshot
+        if not paths.on_map or snap is None:
+            return None
+        xy = self.core.odom_xy
+        return {i: paths.route(xy[i], snap.xy[j]) for i, j in enumerate(self.core.alloc.tolist())
+                if 0 <= j < snap.n_tasks and np.isfinite(xy[i]).all()}
 
     def _publish_diagnostics(self, now: float) -> None:
         level, notes, values = allocation_report(
