@@ -3,7 +3,7 @@
 
 VENV ?= .venv
 PYTHON ?= python3.11
-PACKAGES := mission_common task_server agent_sim mission_planner
+PACKAGES := mission_common task_server agent_sim mission_planner mission_dashboard
 
 VENV_ABS := $(abspath $(VENV))
 BIN := $(VENV_ABS)/bin

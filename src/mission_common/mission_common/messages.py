@@ -8,6 +8,7 @@ machine-readable reason (used as the counter name in ``/diagnostics``). Nodes ca
 touch message fields themselves.
 """
 
+import json
 import math
 import struct
 
@@ -15,7 +16,13 @@ from geometry_msgs.msg import Pose, PoseArray, PoseStamped
 from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.serialization import deserialize_message
-from std_msgs.msg import Float32MultiArray, Int32MultiArray, MultiArrayDimension, UInt8MultiArray
+from std_msgs.msg import (
+    Float32MultiArray,
+    Int32MultiArray,
+    MultiArrayDimension,
+    String,
+    UInt8MultiArray,
+)
 
 from mission_common.operator_state import parse_state_message
 from mission_common.progress import CANCELLED
@@ -176,6 +183,22 @@ def odometry_msg(x: float, y: float, yaw: float, speed: float, frame_id: str,
     msg.twist.twist.linear.x = float(speed)
     msg.twist.twist.angular.z = float(yaw_rate)
     return msg
+
+
+def task_names_msg(names) -> String:
+    """Return the ``tasks/names`` message: the names as a JSON list (task index = position)."""
+    return String(data=json.dumps([str(name) for name in names], separators=(',', ':')))
+
+
+def task_names_from_msg(msg: String) -> list[str]:
+    """Return the task names of a ``tasks/names`` message; RejectedInput ``malformed_names``."""
+    try:
+        names = json.loads(msg.data)
+    except ValueError as exc:
+        raise RejectedInput('malformed_names', str(exc)) from None
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise RejectedInput('malformed_names', 'expected a JSON list of strings')
+    return names
 
 
 def cost_matrix_msg(costs: np.ndarray) -> Float32MultiArray:

@@ -35,7 +35,8 @@ import xml.etree.ElementTree as ET
 from mission_common.package_files import package_file
 
 #: The stack's packages (first-party imports everywhere).
-FIRST_PARTY = ('mission_common', 'task_server', 'agent_sim', 'mission_planner')
+FIRST_PARTY = ('mission_common', 'task_server', 'agent_sim', 'mission_planner',
+               'mission_dashboard')
 #: Folders that hold build output or caches, never package sources.
 SKIP_DIRS = {'build', 'install', 'log', '__pycache__', '.pytest_cache', '.ruff_cache',
              '.hypothesis'}
@@ -44,9 +45,10 @@ LINT_CONFIG = Path('lint', 'ruff.toml')
 #: Python modules -> rosdep keys of the non-ROS dependencies the packages declare.
 ROSDEP_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml',
                'matplotlib': 'python3-matplotlib', 'tqdm': 'python3-tqdm',
-               'scipy': 'python3-scipy'}
+               'scipy': 'python3-scipy', 'aiohttp': 'python3-aiohttp'}
 #: Rosdep keys of the test-only dependencies.
-TEST_ROSDEP_KEYS = {'pytest': 'python3-pytest', 'hypothesis': 'python3-hypothesis'}
+TEST_ROSDEP_KEYS = {'pytest': 'python3-pytest', 'hypothesis': 'python3-hypothesis',
+                    'selenium': 'python3-selenium'}
 COPYRIGHT_LINE = re.compile(r'# Copyright (\d{4})(-\d{4})?(, \d{4}(-\d{4})?)* \S.*')
 SPDX_LINE = re.compile(r'# SPDX-License-Identifier: (\S.*)')
 DEPENDENCY_TAGS = {'build_depend', 'build_export_depend', 'buildtool_depend',

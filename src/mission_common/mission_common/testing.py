@@ -32,7 +32,7 @@ from mission_common.package_checks import CheckUnavailable
 #: What a conftest takes with ``from mission_common.testing import *``: fixtures and the hook.
 __all__ = ['executor', 'make_node', 'pytest_configure', 'ros_context', 'spawn']
 #: The stack's packages, below-first.
-PACKAGES = ('mission_common', 'task_server', 'agent_sim', 'mission_planner')
+PACKAGES = ('mission_common', 'task_server', 'agent_sim', 'mission_planner', 'mission_dashboard')
 #: Module of each node executable (``python -m <module>`` in a child process).
 NODE_MODULES = {'task_server': 'task_server.task_server_node', 'agent': 'agent_sim.agent_node',
                 'planner': 'mission_planner.node.planner_node'}

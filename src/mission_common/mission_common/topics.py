@@ -68,6 +68,8 @@ TASK_STATUS = Topic('tasks/status', UInt8MultiArray, 'latched',
                     '0 open, 1 in progress, 2 done, 3 cancelled')
 TASK_WINDOWS = Topic('tasks/windows', Float64MultiArray, 'latched',
                      'mission start, then [open, close] per task (s from the start), inf = none')
+TASK_NAMES = Topic('tasks/names', String, 'latched',
+                   'JSON list of the task names; task index = list index')
 TASK_ADD = Topic('tasks/add', PoseStamped, 'reliable', 'appends a task (RViz goal tool)')
 ODOM = Topic('odom', Odometry, 'sensor', 'agent pose in frame_id', per_agent=True)
 AMCL_POSE = Topic('amcl_pose', PoseWithCovarianceStamped, 'latched', 'map pose (Nav2 AMCL)',
@@ -90,6 +92,6 @@ MARKERS = Topic('mission/markers', MarkerArray, 'reliable', 'tasks, agents, allo
 DIAGNOSTICS = Topic('/diagnostics', DiagnosticArray, 'reliable', 'state, counters, rejections')
 
 #: Every topic, in the order of the table in docs/design.md.
-ALL = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_WINDOWS, TASK_ADD, TASK_CANCEL, OPERATOR_ASSIGN,
-       OPERATOR_FORBID, OPERATOR_ALLOW, OPERATOR_PRIORITY, OPERATOR_STATE, SAVE_POLICY, ODOM,
-       AMCL_POSE, GOAL_POSE, ALLOCATIONS, EXPLANATION, MARKERS, DIAGNOSTICS)
+ALL = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_WINDOWS, TASK_NAMES, TASK_ADD, TASK_CANCEL,
+       OPERATOR_ASSIGN, OPERATOR_FORBID, OPERATOR_ALLOW, OPERATOR_PRIORITY, OPERATOR_STATE,
+       SAVE_POLICY, ODOM, AMCL_POSE, GOAL_POSE, ALLOCATIONS, EXPLANATION, MARKERS, DIAGNOSTICS)

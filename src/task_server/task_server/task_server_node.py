@@ -55,6 +55,7 @@ from mission_common.topics import (
     OPERATOR_STATE,
     TASK_ADD,
     TASK_COSTS,
+    TASK_NAMES,
     TASK_POSES,
     TASK_STATUS,
     TASK_WINDOWS,
@@ -69,7 +70,8 @@ from task_server.task_server_params import (  # noqa: F401 (build_mission: used 
 )
 
 DIAGNOSTICS_PERIOD = 1.0
-PUBLISHES = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_WINDOWS, OPERATOR_STATE, DIAGNOSTICS)
+PUBLISHES = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_WINDOWS, TASK_NAMES, OPERATOR_STATE,
+             DIAGNOSTICS)
 SUBSCRIBES = (ODOM, AMCL_POSE, ALLOCATIONS, TASK_ADD, *(topic for topic, _ in COMMAND_TOPICS))
 SUMMARY = """
 Task server: publishes the tasks, the agents x tasks cost matrix and the task
@@ -241,6 +243,9 @@ class TaskServer(Node):
     def _publish_poses(self):
         self._pubs[TASK_POSES].publish(messages.pose_array_msg(
             self._board.arrays.xy, self._cfg.frame_id, self._stamp()))
+        # The names go with the poses (same index), for the operator's dashboard.
+        self._pubs[TASK_NAMES].publish(messages.task_names_msg(
+            [task.name for task in self._board.tasks]))
 
     def _publish_windows(self):
         # The deadlines the planner warns about, in mission time from the stored start.

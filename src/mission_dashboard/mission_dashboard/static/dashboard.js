@@ -1,0 +1,417 @@
+// Copyright 2026 Mission Planner Maintainers
+// SPDX-License-Identifier: Apache-2.0
+
+// The dashboard page: draws the mission the server pushes on /ws, sends the operator's
+// commands to /api/command. Every text that came from a topic (robot and task names, reasons)
+// goes into the page as textContent or an attribute value, never as markup.
+'use strict';
+
+const SVG = 'http://www.w3.org/2000/svg';
+const SIZE = 1000;
+const STATUS = ['open', 'in progress', 'done', 'cancelled'];
+const STATUS_COLOURS = ['#9e9e9e', '#f59e0b', '#16a34a', '#7f1d1d'];
+const AGENT_COLOURS = ['#1f77b4', '#d62728', '#9467bd', '#8c564b', '#17becf', '#bcbd22',
+                       '#e377c2', '#ff7f0e', '#2ca02c', '#7f7f7f'];
+
+const page = {
+  state: null, map: null, mapImage: null, selected: null, adding: false,
+  token: document.querySelector('meta[name="dashboard-token"]').content,
+};
+
+function $(id) { return document.getElementById(id); }
+
+function el(tag, attrs, text) {
+  const node = document.createElementNS(SVG, tag);
+  for (const [k, v] of Object.entries(attrs || {})) node.setAttribute(k, String(v));
+  if (text !== undefined) node.textContent = text;
+  return node;
+}
+
+function cell(row, text, cls) {
+  const td = document.createElement('td');
+  td.textContent = text;
+  if (cls) td.className = cls;
+  row.appendChild(td);
+  return td;
+}
+
+function fmt(value, digits, unit) {
+  return value === null || value === undefined ? '–' : value.toFixed(digits) + (unit || '');
+}
+
+function agentColour(i) { return AGENT_COLOURS[i % AGENT_COLOURS.length]; }
+
+// -- coordinates ---------------------------------------------------------------------------
+
+function scale(state) {
+  const [x0, y0, x1, y1] = state.bounds;
+  const side = Math.max(x1 - x0, y1 - y0) || 1;
+  return {
+    x: (x) => ((x - x0) / side) * SIZE,
+    y: (y) => SIZE - ((y - y0) / side) * SIZE,
+    back: (px, py) => [x0 + (px / SIZE) * side, y0 + ((SIZE - py) / SIZE) * side],
+    w: ((x1 - x0) / side) * SIZE, h: ((y1 - y0) / side) * SIZE,
+  };
+}
+
+// -- the map -------------------------------------------------------------------------------
+
+function mapImage(grid) {
+  if (!grid) return null;
+  const canvas = document.createElement('canvas');
+  canvas.width = grid.width;
+  canvas.height = grid.height;
+  const ctx = canvas.getContext('2d');
+  const image = ctx.createImageData(grid.width, grid.height);
+  for (let r = 0; r < grid.height; r++) {
+    for (let c = 0; c < grid.width; c++) {
+      const v = grid.cells[r * grid.width + c];
+      const shade = v < 0 ? 205 : Math.round(255 - (Math.min(v, 100) / 100) * 220);
+      const k = ((grid.height - 1 - r) * grid.width + c) * 4;   // row 0 is the bottom
+      image.data[k] = image.data[k + 1] = image.data[k + 2] = shade;
+      image.data[k + 3] = 255;
+    }
+  }
+  ctx.putImageData(image, 0, 0);
+  return canvas.toDataURL('image/png');
+}
+
+function drawMap(state) {
+  const svg = $('map');
+  const s = scale(state);
+  svg.replaceChildren();
+  svg.appendChild(el('rect', {class: 'world', x: 0, y: SIZE - s.h, width: s.w, height: s.h}));
+  if (page.mapImage && page.map) {
+    const g = page.map;
+    const x = s.x(g.origin[0]);
+    const y = s.y(g.origin[1] + g.height * g.resolution);
+    svg.appendChild(el('image', {href: page.mapImage, x: x, y: y,
+                                 width: s.x(g.origin[0] + g.width * g.resolution) - x,
+                                 height: s.y(g.origin[1]) - y, preserveAspectRatio: 'none'}));
+  }
+  const tasks = state.tasks;
+  const lines = el('g', {id: 'lines'});
+  svg.appendChild(lines);
+  for (const a of state.agents) {
+    if (a.x === null) continue;
+    const colour = agentColour(a.index);
+    if (a.route.length > 1) {
+      const points = [[a.x, a.y], ...a.route.filter((j) => j < tasks.length)
+        .map((j) => [tasks[j].x, tasks[j].y])];
+      lines.appendChild(el('polyline', {class: 'route', stroke: colour,
+        points: points.map(([x, y]) => `${s.x(x)},${s.y(y)}`).join(' ')}));
+    }
+    if (a.pinned >= 0 && a.pinned < tasks.length) {
+      const t = tasks[a.pinned];
+      lines.appendChild(el('line', {class: 'pin', stroke: colour, x1: s.x(a.x), y1: s.y(a.y),
+                                    x2: s.x(t.x), y2: s.y(t.y)}));
+    }
+    if (a.task >= 0 && a.task < tasks.length) {
+      const t = tasks[a.task];
+      lines.appendChild(el('line', {class: 'alloc', stroke: colour, x1: s.x(a.x), y1: s.y(a.y),
+                                    x2: s.x(t.x), y2: s.y(t.y),
+                                    'data-agent-index': a.index, 'data-task-index': a.task}));
+    }
+  }
+  const radius = 16;
+  for (const t of tasks) {
+    const g = el('g', {class: 'task', 'data-task-index': t.index, 'data-status': t.status});
+    if (page.selected && page.selected.kind === 'task' && page.selected.index === t.index) {
+      g.classList.add('selected');
+    }
+    g.appendChild(el('circle', {cx: s.x(t.x), cy: s.y(t.y), r: radius,
+                                fill: STATUS_COLOURS[t.status] || STATUS_COLOURS[0],
+                                'fill-opacity': t.status === 3 ? 0.45 : 1}));
+    if (t.late) {
+      g.appendChild(el('circle', {class: 'late-ring', cx: s.x(t.x), cy: s.y(t.y),
+                                  r: radius + 8}));
+    }
+    g.appendChild(el('text', {class: 'task-label', x: s.x(t.x) + radius + 4,
+                              y: s.y(t.y) + 7}, t.name));
+    g.addEventListener('click', (ev) => { ev.stopPropagation(); select('task', t.index); });
+    svg.appendChild(g);
+  }
+  for (const a of state.agents) {
+    if (a.x === null) continue;
+    const x = s.x(a.x), y = s.y(a.y);
+    const g = el('g', {class: 'agent', 'data-agent-index': a.index});
+    if (page.selected && page.selected.kind === 'agent' && page.selected.index === a.index) {
+      g.classList.add('selected');
+    }
+    const hx = x + Math.cos(a.yaw) * 34, hy = y - Math.sin(a.yaw) * 34;
+    g.appendChild(el('line', {x1: x, y1: y, x2: hx, y2: hy, stroke: '#111827',
+                              'stroke-width': 5, 'stroke-linecap': 'round'}));
+    g.appendChild(el('circle', {cx: x, cy: y, r: 20, fill: agentColour(a.index)}));
+    g.appendChild(el('text', {class: 'agent-label', x: x - 20, y: y - 28}, a.name));
+    g.addEventListener('click', (ev) => { ev.stopPropagation(); select('agent', a.index); });
+    svg.appendChild(g);
+  }
+}
+
+// -- panels --------------------------------------------------------------------------------
+
+function taskName(j) {
+  const t = page.state && page.state.tasks[j];
+  return t ? t.name : (j >= 0 ? `task ${j}` : 'none');
+}
+
+function drawHeader(state) {
+  const p = state.planner;
+  const badge = $('planner');
+  badge.dataset.level = p.level || '';
+  badge.textContent = `planner ${p.level || '?'}` + (p.message ? `: ${p.message}` : '');
+  const c = state.counts;
+  const counts = $('counts');
+  counts.replaceChildren();
+  for (const [label, n] of [['done', c.done], ['open', c.open], ['in progress', c.in_progress],
+                            ['cancelled', c.cancelled], ['tasks', c.tasks]]) {
+    const span = document.createElement('span');
+    span.dataset.count = label;
+    span.textContent = `${label} ${n}`;
+    counts.appendChild(span);
+  }
+  const f = $('forecast');
+  f.replaceChildren();
+  const trend = p.trend_s === null ? '' : (p.trend_s > 0.05 ? ' ↑ later' :
+    (p.trend_s < -0.05 ? ' ↓ sooner' : ' → steady'));
+  for (const text of [`predicted completion ${fmt(p.predicted_completion_s, 1, ' s')}${trend}`,
+                      `remaining ${fmt(p.predicted_remaining_s, 1, ' s')}`,
+                      `mission time ${fmt(p.mission_time_s, 1, ' s')}`]) {
+    const span = document.createElement('span');
+    span.textContent = text;
+    f.appendChild(span);
+  }
+}
+
+function drawAgents(state) {
+  const body = $('agents').tBodies[0];
+  body.replaceChildren();
+  for (const a of state.agents) {
+    const row = body.insertRow();
+    row.dataset.agentIndex = a.index;
+    if (page.selected && page.selected.kind === 'agent' && page.selected.index === a.index) {
+      row.classList.add('selected');
+    }
+    const name = cell(row, a.name, 'agent-name');
+    name.style.color = agentColour(a.index);
+    cell(row, a.task >= 0 ? taskName(a.task) : 'none', 'agent-task');
+    cell(row, (a.pinned >= 0 ? 'pinned' : a.why.why) || '–', 'agent-why');
+    cell(row, fmt(a.why.cost, 3));
+    const ru = a.why.runner_up;
+    cell(row, ru === null || ru < 0 ? '–' : `${taskName(ru)} (${fmt(a.why.runner_up_cost, 3)})`);
+    cell(row, a.speed_factor === null ? '–' : `×${a.speed_factor.toFixed(2)}`);
+    row.addEventListener('click', () => select('agent', a.index));
+  }
+}
+
+function drawTasks(state) {
+  const body = $('tasks').tBodies[0];
+  body.replaceChildren();
+  for (const t of state.tasks) {
+    const row = body.insertRow();
+    row.dataset.taskIndex = t.index;
+    if (t.late) row.classList.add('late');
+    if (page.selected && page.selected.kind === 'task' && page.selected.index === t.index) {
+      row.classList.add('selected');
+    }
+    cell(row, String(t.index));
+    cell(row, t.name, 'task-name');
+    const status = cell(row, STATUS[t.status] || String(t.status), 'status');
+    status.dataset.status = t.status;
+    const who = t.pinned_by >= 0 ? t.pinned_by : t.agent;
+    cell(row, who >= 0 ? state.agents[who].name + (t.pinned_by >= 0 ? ' (pinned)' : '') : '–');
+    cell(row, t.priority === 1 ? '1' : String(t.priority));
+    cell(row, t.late ? `late: ${fmt(t.late.predicted_s, 1)} > ${fmt(t.late.deadline_s, 1)} s`
+      : fmt(t.deadline_s, 1, ' s'));
+    row.addEventListener('click', () => select('task', t.index));
+  }
+  const late = $('late');
+  late.replaceChildren();
+  for (const t of state.tasks.filter((t) => t.late)) {
+    const li = document.createElement('li');
+    li.textContent = `${t.name}: predicted done at ${fmt(t.late.predicted_s, 1)} s, deadline ` +
+      `${fmt(t.late.deadline_s, 1)} s`;
+    late.appendChild(li);
+  }
+  if (!late.children.length) {
+    const li = document.createElement('li');
+    li.className = 'none';
+    li.textContent = 'none';
+    late.appendChild(li);
+  }
+  const d = state.decision;
+  $('decision').textContent = d.decided_by
+    ? `last decision: ${d.decided_by} (policy ${d.policy}, ${d.trigger})` : '';
+  const refused = Object.entries(state.dashboard || {});
+  $('refused').textContent = refused.length
+    ? 'refused requests: ' + refused.map(([k, v]) => `${k} ${v}`).join(', ') : '';
+}
+
+function fillSelect(select, options, keep) {
+  const before = select.value;
+  select.replaceChildren();
+  for (const [value, text] of options) {
+    const option = document.createElement('option');
+    option.value = String(value);
+    option.textContent = text;
+    select.appendChild(option);
+  }
+  if (keep && options.some(([v]) => String(v) === before)) select.value = before;
+}
+
+function drawSelection(state) {
+  const sel = page.selected;
+  $('task-actions').hidden = !(sel && sel.kind === 'task');
+  $('agent-actions').hidden = !(sel && sel.kind === 'agent');
+  fillSelect($('task-agent'), state.agents.map((a) => [a.index, a.name]), true);
+  fillSelect($('agent-task'), state.tasks.filter((t) => t.status < 2)
+    .map((t) => [t.index, `${t.index}: ${t.name}`]), true);
+  if (!sel) {
+    $('selection-title').textContent = 'Select a task or a robot';
+    return;
+  }
+  if (sel.kind === 'task') {
+    const t = state.tasks[sel.index];
+    if (!t) return;
+    $('selection-title').textContent = `Task ${t.index}: ${t.name} (${STATUS[t.status]})`;
+  } else {
+    const a = state.agents[sel.index];
+    if (!a) return;
+    $('selection-title').textContent = `Robot ${a.name}`;
+    const w = a.why;
+    const lines = [`task: ${a.task >= 0 ? taskName(a.task) : 'none'}` +
+                   (a.pinned >= 0 ? ` (pinned to ${taskName(a.pinned)})` : '')];
+    if (w.why) lines.push(`why: ${w.why}, cost ${fmt(w.cost, 3)}`);
+    if (w.runner_up !== null && w.runner_up >= 0) {
+      lines.push(`runner-up: ${taskName(w.runner_up)}, cost ${fmt(w.runner_up_cost, 3)}`);
+    }
+    if (w.forbidden.length) lines.push(`forbidden: ${w.forbidden.map(taskName).join(', ')}`);
+    if (a.route.length) lines.push(`route: ${a.route.map(taskName).join(' → ')}`);
+    lines.push(`speed factor: ${a.speed_factor === null ? '–' : a.speed_factor.toFixed(2)}`);
+    $('agent-why').textContent = lines.join('\n');
+  }
+}
+
+function render() {
+  const state = page.state;
+  if (!state) return;
+  drawHeader(state);
+  drawMap(state);
+  drawAgents(state);
+  drawTasks(state);
+  drawSelection(state);
+  document.body.dataset.version = state.version;
+}
+
+function select(kind, index) {
+  page.selected = {kind, index};
+  render();
+}
+
+// -- commands ------------------------------------------------------------------------------
+
+function showAnswer(accepted, text) {
+  const answer = $('answer');
+  answer.dataset.accepted = String(accepted);
+  answer.textContent = text;
+}
+
+async function send(command, label) {
+  const token = page.token || $('token').value;
+  showAnswer('', `${label}: sent`);
+  try {
+    const response = await fetch('/api/command', {
+      method: 'POST', headers: {'Content-Type': 'application/json', 'X-Dashboard-Token': token},
+      body: JSON.stringify(command),
+    });
+    const body = await response.json();
+    if (body.accepted) {
+      showAnswer(true, `${label}: accepted` + (command.kind === 'add' ? ` (task ${body.task})`
+        : ''));
+    } else {
+      showAnswer(false, `${label}: refused (${response.status}) ${body.reason}`);
+    }
+    $('answer').dataset.status = String(response.status);
+  } catch (err) {
+    showAnswer(false, `${label}: not sent (${err})`);
+  }
+}
+
+function selectedTask() { return page.selected && page.selected.index; }
+
+function wire() {
+  $('cancel-task').addEventListener('click', () =>
+    send({kind: 'cancel', task: selectedTask()}, `cancel ${taskName(selectedTask())}`));
+  $('set-priority').addEventListener('click', () => {
+    const value = Number($('priority-value').value);
+    send({kind: 'priority', task: selectedTask(), value},
+         `priority ${value} for ${taskName(selectedTask())}`);
+  });
+  for (const kind of ['pin', 'forbid', 'allow']) {
+    $(kind).addEventListener('click', () => {
+      const agent = Number($('task-agent').value);
+      const name = page.state.agents[agent].name;
+      send({kind: kind === 'pin' ? 'assign' : kind, agent: name, task: selectedTask()},
+           `${kind} ${name} / ${taskName(selectedTask())}`);
+    });
+  }
+  $('pin-agent').addEventListener('click', () => {
+    const a = page.state.agents[page.selected.index];
+    const task = Number($('agent-task').value);
+    send({kind: 'assign', agent: a.name, task}, `pin ${a.name} / ${taskName(task)}`);
+  });
+  $('release').addEventListener('click', () => {
+    const a = page.state.agents[page.selected.index];
+    send({kind: 'release', agent: a.name}, `release ${a.name}`);
+  });
+  $('add-mode').addEventListener('click', () => {
+    page.adding = !page.adding;
+    $('add-mode').setAttribute('aria-pressed', String(page.adding));
+  });
+  $('map').addEventListener('click', (ev) => {
+    if (!page.adding || !page.state) return;
+    const svg = $('map');
+    const point = svg.createSVGPoint();
+    point.x = ev.clientX;
+    point.y = ev.clientY;
+    const p = point.matrixTransform(svg.getScreenCTM().inverse());
+    const [x, y] = scale(page.state).back(p.x, p.y);
+    page.adding = false;
+    $('add-mode').setAttribute('aria-pressed', 'false');
+    send({kind: 'add', x, y}, `add a task at (${x.toFixed(2)}, ${y.toFixed(2)})`);
+  });
+  if (!page.token) {
+    $('token-box').hidden = false;
+    $('token').value = sessionStorage.getItem('dashboard-token') || '';
+    $('token').addEventListener('change', () =>
+      sessionStorage.setItem('dashboard-token', $('token').value));
+  }
+}
+
+// -- live updates --------------------------------------------------------------------------
+
+function connect() {
+  const ws = new WebSocket(`${location.protocol === 'https:' ? 'wss' : 'ws'}://${location.host}/ws`);
+  ws.addEventListener('open', () => {
+    $('connection').dataset.connected = 'true';
+    $('connection').textContent = 'live';
+  });
+  ws.addEventListener('message', (ev) => {
+    const msg = JSON.parse(ev.data);
+    if (msg.type === 'map') {
+      page.map = msg.map;
+      page.mapImage = mapImage(msg.map);
+    } else if (msg.type === 'state') {
+      page.state = msg.state;
+    }
+    render();
+  });
+  ws.addEventListener('close', () => {
+    $('connection').dataset.connected = 'false';
+    $('connection').textContent = 'reconnecting';
+    setTimeout(connect, 1000);
+  });
+}
+
+wire();
+connect();
