@@ -31,12 +31,14 @@ SOURCES := $(shell find $(addprefix src/,$(PACKAGES)) \
 
 VENV_STAMP := $(VENV)/.requirements.stamp
 INSTALL_STAMP := $(VENV)/.install.stamp
+BROWSER_STAMP := $(VENV)/.browser.stamp
 
-.PHONY: help venv install demo test lint bench policies params clean
+.PHONY: help venv install browser demo test lint bench policies params clean
 
 help:
 	@echo 'make venv      create $(VENV) ($(PYTHON)) and install requirements.txt'
-	@echo 'make install   pip-install the four packages into $(VENV)'
+	@echo 'make install   pip-install the five packages into $(VENV)'
+	@echo "make browser   apt-get install chromium + chromium-driver (the dashboard's browser tests)"
 	@echo 'make demo      run the one-process mission stack (mission) with default parameters'
 	@echo 'make test      ruff check + the whole pytest suite'
 	@echo 'make bench     run bench/bench_*.py and bench/soak.py (the helpers are modules)'
@@ -61,13 +63,23 @@ $(INSTALL_STAMP): $(VENV_STAMP) $(SOURCES)
 	rm -rf $(addsuffix /build,$(addprefix src/,$(PACKAGES))) src/*/*.egg-info
 	touch $@
 
+# The dashboard's browser tests drive the distribution's Chromium (Selenium, requirements.txt);
+# installed once (as root, as in CI), only when either program is missing.
+browser: $(BROWSER_STAMP)
+
+$(BROWSER_STAMP): $(VENV_STAMP)
+	command -v chromium >/dev/null && command -v chromedriver >/dev/null || { \
+		apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q \
+			--no-install-recommends chromium chromium-driver; }
+	touch $@
+
 demo: install
 	$(BIN)/mission
 
 lint: venv
 	$(BIN)/ruff check .
 
-test: install
+test: install browser
 	$(BIN)/ruff check .
 	$(BIN)/pytest
 

@@ -45,11 +45,15 @@ function agentColour(i) { return AGENT_COLOURS[i % AGENT_COLOURS.length]; }
 
 function scale(state) {
   const [x0, y0, x1, y1] = state.bounds;
-  const side = Math.max(x1 - x0, y1 - y0) || 1;
+  // A margin around the world, so labels at its edge stay on the page.
+  const pad = 0.05 * (Math.max(x1 - x0, y1 - y0) || 1);
+  const side = (Math.max(x1 - x0, y1 - y0) || 1) + 2 * pad;
+  const left = x0 - pad, bottom = y0 - pad;
   return {
-    x: (x) => ((x - x0) / side) * SIZE,
-    y: (y) => SIZE - ((y - y0) / side) * SIZE,
-    back: (px, py) => [x0 + (px / SIZE) * side, y0 + ((SIZE - py) / SIZE) * side],
+    x: (x) => ((x - left) / side) * SIZE,
+    y: (y) => SIZE - ((y - bottom) / side) * SIZE,
+    back: (px, py) => [left + (px / SIZE) * side, bottom + ((SIZE - py) / SIZE) * side],
+    x0: ((x0 - left) / side) * SIZE, y0: SIZE - ((y1 - bottom) / side) * SIZE,
     w: ((x1 - x0) / side) * SIZE, h: ((y1 - y0) / side) * SIZE,
   };
 }
@@ -80,7 +84,7 @@ function drawMap(state) {
   const svg = $('map');
   const s = scale(state);
   svg.replaceChildren();
-  svg.appendChild(el('rect', {class: 'world', x: 0, y: SIZE - s.h, width: s.w, height: s.h}));
+  svg.appendChild(el('rect', {class: 'world', x: s.x0, y: s.y0, width: s.w, height: s.h}));
   if (page.mapImage && page.map) {
     const g = page.map;
     const x = s.x(g.origin[0]);
@@ -126,8 +130,11 @@ function drawMap(state) {
       g.appendChild(el('circle', {class: 'late-ring', cx: s.x(t.x), cy: s.y(t.y),
                                   r: radius + 8}));
     }
-    g.appendChild(el('text', {class: 'task-label', x: s.x(t.x) + radius + 4,
-                              y: s.y(t.y) + 7}, t.name));
+    // Labels right of the task, left of it in the right third (they stay inside the map).
+    const right = s.x(t.x) < SIZE * 0.66;
+    g.appendChild(el('text', {class: 'task-label', x: s.x(t.x) + (right ? 1 : -1) * (radius + 4),
+                              y: s.y(t.y) + 7, 'text-anchor': right ? 'start' : 'end'},
+                     t.name));
     g.addEventListener('click', (ev) => { ev.stopPropagation(); select('task', t.index); });
     svg.appendChild(g);
   }
@@ -138,11 +145,14 @@ function drawMap(state) {
     if (page.selected && page.selected.kind === 'agent' && page.selected.index === a.index) {
       g.classList.add('selected');
     }
-    const hx = x + Math.cos(a.yaw) * 34, hy = y - Math.sin(a.yaw) * 34;
-    g.appendChild(el('line', {x1: x, y1: y, x2: hx, y2: hy, stroke: '#111827',
-                              'stroke-width': 5, 'stroke-linecap': 'round'}));
     g.appendChild(el('circle', {cx: x, cy: y, r: 20, fill: agentColour(a.index)}));
-    g.appendChild(el('text', {class: 'agent-label', x: x - 20, y: y - 28}, a.name));
+    // The heading: a pointer from the centre out past the rim.
+    const c = Math.cos(a.yaw), sn = -Math.sin(a.yaw);
+    g.appendChild(el('polygon', {class: 'heading', points: [
+      [x + c * 34, y + sn * 34], [x - sn * 9, y + c * 9], [x + sn * 9, y - c * 9]]
+      .map(([px, py]) => `${px},${py}`).join(' ')}));
+    g.appendChild(el('text', {class: 'agent-label', x: x, y: y - 30, 'text-anchor': 'middle'},
+                     a.name));
     g.addEventListener('click', (ev) => { ev.stopPropagation(); select('agent', a.index); });
     svg.appendChild(g);
   }
@@ -183,48 +193,59 @@ function drawHeader(state) {
   }
 }
 
-function drawAgents(state) {
-  const body = $('agents').tBodies[0];
-  body.replaceChildren();
-  for (const a of state.agents) {
+// Rows are kept and their cells re-written: a row under the pointer is never replaced.
+function syncRows(body, n, columns, onClick) {
+  while (body.rows.length > n) body.deleteRow(-1);
+  while (body.rows.length < n) {
     const row = body.insertRow();
-    row.dataset.agentIndex = a.index;
-    if (page.selected && page.selected.kind === 'agent' && page.selected.index === a.index) {
-      row.classList.add('selected');
-    }
-    const name = cell(row, a.name, 'agent-name');
-    name.style.color = agentColour(a.index);
-    cell(row, a.task >= 0 ? taskName(a.task) : 'none', 'agent-task');
-    cell(row, (a.pinned >= 0 ? 'pinned' : a.why.why) || '–', 'agent-why');
-    cell(row, fmt(a.why.cost, 3));
-    const ru = a.why.runner_up;
-    cell(row, ru === null || ru < 0 ? '–' : `${taskName(ru)} (${fmt(a.why.runner_up_cost, 3)})`);
-    cell(row, a.speed_factor === null ? '–' : `×${a.speed_factor.toFixed(2)}`);
-    row.addEventListener('click', () => select('agent', a.index));
+    const index = body.rows.length - 1;
+    for (const cls of columns) cell(row, '', cls);
+    row.addEventListener('click', () => onClick(index));
   }
+  return Array.from(body.rows);
+}
+
+function setCells(row, values) {
+  values.forEach((value, k) => {
+    if (row.cells[k].textContent !== value) row.cells[k].textContent = value;
+  });
+}
+
+function drawAgents(state) {
+  const rows = syncRows($('agents').tBodies[0], state.agents.length,
+    ['agent-name', 'agent-task', 'agent-why', '', '', ''], (i) => select('agent', i));
+  state.agents.forEach((a, i) => {
+    const row = rows[i];
+    row.dataset.agentIndex = a.index;
+    row.classList.toggle('selected',
+      Boolean(page.selected && page.selected.kind === 'agent' && page.selected.index === i));
+    row.cells[0].style.color = agentColour(a.index);
+    const ru = a.why.runner_up;
+    setCells(row, [a.name, a.task >= 0 ? taskName(a.task) : 'none',
+      (a.pinned >= 0 ? 'pinned' : a.why.why) || '–', fmt(a.why.cost, 3),
+      ru === null || ru < 0 ? '–' : `${taskName(ru)} (${fmt(a.why.runner_up_cost, 3)})`,
+      a.speed_factor === null ? '–' : `×${a.speed_factor.toFixed(2)}`]);
+  });
 }
 
 function drawTasks(state) {
-  const body = $('tasks').tBodies[0];
-  body.replaceChildren();
-  for (const t of state.tasks) {
-    const row = body.insertRow();
+  const rows = syncRows($('tasks').tBodies[0], state.tasks.length,
+    ['', 'task-name', 'status', 'task-agent', 'task-priority', 'task-deadline'],
+    (j) => select('task', j));
+  state.tasks.forEach((t, j) => {
+    const row = rows[j];
     row.dataset.taskIndex = t.index;
-    if (t.late) row.classList.add('late');
-    if (page.selected && page.selected.kind === 'task' && page.selected.index === t.index) {
-      row.classList.add('selected');
-    }
-    cell(row, String(t.index));
-    cell(row, t.name, 'task-name');
-    const status = cell(row, STATUS[t.status] || String(t.status), 'status');
-    status.dataset.status = t.status;
+    row.classList.toggle('late', Boolean(t.late));
+    row.classList.toggle('selected',
+      Boolean(page.selected && page.selected.kind === 'task' && page.selected.index === j));
+    row.cells[2].dataset.status = t.status;
     const who = t.pinned_by >= 0 ? t.pinned_by : t.agent;
-    cell(row, who >= 0 ? state.agents[who].name + (t.pinned_by >= 0 ? ' (pinned)' : '') : '–');
-    cell(row, t.priority === 1 ? '1' : String(t.priority));
-    cell(row, t.late ? `late: ${fmt(t.late.predicted_s, 1)} > ${fmt(t.late.deadline_s, 1)} s`
-      : fmt(t.deadline_s, 1, ' s'));
-    row.addEventListener('click', () => select('task', t.index));
-  }
+    setCells(row, [String(t.index), t.name, STATUS[t.status] || String(t.status),
+      who >= 0 ? state.agents[who].name + (t.pinned_by >= 0 ? ' (pinned)' : '') : '–',
+      t.priority === 1 ? '1' : String(t.priority),
+      t.late ? `late: ${fmt(t.late.predicted_s, 1)} > ${fmt(t.late.deadline_s, 1)} s`
+        : fmt(t.deadline_s, 1, ' s')]);
+  });
   const late = $('late');
   late.replaceChildren();
   for (const t of state.tasks.filter((t) => t.late)) {
@@ -248,6 +269,10 @@ function drawTasks(state) {
 }
 
 function fillSelect(select, options, keep) {
+  // Re-filled only when the choices change: an open list is not disturbed by updates.
+  const key = JSON.stringify(options);
+  if (select.dataset.key === key) return;
+  select.dataset.key = key;
   const before = select.value;
   select.replaceChildren();
   for (const [value, text] of options) {
