@@ -19,7 +19,7 @@ from write_params_files import params_files
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / 'src'
 DESIGN = (ROOT / 'docs' / 'design.md').read_text()
-NODE_PACKAGES = ('task_server', 'agent_sim', 'mission_planner')
+NODE_PACKAGES = ('task_server', 'agent_sim', 'mission_planner', 'mission_dashboard')
 #: Modules that may import only the standard library, numpy and these extras.
 PURE_EXTRAS = {'yaml', 'matplotlib', 'gymnasium', 'tqdm', 'scipy', 'ortools'}
 ROS_MODULES = ('rclpy', 'rcl_interfaces', 'builtin_interfaces', 'std_msgs', 'geometry_msgs',
@@ -109,7 +109,8 @@ def test_pure_module_imports_only_stdlib_numpy_and_pure_siblings(name):
             assert node.module in pure, f'{name} imports {node.module}'
 
 
-@pytest.mark.parametrize('pkg', ('mission_common', 'task_server', 'agent_sim'))
+@pytest.mark.parametrize('pkg', ('mission_common', 'task_server', 'agent_sim',
+                                 'mission_dashboard'))
 def test_packages_below_the_planner_import_no_other_node_package(pkg):
     others = set(NODE_PACKAGES) - {pkg}
     for path in source_files(pkg):
@@ -123,7 +124,7 @@ def test_only_the_runner_and_launch_file_start_other_node_packages():
                 SRC / 'mission_planner' / 'launch' / 'mission.launch.py'}
     for path in source_files('mission_planner'):
         if path not in starters:
-            assert not imports_of(path) & {'task_server', 'agent_sim'}, path
+            assert not imports_of(path) & {'task_server', 'agent_sim', 'mission_dashboard'}, path
 
 
 def test_shipped_params_files_are_generated_from_the_dataclasses():

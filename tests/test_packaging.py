@@ -25,6 +25,7 @@ EXECUTABLES = {
     'task_server': ['task_server'],
     'agent_sim': ['agent'],
     'mission_planner': ['planner', 'mission', 'mission-planner'],
+    'mission_dashboard': ['dashboard'],
 }
 PACKAGES = list(EXECUTABLES)
 PACKAGE_EXES = [(pkg, exe) for pkg, exes in EXECUTABLES.items() for exe in exes]
@@ -76,7 +77,8 @@ def package_files(pkg):
                     'lint/*.toml', 'rviz/*.rviz']:
         pairs += [(f, Path('share', pkg, f.relative_to(src))) for f in sorted(src.glob(pattern))]
     lib = site_packages('.')
-    patterns = ['**/*.py'] + (['policies/*.npz'] if pkg == 'mission_planner' else [])
+    patterns = ['**/*.py'] + {'mission_planner': ['policies/*.npz'],
+                              'mission_dashboard': ['static/*']}.get(pkg, [])
     for pattern in patterns:
         for f in sorted((src / pkg).glob(pattern)):
             pairs.append((f, lib / pkg / f.relative_to(src / pkg)))

@@ -10,10 +10,11 @@ import sys
 SRC = Path(__file__).resolve().parents[1] / 'src'
 # The dataclasses of this source tree, never an installed (maybe stale) copy of the packages.
 sys.path[:0] = [str(SRC / pkg) for pkg in ('mission_common', 'task_server', 'agent_sim',
-                                            'mission_planner')]
+                                            'mission_planner', 'mission_dashboard')]
 
 from agent_sim.agent_node import AgentConfig  # noqa: E402
 from mission_common.params_file import params_file_text  # noqa: E402
+from mission_dashboard.dashboard_params import DashboardParams  # noqa: E402
 from mission_planner.node.params import PlannerParams  # noqa: E402
 from task_server.task_server_node import TaskServerConfig  # noqa: E402
 
@@ -27,6 +28,7 @@ NODES = (
      "Run it in the agent's namespace: add -r __ns:=/robot1 -r allocations:=/allocations;\n"
      'per-agent values (start_x, start_y, seed, agent_name) go after the file with -p.'),
     ('mission_planner', 'planner', 'planner', PlannerParams, ''),
+    ('mission_dashboard', 'dashboard', 'dashboard', DashboardParams, ''),
 )
 
 

@@ -6,6 +6,7 @@
     ros2 launch mission_planner mission.launch.py
     ros2 launch mission_planner mission.launch.py params_file:=/path/to/my_mission.yaml
     ros2 launch mission_planner mission.launch.py rviz:=true    # and RViz 2 (rviz/mission.rviz)
+    ros2 launch mission_planner mission.launch.py dashboard:=true   # and the web dashboard
 
 Every node reads the same params file as the one-process ``mission`` (default: this package's
 ``config/mission.yaml``). The agents are started in their namespaces (``/robot1/agent``, ...)
@@ -41,6 +42,10 @@ def _stack(context, *args, **kwargs):
                       parameters=[params_file],
                       arguments=['--executor', LaunchConfiguration('executor')],
                       output='screen'))
+    if LaunchConfiguration('dashboard').perform(context).lower() in ('true', '1'):
+        # The operator's web dashboard (mission_dashboard): http://127.0.0.1:8080/ by default.
+        nodes.append(Node(package='mission_dashboard', executable='dashboard', name='dashboard',
+                          parameters=[params_file], output='screen'))
     if LaunchConfiguration('rviz').perform(context).lower() in ('true', '1'):
         config = os.path.join(get_package_share_directory('mission_planner'), 'rviz',
                               'mission.rviz')
@@ -59,5 +64,8 @@ def generate_launch_description():
                               description="the planner's rclpy executor: events or single"),
         DeclareLaunchArgument('rviz', default_value='false',
                               description='also start RViz 2 with rviz/mission.rviz'),
+        DeclareLaunchArgument('dashboard', default_value='false',
+                              description="also start the operator's web dashboard "
+                                          '(mission_dashboard, 127.0.0.1:8080)'),
         OpaqueFunction(function=_stack),
     ])
