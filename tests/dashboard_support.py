@@ -25,7 +25,8 @@ from std_msgs.msg import Int32MultiArray, String, UInt8MultiArray
 
 from mission_common import qos
 from mission_common.mission import mission_from_dict, save_mission
-from mission_planner.mission_main import find_config, running_stack
+from mission_dashboard.dashboard_node import Dashboard
+from mission_planner.node.mission_main import find_config, running_stack
 
 #: A task name that is markup: the page must show it as text.
 MARKUP_NAME = '<b id="bold">bold</b> & <img src=x onerror="window.pwned=1">'
@@ -100,6 +101,11 @@ class TopicProbe(Node):
         if condition(self):
             future.set_result(True)
         return future
+
+
+def dashboard_of(stack) -> Dashboard:
+    """Return the stack's dashboard node."""
+    return next(node for node in stack.nodes if isinstance(node, Dashboard))
 
 
 def write_mission(path, mission=None):

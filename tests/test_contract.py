@@ -121,6 +121,7 @@ def test_packages_below_the_planner_import_no_other_node_package(pkg):
 
 def test_only_the_runner_and_launch_file_start_other_node_packages():
     starters = {SRC / 'mission_planner' / 'mission_planner' / 'node' / 'mission_main.py',
+                SRC / 'mission_planner' / 'mission_planner' / 'node' / 'dashboard_option.py',
                 SRC / 'mission_planner' / 'launch' / 'mission.launch.py'}
     for path in source_files('mission_planner'):
         if path not in starters:

@@ -15,6 +15,7 @@ from dashboard_support import (
     answer,
     chromium,
     click,
+    dashboard_of,
     live_stack,
     MARKUP_NAME,
     MISSION,
@@ -39,7 +40,7 @@ def stack(tmp_path_factory):
 def page(stack):
     driver = chromium()
     try:
-        driver.get(stack[0].dashboard.url)
+        driver.get(dashboard_of(stack[0]).url)
         wait_page(driver, lambda d: d.find_element(By.ID, 'connection').get_attribute(
             'data-connected') == 'true', message='the page never connected')
         yield driver

@@ -63,8 +63,9 @@ def test_off_loopback_commands_without_the_token_are_refused(namespace, tmp_path
     log_path = tmp_path / 'mission.log'
     with log_path.open('w') as log:
         proc = subprocess.Popen(in_namespace(name, [
-            sys.executable, '-m', 'mission_planner.mission_main', '--png', '', '--timeout', '300',
-            '--ros-args', '-p', f'mission_file:={mission}', '-p', 'speed:=0.01',
+            sys.executable, '-m', 'mission_planner.node.mission_main', '--png', '',
+            '--timeout', '300', '--ros-args', '-p', f'mission_file:={mission}',
+            '-p', 'speed:=0.01',
             '-p', 'dashboard:=true', '-p', f'host:={address}', '-p', 'port:=8080',
             '-p', f'token_file:={token_file}']),
             env=env, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
@@ -92,7 +93,7 @@ def test_off_loopback_without_a_token_does_not_start(namespace, tmp_path):
     name, address = namespace
     env = dict(child_env(), ROS_DOMAIN_ID=str(owned_domain_id()))
     done = subprocess.run(in_namespace(name, [
-        sys.executable, '-m', 'mission_planner.mission_main', '--png', '', '--ros-args',
+        sys.executable, '-m', 'mission_planner.node.mission_main', '--png', '', '--ros-args',
         '-p', 'dashboard:=true', '-p', f'host:={address}']),
         env=env, capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL)
     assert done.returncode == 2, done.stdout + done.stderr

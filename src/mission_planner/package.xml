@@ -11,7 +11,10 @@
   <!-- only the one-process mission runner and the launch file start these two -->
   <exec_depend>task_server</exec_depend>
   <exec_depend>agent_sim</exec_depend>
+  <!-- only for mission -p dashboard:=true and the launch file's dashboard:=true -->
+  <exec_depend>mission_dashboard</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>

@@ -19,10 +19,6 @@ Every node is namespaced as in a real deployment: ``/task_server``, ``/<agent>/a
 ``allocations`` remapped to ``/allocations``), ``/planner``; all run on one executor. The agents
 start where the task server's mission puts them (:func:`agent_overrides`, also used by the
 launch file). :func:`run_mission` is the same run as a function (tests, benchmarks).
-
-``-p dashboard:=true`` also starts the operator's dashboard (``mission_dashboard``, imported
-only then) in the same process and prints its URL; its ``host``, ``port``, ``token`` ... come
-from the same ``--ros-args``.
 """
 
 from contextlib import contextmanager
@@ -35,7 +31,6 @@ import time
 
 from nav_msgs.msg import Odometry
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 from rclpy.context import Context
 from rclpy.exceptions import ParameterException
@@ -64,6 +59,7 @@ from mission_common.node_main import (
 from mission_common.node_params import agent_names, read_config
 from mission_common.package_files import package_file
 from mission_common.params_file import read_section
+from mission_planner.node.dashboard_option import start_dashboard
 from mission_planner.node.planner_node import Planner, PlannerStartupError
 from task_server.store import StoreError
 from task_server.task_server_node import build_mission, TaskServer, TaskServerConfig
@@ -156,11 +152,6 @@ class MissionMonitor(Node):
 
     def __init__(self, agents, board, echo=print, **kwargs):
         super().__init__('mission_monitor', **kwargs)
-        self.declare_parameter('dashboard', False, ParameterDescriptor(
-            description="also serve the operator's web dashboard (mission_dashboard) in this "
-                        'process', read_only=True))
-        #: Whether the operator's dashboard was asked for (``-p dashboard:=true``).
-        self.wants_dashboard = bool(self.get_parameter('dashboard').value)
         self._agents = tuple(agents)
         self._board = board
         self._echo = echo or (lambda line: None)
@@ -260,7 +251,6 @@ class Stack:
 
     :ivar finished: done once every task is done or the planner stopped.
     :ivar planner_created: ``time.time()`` when the planner (and its decision timer) was made.
-    :ivar dashboard: the operator's dashboard node (``-p dashboard:=true``), else None.
     """
 
     context: Context
@@ -271,7 +261,6 @@ class Stack:
     monitor: MissionMonitor
     finished: Future
     planner_created: float
-    dashboard: Node | None = None
 
 
 def create_stack(context, echo=None, argv=()) -> Stack:
@@ -305,19 +294,7 @@ def create_stack(context, echo=None, argv=()) -> Stack:
         nodes.append(planner)
         planner_created = time.time()
         monitor = MissionMonitor(agents, lambda: server.board, echo=echo, context=context)
-        nodes.append(monitor)
-        dashboard = None
-        if monitor.wants_dashboard:
-            # Here, not at the top: the dashboard (and its web library) is optional and only
-            # loaded when asked for.
-            try:
-                from mission_dashboard.dashboard_node import Dashboard
-            except ImportError as exc:
-                raise ValueError(f'dashboard:=true needs the mission_dashboard package '
-                                 f'({exc})') from None
-            dashboard = Dashboard(context=context,
-                                  parameter_overrides=empty_list_overrides(argv, 'dashboard'))
-            nodes.append(dashboard)
+        nodes += [monitor, *start_dashboard(monitor, context, argv)]
     except BaseException:
         for node in reversed(nodes):
             node.destroy_node()
@@ -325,8 +302,7 @@ def create_stack(context, echo=None, argv=()) -> Stack:
     finished = Future()
     for f in (monitor.finished, planner.finished):
         f.add_done_callback(lambda _f: finished.done() or finished.set_result(True))
-    return Stack(context, nodes, mission, agents, planner, monitor, finished, planner_created,
-                 dashboard)
+    return Stack(context, nodes, mission, agents, planner, monitor, finished, planner_created)
 
 
 @contextmanager
@@ -401,8 +377,6 @@ def run_mission(ros_args=(), *, timeout: float = 120.0, executor: str = 'single'
     args = ['mission', '--ros-args', *quiet, '--params-file', str(params_file), *ros_args]
     try:
         with running_stack(args, executor, echo) as (stack, spinner):
-            if stack.dashboard is not None:
-                print(f'dashboard: {stack.dashboard.url}', flush=True)
             try:
                 spin_until_done(spinner, stack.finished, stack.context,
                                 deadline=time.monotonic() + timeout, stop=stop)
@@ -425,7 +399,7 @@ def usage(prog: str = 'mission') -> str:
         'SIGINT / SIGTERM stopped it (summary printed), 1 on timeout, 2 on a startup error.',
         '--ros-args apply to every node, after (winning over)',
         f'{find_config("mission.yaml")}; e.g. -p seed:=3, -p policy:=greedy,',
-        '-p random_tasks:=2, --params-file my.yaml.',
+        '-p random_tasks:=2, -p dashboard:=true (the web dashboard), --params-file my.yaml.',
         '',
         'options:',
         '  --png PATH     trajectories figure (default ./mission.png; "" = none)',
@@ -433,9 +407,6 @@ def usage(prog: str = 'mission') -> str:
         '  --executor E   rclpy executor: single (default) or events',
         '  --quiet        no progress lines, only the summary',
         "  --verbose      the nodes' INFO log lines too",
-        '',
-        "-p dashboard:=true also serves the operator's web dashboard (mission_dashboard) and",
-        'prints its URL; -p host:=..., -p port:=... (default 127.0.0.1:8080), -p token:=...',
     ])
 
 
