@@ -114,9 +114,12 @@ def write_mission(path, mission=None):
 
 
 @contextmanager
-def live_stack(tmp_path, *ros_args):
-    """Yield ``(stack, probe)``: the stack with its dashboard, the executor in a thread."""
-    mission = write_mission(tmp_path / 'dashboard_mission.yaml')
+def live_stack(tmp_path, *ros_args, mission=None):
+    """Yield ``(stack, probe)``: the stack with its dashboard, the executor in a thread.
+
+    :param mission: the mission (a :func:`mission_from_dict` dict; default :data:`MISSION`).
+    """
+    mission = write_mission(tmp_path / 'dashboard_mission.yaml', mission)
     args = ['mission', '--ros-args', '--log-level', 'warn', '--params-file',
             str(find_config('mission.yaml')), '-p', f'mission_file:={mission}',
             '-p', 'speed:=0.01', '-p', 'dashboard:=true', '-p', 'port:=0', *ros_args]

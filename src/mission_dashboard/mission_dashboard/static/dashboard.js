@@ -326,6 +326,8 @@ function render() {
   drawTasks(state);
   drawSelection(state);
   document.body.dataset.version = state.version;
+  // When the decision drawn was made (s, the planner's clock): how far behind the page is.
+  document.body.dataset.decisionTime = state.decision.time === null ? '' : state.decision.time;
 }
 
 function select(kind, index) {
