@@ -12,7 +12,8 @@ import tempfile
 
 ROOT = Path(__file__).resolve().parents[1]
 for _path in [ROOT / 'tests'] + [ROOT / 'src' / p for p in ('mission_common', 'task_server',
-                                                           'agent_sim', 'mission_planner')]:
+                                                           'agent_sim', 'mission_planner',
+                                                           'mission_dashboard')]:
     if str(_path) not in sys.path:
         sys.path.insert(0, str(_path))
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')

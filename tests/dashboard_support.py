@@ -12,6 +12,7 @@ from contextlib import contextmanager
 import json
 import shutil
 import threading
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray
@@ -55,6 +56,9 @@ class TopicProbe(Node):
         self.explanation = None
         self.allocations = []
         self.explanations = []
+        #: ``(explanation, time.monotonic() when it arrived)``, in arrival order (the
+        #: planner's decision times are that clock's, in this process).
+        self.received = []
         self.diagnostics = {}
         self._waits = []
         self._lock = threading.Lock()
@@ -70,6 +74,7 @@ class TopicProbe(Node):
                                      profile)
 
     def _on(self, field, msg):
+        arrived = time.monotonic()
         if field == 'poses':
             value = [(p.position.x, p.position.y) for p in msg.poses]
         elif field in ('names', 'operator'):
@@ -77,6 +82,7 @@ class TopicProbe(Node):
         elif field == 'explanation':
             value = json.loads(msg.data)
             self.explanations.append(value)
+            self.received.append((value, arrived))
         elif field == 'status':
             value = list(bytes(msg.data))
         elif field == 'alloc':
@@ -114,15 +120,17 @@ def write_mission(path, mission=None):
 
 
 @contextmanager
-def live_stack(tmp_path, *ros_args, mission=None):
+def live_stack(tmp_path, *ros_args, mission=None, dashboard=True, speed=0.01):
     """Yield ``(stack, probe)``: the stack with its dashboard, the executor in a thread.
 
     :param mission: the mission (a :func:`mission_from_dict` dict; default :data:`MISSION`).
+    :param dashboard: start the dashboard (on any free port); :param speed: the agents' (m/s).
     """
     mission = write_mission(tmp_path / 'dashboard_mission.yaml', mission)
     args = ['mission', '--ros-args', '--log-level', 'warn', '--params-file',
             str(find_config('mission.yaml')), '-p', f'mission_file:={mission}',
-            '-p', 'speed:=0.01', '-p', 'dashboard:=true', '-p', 'port:=0', *ros_args]
+            '-p', f'speed:={float(speed)}', '-p', f'dashboard:={str(dashboard).lower()}',
+            '-p', 'port:=0', *ros_args]
     with running_stack(args) as (stack, executor):
         probe = TopicProbe(context=stack.context)
         executor.add_node(probe)

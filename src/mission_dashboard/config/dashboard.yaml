@@ -30,9 +30,9 @@
     command_rate: 5.0
     # seconds a command waits for the task server's answer (then 504) (read-only: set at startup)
     answer_timeout: 3.0
-    # least seconds between two updates sent to a page (changes in between are coalesced) (read-
-    # only: set at startup)
-    update_period: 0.1
+    # least seconds between two updates sent to a page (changes in between are coalesced) and
+    # between two reads of a robot's pose (read-only: set at startup)
+    update_period: 0.2
     # largest side (cells) of the occupancy grid sent to the page (coarser by max pooling) (read-
     # only: set at startup)
     map_cells: 256

@@ -19,6 +19,7 @@ import math
 from pathlib import Path
 import queue
 import sys
+import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import OccupancyGrid, Odometry
@@ -129,6 +130,7 @@ class Dashboard(Node):
             (OPERATOR_STATE, self._on_operator_state), (DIAGNOSTICS, self._on_diagnostics),
             (MAP, self._on_map))]
         self._pose_topics = subscribe_poses(self, names, self._sources, self._on_pose)
+        self._pose_at = [-math.inf] * len(names)
         self._wake = self.create_guard_condition(self._on_outbox)
         self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics)
         guard_updates(self, DashboardParams, self._on_config)
@@ -275,6 +277,12 @@ class Dashboard(Node):
         self._changed()
 
     def _on_pose(self, i: int, msg):
+        # The page is updated at most once per update_period: poses in between are not read
+        # (odometry comes at 50 Hz per robot, in the executor the planner may share).
+        now = time.monotonic()
+        if now - self._pose_at[i] < self._cfg.update_period:
+            return
+        self._pose_at[i] = now
         topic = self._pose_topics[i]
         xy = self._guard.check(topic, self._sources[i].convert, msg, self._cfg.frame_id)
         if xy is None:

@@ -36,8 +36,8 @@ class DashboardParams:
         3.0, "seconds a command waits for the task server's answer (then 504)",
         read_only=True)
     update_period: float = param(
-        0.1, 'least seconds between two updates sent to a page (changes in between are '
-        'coalesced)', read_only=True)
+        0.2, 'least seconds between two updates sent to a page (changes in between are '
+        "coalesced) and between two reads of a robot's pose", read_only=True)
     map_cells: int = param(
         256, 'largest side (cells) of the occupancy grid sent to the page (coarser by max '
         'pooling)', read_only=True)

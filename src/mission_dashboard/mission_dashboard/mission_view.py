@@ -338,7 +338,8 @@ class MissionView:
         if self._planner is None:
             return {'level': None, 'message': 'no planner diagnostics yet',
                     'predicted_completion_s': None, 'predicted_remaining_s': None,
-                    'trend_s': None, 'policy': '', 'mission_time_s': None}
+                    'trend_s': None, 'policy': '', 'mission_time_s': None,
+                    'decision_ms_p99': None}
         level, message, values = self._planner
         trend = None
         if len(self._forecasts) >= 2:
@@ -348,7 +349,8 @@ class MissionView:
                 'predicted_remaining_s': _number(values, 'predicted_remaining_s'),
                 'trend_s': trend, 'policy': str(values.get('policy_now') or values.get('policy')
                                                   or ''),
-                'mission_time_s': _number(values, 'mission_time_s')}
+                'mission_time_s': _number(values, 'mission_time_s'),
+                'decision_ms_p99': _number(values, 'decision_ms_p99')}
 
     def _decision_row(self) -> dict:
         e = self._explanation or {}

@@ -186,7 +186,8 @@ function drawHeader(state) {
     (p.trend_s < -0.05 ? ' ↓ sooner' : ' → steady'));
   for (const text of [`predicted completion ${fmt(p.predicted_completion_s, 1, ' s')}${trend}`,
                       `remaining ${fmt(p.predicted_remaining_s, 1, ' s')}`,
-                      `mission time ${fmt(p.mission_time_s, 1, ' s')}`]) {
+                      `mission time ${fmt(p.mission_time_s, 1, ' s')}`,
+                      `decision p99 ${fmt(p.decision_ms_p99, 2, ' ms')}`]) {
     const span = document.createElement('span');
     span.textContent = text;
     f.appendChild(span);

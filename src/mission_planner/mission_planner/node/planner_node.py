@@ -132,6 +132,8 @@ class Planner(Node):
         self._input_at = 0.0
         #: seconds from an input callback's entry to its event decision's allocations publish.
         self._event_latency = deque(maxlen=1000)
+        #: ``(wall s, thread CPU s)`` of recent regular decisions (``core.decide``).
+        self._decision_s = deque(maxlen=1000)
         self._guard = InputGuard(self.get_logger())
         self._limiter = RateLimiter(cfg.max_input_rate, cfg.max_input_rate)
         self.finished = Future()
@@ -329,7 +331,9 @@ class Planner(Node):
         self._report_availability(now)
         if self._policy_ready():
             was_active = self.core.watchdog_active
+            began, began_cpu = time.perf_counter(), time.thread_time()
             decision = self.core.decide(now, 'timer')
+            self._decision_s.append((time.perf_counter() - began, time.thread_time() - began_cpu))
             if self.core.watchdog_active != was_active:
                 if self.core.watchdog_active:
                     self.get_logger().warning(
@@ -454,6 +458,7 @@ class Planner(Node):
             decision_rate=self._cfg.decision_rate, event_latency=self._event_latency,
             failed=self._failed, deadlines=self._deadlines, clock_s=self._clock_s())
         values.update(self._guided.stats())
+        values.update(decision_time_values(self._decision_s))
         values['model_file'] = self._model_file.state
         level = self._graph.annotate(level, notes, values)
         status = diagnostic_status(f'{self.get_name()}: allocation',
@@ -472,6 +477,20 @@ def describe(prog: str) -> str:
 def add_options(parser) -> None:
     """Add the planner's own option: ``--executor`` (the EventsExecutor by default)."""
     parser.add_argument('--executor', choices=EXECUTORS, default='events')
+
+
+def decision_time_values(times) -> dict:
+    """Return ``decision_ms_p50`` / ``_p99`` (thread CPU, as the bar) and ``decision_wall_ms_p99``.
+
+    :param times: ``(wall s, thread CPU s)`` per recent regular decision; none: no values.
+    """
+    if not times:
+        return {}
+    wall, cpu = (sorted(column) for column in zip(*times))
+    k = int(0.99 * (len(cpu) - 1))
+    return {'decision_ms_p50': f'{cpu[len(cpu) // 2] * 1e3:.3f}',
+            'decision_ms_p99': f'{cpu[k] * 1e3:.3f}',
+            'decision_wall_ms_p99': f'{wall[k] * 1e3:.3f}'}
 
 
 def allocation_report(core, now: float, *, policy: str, decision_rate: float, event_latency,
