@@ -11,6 +11,8 @@ same cores); the order rotates from seed to seed. Per arm:
   decision_bar_s``, is kept) and the wall-clock p99 (where a busy process would show),
   from its ``/diagnostics`` (``decision_ms_p50``, ``decision_ms_p99``, ``decision_wall_ms_p99``)
   at the end of the arm.
+- **page main thread** (on only): the share of wall time the page's main thread was busy
+  (Chrome's ``Performance.getMetrics`` ``TaskDuration``).
 - **page lag** (on only): from the decision's start to the page drawing it (the page marks the
   decision time it drew on ``<body data-decision-time>``; a MutationObserver in the page takes
   the wall clock when it changes, set against the monotonic clock by the offset between the
@@ -72,6 +74,8 @@ def run_arm(seed: int, dashboard: bool, page: bool, decisions: int) -> dict:
                 wait_page(driver, lambda d: len(d.find_elements(
                     By.CSS_SELECTOR, '#tasks tbody tr')) == TASKS, timeout=30)
                 driver.execute_script(OBSERVER)
+                driver.execute_cdp_cmd('Performance.enable', {})
+                busy_before, began = page_busy_s(driver), time.monotonic()
             start = len(probe.explanations)
             done = probe.when(lambda p: len(p.explanations) >= start + decisions)
             done.result(timeout=decisions / DECISION_RATE * 3 + 30)
@@ -80,12 +84,21 @@ def run_arm(seed: int, dashboard: bool, page: bool, decisions: int) -> dict:
             # wall clock (one machine): the offset between the two, taken now.
             offset = time.time() - time.monotonic()
             lags = [wall - (t + offset) for wall, t in drawn]
+            page_cpu = ((page_busy_s(driver) - busy_before) / (time.monotonic() - began)
+                        if driver else None)
         finally:
             if driver is not None:
                 driver.quit()
         planner = next(v for k, v in probe.diagnostics.items() if k.endswith(': allocation'))
     return {'decision': {k: float(planner[k]) for k in (
-        'decision_ms_p50', 'decision_ms_p99', 'decision_wall_ms_p99')}, 'page_lag_s': lags[1:]}
+        'decision_ms_p50', 'decision_ms_p99', 'decision_wall_ms_p99')}, 'page_lag_s': lags[1:],
+        'page_main_thread_share': page_cpu}
+
+
+def page_busy_s(driver) -> float:
+    """Seconds the page's main thread has spent on tasks (Chrome's Performance metrics)."""
+    metrics = driver.execute_cdp_cmd('Performance.getMetrics', {})['metrics']
+    return next(m['value'] for m in metrics if m['name'] == 'TaskDuration')
 
 
 def percentiles(values) -> dict:
@@ -106,16 +119,18 @@ def main(argv=None) -> int:
     load_before = os.getloadavg()[0]
     started = time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())
     decisions = {arm: [] for arm in ARMS}
-    page_lags = []
+    page_lags, page_shares = [], []
     for k in range(args.seeds):
         seed = args.seed + k
         for arm in ARMS[k % 3:] + ARMS[:k % 3]:
             out = run_arm(seed, arm != 'off', arm == 'on', args.decisions)
             decisions[arm].append({'seed': seed, **out['decision']})
             page_lags += out['page_lag_s']
+            if arm == 'on':
+                page_shares.append(out['page_main_thread_share'])
             print(f'seed {seed} {arm}: decision {out["decision"]}'
-                  + (f', page lag {percentiles(out["page_lag_s"])}' if arm == 'on' else ''),
-                  flush=True)
+                  + (f', page lag {percentiles(out["page_lag_s"])}, page main thread busy '
+                     f'{out["page_main_thread_share"]:.1%}' if arm == 'on' else ''), flush=True)
     bar_ms = decision_bar_s(TASKS) * 1e3
     period_ms = 1e3 / DECISION_RATE
     summary = {
@@ -123,7 +138,7 @@ def main(argv=None) -> int:
         'fleet': f'{AGENTS}x{TASKS}', 'seeds': [args.seed, args.seed + args.seeds - 1],
         'decisions_per_arm': args.decisions, 'bar_ms': bar_ms, 'period_ms': period_ms,
         **{f'decision_{arm}': decisions[arm] for arm in ARMS},
-        'page_lag': percentiles(page_lags),
+        'page_lag': percentiles(page_lags), 'page_main_thread_share': page_shares,
     }
     worst = max(d['decision_ms_p99'] for d in decisions['on'])
     summary['decision_p99_within_bar'] = worst <= bar_ms

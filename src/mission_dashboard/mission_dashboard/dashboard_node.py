@@ -180,9 +180,10 @@ class Dashboard(Node):
             self._server = None
         return super().destroy_node()
 
-    def _changed(self) -> None:
+    def _changed(self, urgent: bool = True) -> None:
+        # Urgent: the page gets it at once; poses and diagnostics within update_period.
         if self._server is not None:
-            self._server.notify()
+            self._server.notify(urgent)
 
     # -- the stack's topics --------------------------------------------------------------------
 
@@ -249,7 +250,7 @@ class Dashboard(Node):
             values = {kv.key: kv.value for kv in status.values}
             if status.name.endswith(PLANNER_STATUS):
                 self._view.set_planner_status(ord(status.level), status.message, values)
-                self._changed()
+                self._changed(urgent=False)
             elif status.name.endswith(TASK_SERVER_STATUS):
                 counts = {}
                 for key, value in values.items():
@@ -298,7 +299,7 @@ class Dashboard(Node):
             o = msg.pose.pose.orientation
             q = (o.x, o.y, o.z, o.w)
         self._view.set_agent_pose(i, xy[0], xy[1], yaw_of(*q))
-        self._changed()
+        self._changed(urgent=False)
 
     # -- the page's commands -------------------------------------------------------------------
 
@@ -359,7 +360,7 @@ class Dashboard(Node):
             status.message += f'; {sum(refused.values())} command requests refused'
         self._pubs[DIAGNOSTICS.name].publish(diagnostic_array(
             self.get_clock().now().to_msg(), self._guard.annotate(status)))
-        self._changed()
+        self._changed(urgent=False)
 
     def _on_config(self, cfg: DashboardParams) -> None:
         self._cfg = cfg

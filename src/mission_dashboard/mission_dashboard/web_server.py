@@ -6,7 +6,8 @@
 Routes: ``GET /`` the page (``static/index.html``), ``GET /static/...`` its script and style,
 ``GET /api/state`` the mission (:meth:`MissionView.snapshot` JSON), ``GET /api/map`` the
 reduced occupancy grid, ``GET /ws`` a websocket that sends ``{"type": "state", ...}`` at
-every change (at most one per ``update_period``) and ``{"type": "map"}`` when the map changes,
+every change (a decision, a status, a command's effect at once; pose-only changes at most one
+per ``update_period``) and ``{"type": "map"}`` when the map changes,
 and ``POST /api/command`` (JSON body, token in the ``X-Dashboard-Token`` header) answered with
 the task server's verdict. The server runs its own asyncio loop in a thread beside the ROS
 executor: the node hands it changes with :meth:`DashboardServer.notify` (thread-safe) and
@@ -16,6 +17,7 @@ takes commands through ``submit`` (which hands them to the executor's thread). N
 import asyncio
 import html
 import json
+import math
 from pathlib import Path
 import threading
 
@@ -69,6 +71,7 @@ class DashboardServer:
         self._error = None
         self._runner = None
         self._changed = None
+        self._urgent = None
         self._stop = None
         self.address = None
 
@@ -89,14 +92,19 @@ class DashboardServer:
             raise self._error
         return self.address
 
-    def notify(self) -> None:
-        """Tell the pages the mission changed (any thread; changes are coalesced)."""
+    def notify(self, urgent: bool = False) -> None:
+        """Tell the pages the mission changed (any thread; changes are coalesced).
+
+        :param urgent: send at once (a decision, a status); else within ``update_period``.
+        """
         loop = self._loop
-        if loop is not None and self._changed is not None and not loop.is_closed():
-            try:
-                loop.call_soon_threadsafe(self._changed.set)
-            except RuntimeError:    # the loop closed between the check and the call
-                pass
+        event = self._urgent if urgent else self._changed
+        if loop is None or event is None or loop.is_closed() or event.is_set():
+            return
+        try:
+            loop.call_soon_threadsafe(event.set)
+        except RuntimeError:    # the loop closed between the check and the call
+            pass
 
     def stop(self) -> None:
         """Close every page's socket, stop serving and join the thread."""
@@ -129,7 +137,7 @@ class DashboardServer:
             loop.close()
 
     async def _serve(self) -> None:
-        self._changed, self._stop = asyncio.Event(), asyncio.Event()
+        self._changed, self._urgent, self._stop = asyncio.Event(), asyncio.Event(), asyncio.Event()
         app = web.Application(middlewares=[_security_headers])
         app.add_routes([web.get('/', self._page), web.get('/api/state', self._state),
                         web.get('/api/map', self._map), web.get('/ws', self._websocket),
@@ -156,9 +164,24 @@ class DashboardServer:
 
     async def _broadcast(self) -> None:
         map_version = None
+        loop = asyncio.get_running_loop()
+        sent = -math.inf
         while True:
-            await self._changed.wait()
+            changed = asyncio.ensure_future(self._changed.wait())
+            urgent = asyncio.ensure_future(self._urgent.wait())
+            try:
+                await asyncio.wait((changed, urgent), return_when=asyncio.FIRST_COMPLETED)
+                # Pose-only changes wait out the period since the last send (coalesced); an
+                # urgent one ends the wait.
+                remaining = sent + self._update_period - loop.time()
+                if not self._urgent.is_set() and remaining > 0:
+                    await asyncio.wait((urgent,), timeout=remaining)
+            finally:
+                changed.cancel()
+                urgent.cancel()
             self._changed.clear()
+            self._urgent.clear()
+            sent = loop.time()
             if self._sockets:
                 state = self._snapshot()
                 messages = [json.dumps({'type': 'state', 'state': state})]
@@ -168,8 +191,6 @@ class DashboardServer:
                 for ws in list(self._sockets):
                     for text in messages:
                         await _send(ws, text)
-            # Coalesce: changes during the period go out together after it.
-            await asyncio.sleep(self._update_period)
 
     # -- handlers ----------------------------------------------------------------------------
 

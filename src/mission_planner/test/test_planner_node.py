@@ -21,7 +21,7 @@ from std_msgs.msg import Int32MultiArray, MultiArrayDimension
 from mission_common import messages, qos
 from mission_common.node_params import read_config
 from mission_common.testing import spin_for, spin_until
-from mission_planner.node.planner_node import Planner, PlannerParams
+from mission_planner.node.planner_node import decision_time_values, Planner, PlannerParams
 from mission_planner.policy.protocol import DecidedBy
 from planner_helpers import AGENTS, distance_costs, TASKS
 from planner_stack import odom, overrides, policy_for_tests, stack_factory, stamp
@@ -177,9 +177,11 @@ def test_diagnostics_and_markers(stack, executor, policy_path):
     for key in ('state_index', 'value', 'decided_by', 'greedy_fallbacks', 'agents_available',
                 'inputs_rejected', 'policy', 'decisions', 'allocation', 'model_correction',
                 'speed_factor/robot1', 'prediction_error/robot2', 'predicted_remaining_s',
-                'predicted_completion_s'):
+                'predicted_completion_s', 'decision_ms_p50', 'decision_ms_p99',
+                'decision_wall_ms_p99'):
         assert key in diag, key
     assert float(diag['predicted_remaining_s']) > 0.0
+    assert 0.0 < float(diag['decision_ms_p50']) <= float(diag['decision_ms_p99'])
     assert diag['decided_by'] in ('learned', 'greedy:unvisited')
     assert int(diag['state_index']) >= 0 and diag['agents_available'] == '2'
     assert diag['policy'] == str(policy_path)
@@ -347,3 +349,11 @@ def test_the_params_files_are_valid_and_match_the_defaults(ros_context):
         assert node.config.decision_rate == 7.0  # -p after the file wins
     finally:
         node.destroy_node()
+
+
+def test_decision_times_are_reported_as_percentiles():
+    assert decision_time_values([]) == {}
+    times = [(0.002 * k, 0.001 * k) for k in range(1, 101)]
+    assert decision_time_values(times) == {
+        'decision_ms_p50': '51.000', 'decision_ms_p99': '99.000',
+        'decision_wall_ms_p99': '198.000'}

@@ -14,7 +14,7 @@ const AGENT_COLOURS = ['#1f77b4', '#d62728', '#9467bd', '#8c564b', '#17becf', '#
                        '#e377c2', '#ff7f0e', '#2ca02c', '#7f7f7f'];
 
 const page = {
-  state: null, map: null, mapImage: null, selected: null, adding: false,
+  state: null, map: null, mapImage: null, selected: null, adding: false, frame: 0,
   token: document.querySelector('meta[name="dashboard-token"]').content,
 };
 
@@ -432,7 +432,10 @@ function connect() {
     } else if (msg.type === 'state') {
       page.state = msg.state;
     }
-    render();
+    // One drawing per frame, however many messages came since the last.
+    if (!page.frame) {
+      page.frame = requestAnimationFrame(() => { page.frame = 0; render(); });
+    }
   });
   ws.addEventListener('close', () => {
     $('connection').dataset.connected = 'false';
