@@ -80,82 +80,128 @@ function mapImage(grid) {
   return canvas.toDataURL('image/png');
 }
 
-function drawMap(state) {
+// The map's elements are made once and their attributes re-set at each update (the map is
+// drawn several times a second; re-building it would cost the page far more).
+const drawn = {layers: null, tasks: [], agents: []};
+
+function setAttrs(node, attrs) {
+  for (const [k, v] of Object.entries(attrs)) {
+    const value = String(v);
+    if (node.getAttribute(k) !== value) node.setAttribute(k, value);
+  }
+}
+
+function setText(node, text) {
+  if (node.textContent !== text) node.textContent = text;
+}
+
+function layers() {
+  if (drawn.layers) return drawn.layers;
   const svg = $('map');
+  const l = {world: el('rect', {class: 'world'}), image: el('image', {}), lines: el('g', {}),
+             tasks: el('g', {}), agents: el('g', {})};
+  for (const layer of Object.values(l)) svg.appendChild(layer);
+  drawn.layers = l;
+  return l;
+}
+
+function keep(list, n, parent, make) {
+  while (list.length > n) list.pop().g.remove();
+  while (list.length < n) {
+    const item = make(list.length);
+    parent.appendChild(item.g);
+    list.push(item);
+  }
+}
+
+function makeTask(j) {
+  const g = el('g', {class: 'task', 'data-task-index': j});
+  const item = {g, circle: el('circle', {}), ring: el('circle', {class: 'late-ring'}),
+                label: el('text', {class: 'task-label'})};
+  g.append(item.circle, item.ring, item.label);
+  g.addEventListener('click', (ev) => { ev.stopPropagation(); select('task', j); });
+  return item;
+}
+
+function makeAgent(i) {
+  const g = el('g', {class: 'agent', 'data-agent-index': i});
+  const item = {g, circle: el('circle', {r: 20}), heading: el('polygon', {class: 'heading'}),
+                label: el('text', {class: 'agent-label', 'text-anchor': 'middle'})};
+  g.append(item.circle, item.heading, item.label);
+  g.addEventListener('click', (ev) => { ev.stopPropagation(); select('agent', i); });
+  return item;
+}
+
+function drawMap(state) {
   const s = scale(state);
-  svg.replaceChildren();
-  svg.appendChild(el('rect', {class: 'world', x: s.x0, y: s.y0, width: s.w, height: s.h}));
+  const l = layers();
+  setAttrs(l.world, {x: s.x0, y: s.y0, width: s.w, height: s.h});
   if (page.mapImage && page.map) {
     const g = page.map;
     const x = s.x(g.origin[0]);
     const y = s.y(g.origin[1] + g.height * g.resolution);
-    svg.appendChild(el('image', {href: page.mapImage, x: x, y: y,
-                                 width: s.x(g.origin[0] + g.width * g.resolution) - x,
-                                 height: s.y(g.origin[1]) - y, preserveAspectRatio: 'none'}));
+    setAttrs(l.image, {href: page.mapImage, x, y, preserveAspectRatio: 'none',
+                       width: s.x(g.origin[0] + g.width * g.resolution) - x,
+                       height: s.y(g.origin[1]) - y, visibility: 'visible'});
+  } else {
+    setAttrs(l.image, {visibility: 'hidden'});
   }
   const tasks = state.tasks;
-  const lines = el('g', {id: 'lines'});
-  svg.appendChild(lines);
+  // Lines are few: re-made each time.
+  const lines = [];
   for (const a of state.agents) {
     if (a.x === null) continue;
     const colour = agentColour(a.index);
     if (a.route.length > 1) {
       const points = [[a.x, a.y], ...a.route.filter((j) => j < tasks.length)
         .map((j) => [tasks[j].x, tasks[j].y])];
-      lines.appendChild(el('polyline', {class: 'route', stroke: colour,
+      lines.push(el('polyline', {class: 'route', stroke: colour,
         points: points.map(([x, y]) => `${s.x(x)},${s.y(y)}`).join(' ')}));
     }
-    if (a.pinned >= 0 && a.pinned < tasks.length) {
-      const t = tasks[a.pinned];
-      lines.appendChild(el('line', {class: 'pin', stroke: colour, x1: s.x(a.x), y1: s.y(a.y),
-                                    x2: s.x(t.x), y2: s.y(t.y)}));
-    }
-    if (a.task >= 0 && a.task < tasks.length) {
-      const t = tasks[a.task];
-      lines.appendChild(el('line', {class: 'alloc', stroke: colour, x1: s.x(a.x), y1: s.y(a.y),
-                                    x2: s.x(t.x), y2: s.y(t.y),
-                                    'data-agent-index': a.index, 'data-task-index': a.task}));
+    for (const [j, cls] of [[a.pinned, 'pin'], [a.task, 'alloc']]) {
+      if (j < 0 || j >= tasks.length) continue;
+      lines.push(el('line', {class: cls, stroke: colour, x1: s.x(a.x), y1: s.y(a.y),
+                             x2: s.x(tasks[j].x), y2: s.y(tasks[j].y)}));
     }
   }
+  l.lines.replaceChildren(...lines);
   const radius = 16;
-  for (const t of tasks) {
-    const g = el('g', {class: 'task', 'data-task-index': t.index, 'data-status': t.status});
-    if (page.selected && page.selected.kind === 'task' && page.selected.index === t.index) {
-      g.classList.add('selected');
-    }
-    g.appendChild(el('circle', {cx: s.x(t.x), cy: s.y(t.y), r: radius,
-                                fill: STATUS_COLOURS[t.status] || STATUS_COLOURS[0],
-                                'fill-opacity': t.status === 3 ? 0.45 : 1}));
-    if (t.late) {
-      g.appendChild(el('circle', {class: 'late-ring', cx: s.x(t.x), cy: s.y(t.y),
-                                  r: radius + 8}));
-    }
+  keep(drawn.tasks, tasks.length, l.tasks, makeTask);
+  tasks.forEach((t, j) => {
+    const item = drawn.tasks[j];
+    const x = s.x(t.x), y = s.y(t.y);
+    item.g.classList.toggle('selected',
+      Boolean(page.selected && page.selected.kind === 'task' && page.selected.index === j));
+    setAttrs(item.g, {'data-status': t.status});
+    setAttrs(item.circle, {cx: x, cy: y, r: radius,
+                           fill: STATUS_COLOURS[t.status] || STATUS_COLOURS[0],
+                           'fill-opacity': t.status === 3 ? 0.45 : 1});
+    setAttrs(item.ring, {cx: x, cy: y, r: radius + 8, visibility: t.late ? 'visible' : 'hidden'});
     // Labels right of the task, left of it in the right third (they stay inside the map).
-    const right = s.x(t.x) < SIZE * 0.66;
-    g.appendChild(el('text', {class: 'task-label', x: s.x(t.x) + (right ? 1 : -1) * (radius + 4),
-                              y: s.y(t.y) + 7, 'text-anchor': right ? 'start' : 'end'},
-                     t.name));
-    g.addEventListener('click', (ev) => { ev.stopPropagation(); select('task', t.index); });
-    svg.appendChild(g);
-  }
-  for (const a of state.agents) {
-    if (a.x === null) continue;
-    const x = s.x(a.x), y = s.y(a.y);
-    const g = el('g', {class: 'agent', 'data-agent-index': a.index});
-    if (page.selected && page.selected.kind === 'agent' && page.selected.index === a.index) {
-      g.classList.add('selected');
+    const right = x < SIZE * 0.66;
+    setAttrs(item.label, {x: x + (right ? 1 : -1) * (radius + 4), y: y + 7,
+                          'text-anchor': right ? 'start' : 'end'});
+    setText(item.label, t.name);
+  });
+  keep(drawn.agents, state.agents.length, l.agents, makeAgent);
+  state.agents.forEach((a, i) => {
+    const item = drawn.agents[i];
+    if (a.x === null) {
+      setAttrs(item.g, {visibility: 'hidden'});
+      return;
     }
-    g.appendChild(el('circle', {cx: x, cy: y, r: 20, fill: agentColour(a.index)}));
+    const x = s.x(a.x), y = s.y(a.y);
+    item.g.classList.toggle('selected',
+      Boolean(page.selected && page.selected.kind === 'agent' && page.selected.index === i));
+    setAttrs(item.g, {visibility: 'visible'});
+    setAttrs(item.circle, {cx: x, cy: y, fill: agentColour(a.index)});
     // The heading: a pointer from the centre out past the rim.
     const c = Math.cos(a.yaw), sn = -Math.sin(a.yaw);
-    g.appendChild(el('polygon', {class: 'heading', points: [
-      [x + c * 34, y + sn * 34], [x - sn * 9, y + c * 9], [x + sn * 9, y - c * 9]]
-      .map(([px, py]) => `${px},${py}`).join(' ')}));
-    g.appendChild(el('text', {class: 'agent-label', x: x, y: y - 30, 'text-anchor': 'middle'},
-                     a.name));
-    g.addEventListener('click', (ev) => { ev.stopPropagation(); select('agent', a.index); });
-    svg.appendChild(g);
-  }
+    setAttrs(item.heading, {points: [[x + c * 34, y + sn * 34], [x - sn * 9, y + c * 9],
+      [x + sn * 9, y - c * 9]].map(([px, py]) => `${px.toFixed(1)},${py.toFixed(1)}`).join(' ')});
+    setAttrs(item.label, {x, y: y - 30});
+    setText(item.label, a.name);
+  });
 }
 
 // -- panels --------------------------------------------------------------------------------
