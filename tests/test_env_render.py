@@ -47,7 +47,7 @@ def test_frame_is_an_rgb_image():
     env.reset(seed=0)
     frame = env.render()
     assert isinstance(frame, np.ndarray) and frame.dtype == np.uint8
-    assert frame.shape == (500, 500, 3)
+    assert frame.shape == (500, 640, 3)
     assert tuple(frame[0, 0]) == (255, 255, 255)
 
 
@@ -98,11 +98,11 @@ def test_frame_is_the_mission_png_of_the_same_episode(tmp_path):
 def test_made_env_renders_frames_and_frame_lists():
     env = gym.make(ENV_ID, render_mode='rgb_array')
     env.reset(seed=0)
-    assert env.render().shape == (500, 500, 3)
+    assert env.render().shape == (500, 640, 3)
     frames_env = gym.make(ENV_ID, render_mode='rgb_array_list')
     frames_env.reset(seed=0)
     frames_env.step(0)
-    assert [f.shape for f in frames_env.render()] == [(500, 500, 3)] * 2
+    assert [f.shape for f in frames_env.render()] == [(500, 640, 3)] * 2
 
 
 def test_render_without_a_mode_warns_and_before_reset_raises():

@@ -11,7 +11,12 @@ import pytest
 from mission_planner.cli.commands import main
 from mission_planner.experiments.evaluation import run_sequential
 from mission_planner.experiments.scale import cell_report, CellRun, run_cell, run_grid, ScaleConfig
-from mission_planner.experiments.scale_report import heatmap_values, ortools_table, summary_table
+from mission_planner.experiments.scale_report import (
+    heatmap_norm,
+    heatmap_values,
+    ortools_table,
+    summary_table,
+)
 from mission_planner.peers.registry import make_peer, PEER_NAMES
 
 CELL_KEYS = {'agents', 'tasks', 'best_peer', 'policies'}
@@ -126,3 +131,13 @@ def test_scale_cli_says_the_ortools_column_needs_the_package(capsys):
     assert main(['scale', '--agents', '2', '--tasks', '2', '--episodes', '2',
                  '--ortools-episodes', '2', '--quiet']) == 2
     assert 'pip install ortools' in capsys.readouterr().err
+
+
+def test_the_heatmap_colour_scale_is_centred_on_one():
+    for ratio in (np.array([[0.9, 1.0], [1.02, np.nan]]), np.array([[0.5, 2.0]]),
+                  np.array([[1.3, 1.6]])):
+        norm = heatmap_norm(ratio)
+        assert norm(1.0) == 0.5     # as good as the reference: the colour map's middle
+        assert all((norm(r) < 0.5) == (r < 1.0) for r in ratio[np.isfinite(ratio)])
+    norm = heatmap_norm(np.array([[0.5, 2.0]]))
+    assert (norm.vmin, norm.vmax) == (0.5, 2.0)

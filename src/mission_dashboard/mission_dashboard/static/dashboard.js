@@ -215,29 +215,28 @@ function drawHeader(state) {
   const p = state.planner;
   const badge = $('planner');
   badge.dataset.level = p.level || '';
-  badge.textContent = `planner ${p.level || '?'}` + (p.message ? `: ${p.message}` : '');
+  setText(badge, `planner ${p.level || '?'}` + (p.message ? `: ${p.message}` : ''));
   const c = state.counts;
-  const counts = $('counts');
-  counts.replaceChildren();
-  for (const [label, n] of [['done', c.done], ['open', c.open], ['in progress', c.in_progress],
-                            ['cancelled', c.cancelled], ['tasks', c.tasks]]) {
-    const span = document.createElement('span');
-    span.dataset.count = label;
-    span.textContent = `${label} ${n}`;
-    counts.appendChild(span);
-  }
-  const f = $('forecast');
-  f.replaceChildren();
+  setSpans($('counts'), [['done', c.done], ['open', c.open], ['in progress', c.in_progress],
+                         ['cancelled', c.cancelled], ['tasks', c.tasks]]
+    .map(([label, n]) => `${label} ${n}`));
   const trend = p.trend_s === null ? '' : (p.trend_s > 0.05 ? ' ↑ later' :
     (p.trend_s < -0.05 ? ' ↓ sooner' : ' → steady'));
-  for (const text of [`predicted completion ${fmt(p.predicted_completion_s, 1, ' s')}${trend}`,
-                      `remaining ${fmt(p.predicted_remaining_s, 1, ' s')}`,
-                      `mission time ${fmt(p.mission_time_s, 1, ' s')}`,
-                      `decision p99 ${fmt(p.decision_ms_p99, 2, ' ms')}`]) {
-    const span = document.createElement('span');
-    span.textContent = text;
-    f.appendChild(span);
+  setSpans($('forecast'), [
+    `predicted completion ${fmt(p.predicted_completion_s, 1, ' s')}${trend}`,
+    `remaining ${fmt(p.predicted_remaining_s, 1, ' s')}`,
+    `mission time ${fmt(p.mission_time_s, 1, ' s')}`,
+    `decision p99 ${fmt(p.decision_ms_p99, 2, ' ms')}`]);
+}
+
+// Spans (or list items) kept and re-written only where their text changed: no re-layout of
+// what did not change.
+function setSpans(parent, texts, tag = 'span') {
+  while (parent.children.length > texts.length) parent.lastChild.remove();
+  while (parent.children.length < texts.length) {
+    parent.appendChild(document.createElement(tag));
   }
+  texts.forEach((text, k) => setText(parent.children[k], text));
 }
 
 // Rows are kept and their cells re-written: a row under the pointer is never replaced.
@@ -294,25 +293,17 @@ function drawTasks(state) {
         : fmt(t.deadline_s, 1, ' s')]);
   });
   const late = $('late');
-  late.replaceChildren();
-  for (const t of state.tasks.filter((t) => t.late)) {
-    const li = document.createElement('li');
-    li.textContent = `${t.name}: predicted done at ${fmt(t.late.predicted_s, 1)} s, deadline ` +
-      `${fmt(t.late.deadline_s, 1)} s`;
-    late.appendChild(li);
-  }
-  if (!late.children.length) {
-    const li = document.createElement('li');
-    li.className = 'none';
-    li.textContent = 'none';
-    late.appendChild(li);
-  }
+  const lateTexts = state.tasks.filter((t) => t.late).map((t) =>
+    `${t.name}: predicted done at ${fmt(t.late.predicted_s, 1)} s, deadline ` +
+    `${fmt(t.late.deadline_s, 1)} s`);
+  setSpans(late, lateTexts.length ? lateTexts : ['none'], 'li');
+  late.firstChild.classList.toggle('none', !lateTexts.length);
   const d = state.decision;
-  $('decision').textContent = d.decided_by
-    ? `last decision: ${d.decided_by} (policy ${d.policy}, ${d.trigger})` : '';
+  setText($('decision'), d.decided_by
+    ? `last decision: ${d.decided_by} (policy ${d.policy}, ${d.trigger})` : '');
   const refused = Object.entries(state.dashboard || {});
-  $('refused').textContent = refused.length
-    ? 'refused requests: ' + refused.map(([k, v]) => `${k} ${v}`).join(', ') : '';
+  setText($('refused'), refused.length
+    ? 'refused requests: ' + refused.map(([k, v]) => `${k} ${v}`).join(', ') : '');
 }
 
 function fillSelect(select, options, keep) {
@@ -339,17 +330,17 @@ function drawSelection(state) {
   fillSelect($('agent-task'), state.tasks.filter((t) => t.status < 2)
     .map((t) => [t.index, `${t.index}: ${t.name}`]), true);
   if (!sel) {
-    $('selection-title').textContent = 'Select a task or a robot';
+    setText($('selection-title'), 'Select a task or a robot');
     return;
   }
   if (sel.kind === 'task') {
     const t = state.tasks[sel.index];
     if (!t) return;
-    $('selection-title').textContent = `Task ${t.index}: ${t.name} (${STATUS[t.status]})`;
+    setText($('selection-title'), `Task ${t.index}: ${t.name} (${STATUS[t.status]})`);
   } else {
     const a = state.agents[sel.index];
     if (!a) return;
-    $('selection-title').textContent = `Robot ${a.name}`;
+    setText($('selection-title'), `Robot ${a.name}`);
     const w = a.why;
     const lines = [`task: ${a.task >= 0 ? taskName(a.task) : 'none'}` +
                    (a.pinned >= 0 ? ` (pinned to ${taskName(a.pinned)})` : '')];
@@ -360,7 +351,7 @@ function drawSelection(state) {
     if (w.forbidden.length) lines.push(`forbidden: ${w.forbidden.map(taskName).join(', ')}`);
     if (a.route.length) lines.push(`route: ${a.route.map(taskName).join(' → ')}`);
     lines.push(`speed factor: ${a.speed_factor === null ? '–' : a.speed_factor.toFixed(2)}`);
-    $('agent-why').textContent = lines.join('\n');
+    setText($('agent-why'), lines.join('\n'));
   }
 }
 

@@ -38,7 +38,8 @@ def plot_trajectories(result, path, title='', world_size=1.0) -> Path:
             allocated = result.allocations[k, i] >= 0
             ax.plot(traj[k:k + 2, i, 0], traj[k:k + 2, i, 1], color=color,
                     linestyle='-' if allocated else ':', linewidth=2 if allocated else 1)
-        ax.plot(*traj[0, i], 'o', color=color, markersize=9, label=f'agent {i} start')
+        # Named as the stack names its robots (agents parameter default: robot1, robot2).
+        ax.plot(*traj[0, i], 'o', color=color, markersize=9, label=f'robot{i + 1} start')
     for j, (x, y) in enumerate(result.task_xy):
         by = int(result.completed_by[j])
         color = _COLORS[by % len(_COLORS)] if by >= 0 else 'black'
@@ -50,7 +51,10 @@ def plot_trajectories(result, path, title='', world_size=1.0) -> Path:
     ax.set_aspect('equal')
     ax.set_title(title or f'episode: {result.steps} steps'
                  + (' (live-lock)' if result.livelock else ''))
-    ax.legend(loc='lower right', fontsize=8)
+    # Right of the axes: the legend never covers a path or a task.
+    ax.legend(loc='upper left', bbox_to_anchor=(1.02, 1.0), fontsize=8, borderaxespad=0.0)
+    ax.set_xlabel('x (world units)')
+    ax.set_ylabel('y (world units)')
     return _save(fig, path)
 
 

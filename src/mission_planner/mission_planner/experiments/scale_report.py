@@ -106,6 +106,20 @@ def heatmap_values(report):
     return ratio, 'best peer', 'greedy'
 
 
+def heatmap_norm(ratio):
+    """Return the heat map's colour scale: centred on 1.0 (as good as the reference).
+
+    Below 1 (fewer steps, better) one side of the colour map, above it the other, the limits
+    at least 0.8 and 1.05 (so a grid of near-1 cells is not all saturated).
+    """
+    # Deferred: matplotlib loads only when a plot is asked for.
+    from matplotlib.colors import TwoSlopeNorm
+
+    low = min(0.8, float(np.nanmin(ratio, initial=1.0)))
+    high = max(1.05, float(np.nanmax(ratio, initial=1.0)))
+    return TwoSlopeNorm(vcenter=1.0, vmin=low, vmax=high)
+
+
 def plot_heatmap(report, path) -> Path:
     """Write the heatmap PNG of :func:`heatmap_values` to ``path``."""
     # Deferred: matplotlib loads only when a plot is asked for.
@@ -118,8 +132,7 @@ def plot_heatmap(report, path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(figsize=(1.2 * len(report['tasks']) + 2.5,
                                     0.8 * len(report['agents']) + 2.0))
-    image = ax.imshow(ratio, cmap='RdYlGn_r', vmin=min(0.8, np.nanmin(ratio, initial=1.0)),
-                      vmax=max(1.05, np.nanmax(ratio, initial=1.0)), origin='lower')
+    image = ax.imshow(ratio, cmap='RdYlGn_r', norm=heatmap_norm(ratio), origin='lower')
     ax.set_xticks(range(len(report['tasks'])), [str(m) for m in report['tasks']])
     ax.set_yticks(range(len(report['agents'])), [str(n) for n in report['agents']])
     ax.set_xlabel('tasks')
@@ -130,7 +143,8 @@ def plot_heatmap(report, path) -> Path:
     note = '' if num == 'best learned' else ' (no learned fleet policy yet)'
     ax.set_title(f'mean steps, {num} / {den}{note}\n{report["episodes"]} paired episodes, '
                  f'seed {report["seed"]}', fontsize=9)
-    fig.colorbar(image, ax=ax, shrink=0.8)
+    bar = fig.colorbar(image, ax=ax, shrink=0.8)
+    bar.set_label(f'{num} / {den} (< 1: fewer steps)')
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -212,7 +212,8 @@ def write_png(result: MissionResult, path) -> Path:
     done_tasks = {j for j, _, _ in result.completed}
     done = [j in done_tasks for j in range(len(task_xy))]
     title = mission_title(result.steps, result.complete, result.seconds)
-    return save_mission_png(path, result.trajectories, task_xy, done, title)
+    return save_mission_png(path, result.trajectories, task_xy, done, title,
+                            completed=[(j, agent) for j, agent, _ in result.completed])
 
 
 def summary_lines(result: MissionResult) -> list:
