@@ -14,7 +14,7 @@ from mission_planner.node.mission_main import find_config
 from ros_helpers import child_env
 
 SCRIPTS = Path(sysconfig.get_path('scripts'))
-NODES = ('task_server', 'agent', 'planner', 'mission')
+NODES = ('task_server', 'agent', 'planner', 'mission', 'dashboard')
 MISSION = str(find_config('mission.yaml'))
 BAD_LINES = {
     'missing params file': ['--ros-args', '--params-file', 'no/such/params.yaml'],
@@ -28,8 +28,8 @@ BAD_LINES = {
 }
 #: What the one line must say, where the case decides it.
 PROBLEMS = {'empty agent list after a params file': 'agents must not be empty'}
-#: Where an agent runs: its namespace must be one of the agents.
-NODE_ARGS = {'agent': ['-r', '__ns:=/robot1']}
+#: Where an agent runs: its namespace must be one of the agents; a dashboard on any free port.
+NODE_ARGS = {'agent': ['-r', '__ns:=/robot1'], 'dashboard': ['-p', 'port:=0']}
 
 
 def run(exe, args):
@@ -63,7 +63,7 @@ def test_mission_without_tasks_is_one_line_and_exit_2():
     assert not proc.stdout
 
 
-@pytest.mark.parametrize('exe', ('task_server', 'agent', 'planner'))
+@pytest.mark.parametrize('exe', ('task_server', 'agent', 'planner', 'dashboard'))
 def test_help_marks_start_up_only_parameters_read_only(exe):
     proc = run(exe, ['--help'])
     assert proc.returncode == 0
