@@ -3,7 +3,7 @@
 
 VENV ?= .venv
 PYTHON ?= python3.11
-PACKAGES := mission_common task_server agent_sim mission_planner
+PACKAGES := mission_common task_server agent_sim mission_planner mission_dashboard
 
 VENV_ABS := $(abspath $(VENV))
 BIN := $(VENV_ABS)/bin
@@ -31,12 +31,15 @@ SOURCES := $(shell find $(addprefix src/,$(PACKAGES)) \
 
 VENV_STAMP := $(VENV)/.requirements.stamp
 INSTALL_STAMP := $(VENV)/.install.stamp
+BROWSER_STAMP := $(VENV)/.browser.stamp
 
-.PHONY: help venv install demo test test-fast colcon-test lint bench policies params maps clean
+.PHONY: help venv install browser demo test test-fast colcon-test lint bench policies params maps \
+	clean
 
 help:
 	@echo 'make venv      create $(VENV) ($(PYTHON)) and install requirements.txt'
-	@echo 'make install   pip-install the four packages into $(VENV)'
+	@echo 'make install   pip-install the five packages into $(VENV)'
+	@echo "make browser   apt-get install chromium + chromium-driver (the dashboard's browser tests)"
 	@echo 'make demo      run the one-process mission stack (mission) with default parameters'
 	@echo 'make test      ruff check + colcon test of a built copy + the whole pytest suite'
 	@echo 'make test-fast ruff check + the pure tests (no ROS context, no processes): the edit loop'
@@ -64,6 +67,16 @@ $(INSTALL_STAMP): $(VENV_STAMP) $(SOURCES)
 	rm -rf $(addsuffix /build,$(addprefix src/,$(PACKAGES))) src/*/*.egg-info
 	touch $@
 
+# The dashboard's browser tests drive the distribution's Chromium (Selenium, requirements.txt);
+# installed once (as root, as in CI), only when either program is missing.
+browser: $(BROWSER_STAMP)
+
+$(BROWSER_STAMP): $(VENV_STAMP)
+	command -v chromium >/dev/null && command -v chromedriver >/dev/null || { \
+		apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q \
+			--no-install-recommends chromium chromium-driver; }
+	touch $@
+
 demo: install
 	$(BIN)/mission
 
@@ -71,7 +84,7 @@ lint: venv
 	$(BIN)/ruff check .
 
 # pytest last: its summary closes the output.
-test: install
+test: install browser
 	$(BIN)/ruff check .
 	$(MAKE) --no-print-directory colcon-test
 	$(BIN)/pytest

@@ -33,7 +33,7 @@ from mission_common.package_checks import CheckUnavailable
 __all__ = ['executor', 'make_node', 'pytest_collection_modifyitems', 'pytest_configure',
            'ros_context', 'spawn']
 #: The stack's packages, below-first.
-PACKAGES = ('mission_common', 'task_server', 'agent_sim', 'mission_planner')
+PACKAGES = ('mission_common', 'task_server', 'agent_sim', 'mission_planner', 'mission_dashboard')
 #: Module of each node executable (``python -m <module>`` in a child process).
 NODE_MODULES = {'task_server': 'task_server.task_server_node', 'agent': 'agent_sim.agent_node',
                 'planner': 'mission_planner.node.planner_node'}

@@ -25,7 +25,6 @@ commands that still stand (:func:`~mission_common.operator_state.essential_comma
 and whenever it has grown past twice that plus :data:`LOG_SLACK`.
 """
 
-import json
 import math
 import sqlite3
 import sys
@@ -35,7 +34,6 @@ from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
-from std_msgs.msg import String
 
 from mission_common import messages
 from mission_common.graph_watch import endpoints, node_list, PublisherWatch, WatchReport
@@ -307,7 +305,8 @@ class TaskServer(Node):
         arrays = self._board.arrays
         self._pubs[TASK_POSES].publish(messages.pose_array_msg(
             arrays.xy, self._cfg.frame_id, self._stamp(), yaw=arrays.yaw))
-        self._pubs[TASK_NAMES].publish(String(data=json.dumps(list(self._board.task_names))))
+        # The names go with the poses (same index): the operator's CLI and dashboard use them.
+        self._pubs[TASK_NAMES].publish(messages.task_names_msg(self._board.task_names))
 
     def _publish_windows(self):
         # The deadlines the planner warns about, in mission time from the stored start.

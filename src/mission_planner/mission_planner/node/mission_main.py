@@ -60,6 +60,7 @@ from mission_common.node_main import (
 from mission_common.node_params import agent_names
 from mission_common.package_files import package_file
 from mission_common.params_file import read_section
+from mission_planner.node.dashboard_option import start_dashboard
 from mission_planner.node.planner_node import Planner, PlannerStartupError
 from task_server.store import StoreError
 from task_server.task_server_node import build_mission, TaskServer, TaskServerConfig
@@ -214,7 +215,8 @@ def write_png(result: MissionResult, path) -> Path:
     done_tasks = {j for j, _, _ in result.completed}
     done = [j in done_tasks for j in range(len(task_xy))]
     title = mission_title(result.steps, result.complete, result.seconds)
-    return save_mission_png(path, result.trajectories, task_xy, done, title, grid=result.grid)
+    return save_mission_png(path, result.trajectories, task_xy, done, title, grid=result.grid,
+                            completed=[(j, agent) for j, agent, _ in result.completed])
 
 
 def summary_lines(result: MissionResult) -> list:
@@ -299,7 +301,7 @@ def create_stack(context, echo=None, argv=()) -> Stack:
         nodes.append(planner)
         planner_created = time.time()
         monitor = MissionMonitor(agents, lambda: server.board, echo=echo, context=context)
-        nodes.append(monitor)
+        nodes += [monitor, *start_dashboard(monitor, context, argv)]
     except BaseException:
         for node in reversed(nodes):
             node.destroy_node()
@@ -404,7 +406,7 @@ def usage(prog: str = 'mission') -> str:
         'SIGINT / SIGTERM stopped it (summary printed), 1 on timeout, 2 on a startup error.',
         '--ros-args apply to every node, after (winning over)',
         f'{find_config("mission.yaml")}; e.g. -p seed:=3, -p policy:=greedy,',
-        '-p random_tasks:=2, --params-file my.yaml.',
+        '-p random_tasks:=2, -p dashboard:=true (the web dashboard), --params-file my.yaml.',
         '',
         'options:',
         '  --png PATH     trajectories figure (default ./mission.png; "" = none)',
