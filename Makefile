@@ -32,13 +32,14 @@ SOURCES := $(shell find $(addprefix src/,$(PACKAGES)) \
 VENV_STAMP := $(VENV)/.requirements.stamp
 INSTALL_STAMP := $(VENV)/.install.stamp
 
-.PHONY: help venv install demo test lint bench policies params clean
+.PHONY: help venv install nav2-msgs demo test lint bench policies params clean
 
 help:
 	@echo 'make venv      create $(VENV) ($(PYTHON)) and install requirements.txt'
 	@echo 'make install   pip-install the four packages into $(VENV)'
 	@echo 'make demo      run the one-process mission stack (mission) with default parameters'
 	@echo 'make test      ruff check + the whole pytest suite'
+	@echo 'make nav2-msgs build Nav2'"'"'s NavigateToPose interface into $(VENV) (action tests)'
 	@echo 'make bench     run bench/bench_*.py and bench/soak.py (the helpers are modules)'
 	@echo 'make policies  regenerate the shipped policies'
 	@echo 'make params    regenerate the per-node params files from the parameter dataclasses'
@@ -67,7 +68,23 @@ demo: install
 lint: venv
 	$(BIN)/ruff check .
 
+# Nav2's NavigateToPose interface from tools/nav2_msgs, built once (cached by its stamp); the
+# action-path tests skip where it cannot be built (no cmake or g++).
+NAV2_MSGS_STAMP := $(VENV)/.nav2_msgs.stamp
+NAV2_MSGS_BUILD := build/nav2_msgs
+
+nav2-msgs: $(NAV2_MSGS_STAMP)
+
+$(NAV2_MSGS_STAMP): $(VENV_STAMP) requirements-nav2.txt $(wildcard tools/nav2_msgs/* tools/nav2_msgs/action/*)
+	$(BIN)/pip install -r requirements-nav2.txt
+	rm -rf $(NAV2_MSGS_BUILD)
+	cmake -S tools/nav2_msgs -B $(NAV2_MSGS_BUILD) -DCMAKE_PREFIX_PATH=$(VENV_ABS) \
+		-DPython3_EXECUTABLE=$(BIN)/python -DCMAKE_INSTALL_PREFIX=$(VENV_ABS) -DBUILD_TESTING=OFF
+	$(MAKE) -C $(NAV2_MSGS_BUILD) -j2 install
+	touch $@
+
 test: install
+	-$(MAKE) nav2-msgs
 	$(BIN)/ruff check .
 	$(BIN)/pytest
 

@@ -4,12 +4,14 @@
 """The fleet description every node reads: each robot written once (pure: yaml).
 
 A fleet is a list of agents, each with a ``name`` (its namespace), a ``pose_source`` (``odom``
-or ``amcl_pose``), a ``speed`` (m/s), ``capabilities`` and, for a simulated robot, a start pose
-``x``, ``y``. It comes from a file (``fleet_file``: a mission file, whose ``agents`` section is
-the fleet, or a file with only ``agents:``) or inline (``fleet``: the same list as YAML text, the
-``fleet`` entry of a params file's ``/**`` section). Every node that has the parameters reads it;
-:func:`apply_fleet` takes the node's parameters from it and refuses, with one line, a parameter
-set to something else (a parameter left at its default defers to the fleet).
+or ``amcl_pose``), a ``speed`` (m/s), ``capabilities``, a ``goal_interface`` (``auto``,
+``topic`` or ``action``: how the planner sends it goals) and, for a simulated robot, a start
+pose ``x``, ``y``. It comes from a file (``fleet_file``: a mission file, whose ``agents``
+section is the fleet, or a file with only ``agents:``) or inline (``fleet``: the same list as
+YAML text, the ``fleet`` entry of a params file's ``/**`` section). Every node that has the
+parameters reads it; :func:`apply_fleet` takes the node's parameters from it and refuses, with
+one line, a parameter set to something else (a parameter left at its default defers to the
+fleet).
 """
 
 from dataclasses import dataclass, fields, MISSING, replace
@@ -20,7 +22,9 @@ import yaml
 
 #: The pose sources a fleet agent may name (mission_common.pose_sources has their topics).
 POSE_SOURCES = ('odom', 'amcl_pose')
-_KEYS = {'name', 'pose_source', 'speed', 'capabilities', 'x', 'y'}
+_KEYS = {'name', 'pose_source', 'speed', 'capabilities', 'x', 'y', 'goal_interface'}
+#: How a planner may send an agent its goals (the planner's goal_interfaces).
+GOAL_INTERFACES = ('auto', 'topic', 'action')
 
 
 class FleetError(ValueError):
@@ -37,6 +41,7 @@ class FleetAgent:
     capabilities: tuple[str, ...] = ()
     x: float | None = None
     y: float | None = None
+    goal_interface: str = 'auto'
 
 
 @dataclass(frozen=True)
@@ -53,6 +58,10 @@ class Fleet:
     @property
     def pose_sources(self) -> tuple[str, ...]:
         return tuple(a.pose_source for a in self.agents)
+
+    @property
+    def goal_interfaces(self) -> tuple[str, ...]:
+        return tuple(a.goal_interface for a in self.agents)
 
     def speeds(self, default: float) -> tuple[float, ...]:
         """Each agent's speed, ``default`` where the fleet gives none."""
@@ -90,6 +99,10 @@ def _agent(entry, i: int, source: str) -> FleetAgent:
     if pose_source not in POSE_SOURCES:
         raise FleetError(f'{what}: pose_source must be one of {", ".join(POSE_SOURCES)}, got '
                          f'{pose_source!r}')
+    goal_interface = entry.get('goal_interface', 'auto')
+    if goal_interface not in GOAL_INTERFACES:
+        raise FleetError(f'{what}: goal_interface must be one of {", ".join(GOAL_INTERFACES)}, '
+                         f'got {goal_interface!r}')
     speed = entry.get('speed')
     if speed is not None and _number(speed, f'{what} speed') <= 0:
         raise FleetError(f'{what}: speed must be > 0, got {speed!r}')
@@ -101,7 +114,7 @@ def _agent(entry, i: int, source: str) -> FleetAgent:
         raise FleetError(f'{what}: give both x and y of the start pose, or neither')
     return FleetAgent(name, pose_source, None if speed is None else float(speed),
                       tuple(capabilities), None if x is None else _number(x, f'{what} x'),
-                      None if y is None else _number(y, f'{what} y'))
+                      None if y is None else _number(y, f'{what} y'), goal_interface)
 
 
 def fleet_from_data(data, source: str) -> Fleet:
@@ -172,3 +185,16 @@ def apply_fleet(config, values: dict, source: str, *, strict: bool = True):
                              f'{_shown(wanted)}: remove the parameter or make them agree')
         changes[name] = wanted
     return replace(config, **changes)
+
+
+def check_goal_interfaces(names, n_agents: int) -> tuple[str, ...]:
+    """Return one goal interface per agent (empty = ``auto`` for all); ValueError if wrong."""
+    names = tuple(names) or ('auto',) * n_agents
+    if len(names) != n_agents:
+        raise ValueError(f'goal_interfaces must name one interface per agent ({n_agents}) or '
+                         f'be empty, got {list(names)}')
+    unknown = sorted(set(names) - set(GOAL_INTERFACES))
+    if unknown:
+        raise ValueError(f'unknown goal interface {unknown[0]!r}; known: '
+                         f'{", ".join(GOAL_INTERFACES)}')
+    return names

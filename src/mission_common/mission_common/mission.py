@@ -19,7 +19,8 @@ import yaml
 class AgentSpec:
     """One agent: a name (its ROS namespace), a start pose and a speed in world units / s.
 
-    ``pose_source`` says where a node reads its map pose (``odom`` or ``amcl_pose``; see
+    ``pose_source`` says where a node reads its map pose (``odom`` or ``amcl_pose``),
+    ``goal_interface`` how the planner sends it goals (``auto``, ``topic``, ``action``; see
     :mod:`mission_common.fleet`).
     """
 
@@ -29,6 +30,7 @@ class AgentSpec:
     speed: float = 0.185
     capabilities: tuple[str, ...] = ()
     pose_source: str = 'odom'
+    goal_interface: str = 'auto'
 
 
 @dataclass(frozen=True)

@@ -39,11 +39,16 @@
     odom_frame_id: ''
     # send the goal again when its agent made no progress toward it for this long (s)
     goal_retry_s: 1.0
+    # per agent, in agents order: 'auto' (Nav2's NavigateToPose action where nav2_msgs is
+    # importable and the robot's action server answers, else goal_pose), 'topic' (goal_pose) or
+    # 'action'; empty = auto for all (read-only: set at startup)
+    goal_interfaces: []
     # an agent whose pose is fresh (an amcl_pose one: whatever its pose age) and that made no
     # progress toward its goal for this long (s) is stuck: masked out until it moves again, its
     # task to the others (0 = never)
     stuck_timeout_s: 5.0
-    # seconds a stuck agent's pair with its task stays penalised (its cost + one world side)
+    # seconds a stuck agent's pair with its task stays penalised: forbidden while another available
+    # agent may do the task, else its cost + one world side
     stuck_penalty_s: 30.0
     # an agent whose odometry is older (s) is unavailable until it resumes
     odom_timeout: 1.0

@@ -29,7 +29,8 @@ from planner_stack import odom, overrides, policy_for_tests, stack_factory, stam
 #: The planner parameters that only take effect at startup.
 STARTUP_ONLY = {'agents', 'pose_sources', 'policy', 'policy_file', 'encoding', 'fallback',
                 'world_size', 'frame_id', 'odom_frame_id', 'task_radius', 'model_grid',
-                'model_region_prior', 'model_file', 'fleet', 'fleet_file'}
+                'model_region_prior', 'model_file', 'fleet', 'fleet_file',
+                'goal_interfaces'}
 
 # The fake stack and the 2 x 3 policy of planner_stack.py, as this module's fixtures.
 stack = pytest.fixture(stack_factory, name='stack')

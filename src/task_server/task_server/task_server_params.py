@@ -197,7 +197,7 @@ def fleet_agents(fleet: Fleet, placed=None) -> tuple[AgentSpec, ...]:
         x, y = ((a.x, a.y) if a.x is not None else
                 (placed[i].x, placed[i].y) if placed is not None else (0.0, 0.0))
         specs.append(AgentSpec(a.name, x, y, AgentSpec.speed if a.speed is None else a.speed,
-                               a.capabilities, a.pose_source))
+                               a.capabilities, a.pose_source, a.goal_interface))
     return tuple(specs)
 
 

@@ -64,7 +64,7 @@ __all__ = ('AllocationError', 'check_allocation', 'CoreSettings', 'Decision', 'E
 
 _COUNTERS = ('decisions', 'timer_decisions', 'event_decisions', 'allocation_changes',
              'greedy_fallbacks', 'invalid_actions', 'watchdog_activations', 'goals_sent',
-             'goals_resent', 'mission_steps')
+             'goals_resent', 'goal_failures', 'mission_steps')
 
 
 class PlannerCore:
@@ -91,6 +91,7 @@ class PlannerCore:
         self._stuck = StuckWatch(n)
         self._task_yaw = None   # the latest task poses' headings (nan: none)
         self._stuck_news = []
+        self._goal_failures = {}   # (agent, task) -> (outcome, until)
         if settings.speeds and len(settings.speeds) != n:
             raise ValueError(f'speeds must have one entry per agent ({n}), got '
                              f'{list(settings.speeds)}')
@@ -408,6 +409,31 @@ class PlannerCore:
             now, self._goals.tasks(), stalled, fresh, self.odom_xy,
             timeout_s=s.stuck_timeout_s, penalty_s=s.stuck_penalty_s)
         return [i for i in due if not self._stuck.stuck[i]]
+
+    def goal_task(self, i: int) -> int:
+        """Return agent ``i``'s current goal task (-1 none)."""
+        return self._goals.task(i)
+
+    def goal_failed(self, i: int, j: int, now: float, outcome: str) -> str:
+        """Agent ``i``'s navigation gave up its goal for task ``j`` (``outcome``); return a line.
+
+        The task goes back to the fleet: the pair is penalised for ``stuck_penalty_s`` (as a
+        stuck robot's) and the next decision may decide at once.
+        """
+        until = now + self.settings.stuck_penalty_s
+        self._stuck.add_penalty(i, j, until)
+        self._goal_failures[(i, j)] = (outcome, until)
+        self._trigger.forget()
+        self.counters['goal_failures'] += 1
+        return (f'{self.agent_names[i]}: its goal for task {j} was {outcome} by its '
+                f'navigation; the task goes back to the fleet, the pair penalised for '
+                f'{self.settings.stuck_penalty_s:g} s')
+
+    def goal_failures(self, now: float) -> list[dict]:
+        """Return the goal failures whose penalty is in force (for the explanation)."""
+        self._goal_failures = {k: v for k, v in self._goal_failures.items() if v[1] > now}
+        return [{'agent': self.agent_names[i], 'task': j, 'outcome': outcome}
+                for (i, j), (outcome, _) in sorted(self._goal_failures.items())]
 
     def goal_xy(self, i: int):
         """Return the pose ``(x, y)`` of agent ``i``'s current goal task, or None."""

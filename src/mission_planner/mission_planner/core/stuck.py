@@ -92,6 +92,10 @@ class StuckWatch:
         self.stuck[i], self.task[i] = False, -1
         return StuckChange(i, False, -1, 0.0)
 
+    def add_penalty(self, i: int, j: int, until: float) -> None:
+        """Penalise the pair ``(i, j)`` until ``until`` (a goal its robot did not reach)."""
+        self._penalty_until[(i, j)] = max(until, self._penalty_until.get((i, j), until))
+
     def penalised(self, now: float) -> list[tuple[int, int]]:
         """Return the ``(agent, task)`` pairs penalised at ``now`` (and forget expired ones)."""
         self._penalty_until = {pair: t for pair, t in self._penalty_until.items() if t > now}

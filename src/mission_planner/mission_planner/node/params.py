@@ -6,7 +6,7 @@
 from dataclasses import dataclass
 import math
 
-from mission_common.fleet import apply_fleet, Fleet, fleet_from_params
+from mission_common.fleet import apply_fleet, check_goal_interfaces, Fleet, fleet_from_params
 from mission_common.node_params import (
     check_agent_names,
     fleet_file_param,
@@ -60,6 +60,10 @@ class PlannerParams:
                                read_only=True)
     goal_retry_s: float = param(
         1.0, 'send the goal again when its agent made no progress toward it for this long (s)')
+    goal_interfaces: tuple[str, ...] = param(
+        (), "per agent, in agents order: 'auto' (Nav2's NavigateToPose action where nav2_msgs "
+        "is importable and the robot's action server answers, else goal_pose), 'topic' "
+        "(goal_pose) or 'action'; empty = auto for all", read_only=True)
     stuck_timeout_s: float = param(
         5.0, 'an agent whose pose is fresh (an amcl_pose one: whatever its pose age) and that '
         'made no progress toward its goal for this long (s) is stuck: masked out until it '
@@ -136,8 +140,9 @@ class PlannerParams:
         require_non_negative('stuck_timeout_s', self.stuck_timeout_s)
         require_non_negative('stuck_penalty_s', self.stuck_penalty_s)
         require_non_negative('task_radius', self.task_radius)
-        if not (self.fleet or self.fleet_file):  # else with_fleet takes both from the fleet
+        if not (self.fleet or self.fleet_file):  # else with_fleet takes them from the fleet
             pose_sources(self.pose_sources, len(self.agents))
+            check_goal_interfaces(self.goal_interfaces, len(self.agents))
         if not 0.0 < self.model_gain < 1.0:
             raise ValueError(f'model_gain must be in (0, 1), got {self.model_gain}')
         if not 1.0 < self.model_clip < math.inf:
@@ -159,8 +164,8 @@ class PlannerParams:
         """
         if fleet is None:
             return self
-        return apply_fleet(self, {'agents': fleet.names, 'pose_sources': fleet.pose_sources},
-                           fleet.source)
+        return apply_fleet(self, {'agents': fleet.names, 'pose_sources': fleet.pose_sources,
+                                  'goal_interfaces': fleet.goal_interfaces}, fleet.source)
 
     def observer_params(self) -> ObserverParams:
         return ObserverParams(gain=self.model_gain, region_prior=self.model_region_prior,

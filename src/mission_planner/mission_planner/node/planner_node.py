@@ -44,6 +44,7 @@ publishes ``mission/explanation`` (latched JSON, :mod:`mission_planner.core.expl
 """
 
 from collections import deque
+import json
 import sys
 import time
 
@@ -55,6 +56,7 @@ from rclpy.task import Future
 from std_msgs.msg import String
 
 from mission_common import messages
+from mission_common.fleet import check_goal_interfaces
 from mission_common.input_guard import diagnostic_array, diagnostic_status, InputGuard, RateLimiter
 from mission_common.node_main import (
     EXECUTORS,
@@ -93,6 +95,7 @@ from mission_planner.guided.learning import GuidedLearning, SAVE_RATE
 from mission_planner.learning.policy_file import PolicyFileError
 from mission_planner.node.graph_check import GraphChecks
 from mission_planner.node.markers import mission_markers
+from mission_planner.node.navigate_action import NavigateGoals
 from mission_planner.node.params import PlannerParams
 from mission_planner.observer.deadlines import DeadlineMonitor, with_late
 from mission_planner.observer.store import ModelFile
@@ -177,6 +180,10 @@ class Planner(Node):
             event_callbacks=PublisherEventCallbacks(matched=lambda st, i=i: (
                 st.current_count_change > 0 and self._send_goal(i))))
             for i, a in enumerate(cfg.agents)]
+        # NavigateToPose where it can be used (goal_interfaces), else goal_pose above.
+        self._nav = NavigateGoals(self, cfg.agents,
+                                  check_goal_interfaces(cfg.goal_interfaces, len(cfg.agents)),
+                                  self._on_goal_failure)
         self._sources = pose_sources(cfg.pose_sources, len(cfg.agents))
         self._odom_topics = subscribe_poses(self, cfg.agents, self._sources, self._on_odom)
         self._sub_operator = self.create_subscription(
@@ -280,9 +287,16 @@ class Planner(Node):
         # its previous goal, or holds, for the moment until its goal_pose arrives.
         for i in decision.goals:
             self._send_goal(i)
+        for i, (j, before) in enumerate(zip(decision.alloc.tolist(),
+                                            decision.previous.tolist())):
+            if j < 0 <= before:
+                self._nav.cancel(i)   # no task: an action goal is cancelled (goal_pose: none)
         late = self._deadlines.check(self.core, decision.time, self._clock_s())
-        self._pubs[EXPLANATION].publish(String(data=with_late(
-            explanation_json(self._names, decision), late)))
+        text = with_late(explanation_json(self._names, decision), late)
+        failures = self.core.goal_failures(decision.time)
+        if failures:
+            text = f'{text[:-1]},"goal_failures":{json.dumps(failures, separators=(",", ":"))}}}'
+        self._pubs[EXPLANATION].publish(String(data=text))
         if decision.changed:
             text = ', '.join(f'{a} -> {"none" if j < 0 else f"task {j}"}'
                              for a, j in zip(self._names, decision.alloc.tolist()))
@@ -304,8 +318,23 @@ class Planner(Node):
         pose = self.core.goal_pose(i)
         if pose is None:
             return
-        self._pub_goal[i].publish(messages.pose_stamped_msg(
-            pose[0], pose[1], self._cfg.frame_id, self.get_clock().now().to_msg(), yaw=pose[2]))
+        msg = messages.pose_stamped_msg(pose[0], pose[1], self._cfg.frame_id,
+                                        self.get_clock().now().to_msg(), yaw=pose[2])
+        if self._nav.uses_action(i):
+            task = self.core.goal_task(i)
+            if not self._nav.active(i, task):   # the action goal has an outcome: sent once
+                self._nav.send(i, task, msg)
+            return
+        self._pub_goal[i].publish(msg)
+
+    def _on_goal_failure(self, i: int, task: int, outcome: str) -> None:
+        """Agent ``i``'s navigation rejected, aborted or cancelled its goal for ``task``."""
+        if self.core.alloc[i] != task:
+            return   # it has other work already
+        now = self._now()
+        self.get_logger().warning(self.core.goal_failed(i, task, now, outcome))
+        if self._policy_ready():
+            self._apply(self.core.decide(now, 'goal_result'), event=False)
 
     def _poll(self, trigger: str) -> None:
         self._model_file.on_progress(self.core.mission_complete, self.core.model.observer,
@@ -461,6 +490,12 @@ class Planner(Node):
             failed=self._failed, deadlines=self._deadlines, clock_s=self._clock_s())
         values.update(self._guided.stats())
         values['model_file'] = self._model_file.state
+        for outcome, count in self._nav.counts.items():
+            values[f'action_goals_{outcome}'] = count
+        for name, i in zip(self._names, range(len(self._names))):
+            if self._nav.uses_action(i):
+                values[f'distance_remaining/{name}'] = f'{self._nav.distance_remaining[i]:.3f}'
+
         level = self._graph.annotate(level, notes, values)
         status = diagnostic_status(f'{self.get_name()}: allocation',
                                    self.get_fully_qualified_name(), values, level=level,
