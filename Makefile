@@ -33,8 +33,8 @@ VENV_STAMP := $(VENV)/.requirements.stamp
 INSTALL_STAMP := $(VENV)/.install.stamp
 BROWSER_STAMP := $(VENV)/.browser.stamp
 
-.PHONY: help venv install browser demo test test-fast colcon-test lint bench policies params maps \
-	clean
+.PHONY: help venv install browser nav2-msgs demo test test-fast colcon-test lint bench policies \
+	params maps clean
 
 help:
 	@echo 'make venv      create $(VENV) ($(PYTHON)) and install requirements.txt'
@@ -44,6 +44,7 @@ help:
 	@echo 'make test      ruff check + colcon test of a built copy + the whole pytest suite'
 	@echo 'make test-fast ruff check + the pure tests (no ROS context, no processes): the edit loop'
 	@echo 'make colcon-test  colcon build and colcon test of a copy of src/, as on a Jazzy install'
+	@echo 'make nav2-msgs build Nav2'"'"'s NavigateToPose interface into $(VENV) (action tests)'
 	@echo 'make bench     run bench/bench_*.py and bench/soak.py (the helpers are modules)'
 	@echo 'make policies  regenerate the shipped policies'
 	@echo 'make params    regenerate the per-node params files from the parameter dataclasses'
@@ -83,8 +84,26 @@ demo: install
 lint: venv
 	$(BIN)/ruff check .
 
+# Nav2's NavigateToPose interface from tools/nav2_msgs, built once (cached by its stamp); the
+# action-path tests skip where it cannot be built (no cmake or g++).
+NAV2_MSGS_STAMP := $(VENV)/.nav2_msgs.stamp
+NAV2_MSGS_BUILD := build/nav2_msgs
+
+nav2-msgs: $(NAV2_MSGS_STAMP)
+
+$(NAV2_MSGS_STAMP): $(VENV_STAMP) requirements-nav2.txt $(wildcard tools/nav2_msgs/* tools/nav2_msgs/action/*)
+	command -v cmake >/dev/null && command -v g++ >/dev/null || { \
+		apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q \
+			--no-install-recommends cmake g++; }
+	$(BIN)/pip install -r requirements-nav2.txt
+	rm -rf $(NAV2_MSGS_BUILD)
+	cmake -S tools/nav2_msgs -B $(NAV2_MSGS_BUILD) -DCMAKE_PREFIX_PATH=$(VENV_ABS) \
+		-DPython3_EXECUTABLE=$(BIN)/python -DCMAKE_INSTALL_PREFIX=$(VENV_ABS) -DBUILD_TESTING=OFF
+	$(MAKE) -C $(NAV2_MSGS_BUILD) -j2 install
+	touch $@
+
 # pytest last: its summary closes the output.
-test: install browser
+test: install browser nav2-msgs
 	$(BIN)/ruff check .
 	$(MAKE) --no-print-directory colcon-test
 	$(BIN)/pytest

@@ -54,6 +54,10 @@
     odom_frame_id: ''
     # send the goal again when its agent made no progress toward it for this long (s)
     goal_retry_s: 1.0
+    # per agent, in agents order: 'auto' (Nav2's NavigateToPose action where nav2_msgs is
+    # importable and the robot's action server answers, else goal_pose), 'topic' (goal_pose) or
+    # 'action'; empty = auto for all (read-only: set at startup)
+    goal_interfaces: []
     # an agent whose pose is fresh (an amcl_pose one: whatever its pose age) and that made no
     # progress toward its goal for this long (s) is stuck: masked out until it moves again, its
     # task to the others (0 = never)
