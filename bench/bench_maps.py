@@ -164,7 +164,8 @@ def paired(world_for_episode, n, m, episodes, seed, policy, optimal_episodes=0,
             'change_pct': 100 * diff.mean() / straight.mean(),
             'change_ci95_pct': 100 * half / straight.mean(),
             'path_median': float(np.median(path)), 'straight_median': float(np.median(straight)),
-            'unreachable_or_dual_allocations': bad, 'livelocks': livelocks, **gap}
+            'unreachable_or_dual_allocations': bad, 'livelocks': livelocks,
+            'path_per_episode': path.tolist(), 'straight_per_episode': straight.tolist(), **gap}
 
 
 def quality(args) -> dict:
