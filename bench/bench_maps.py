@@ -57,20 +57,20 @@ def big_map(seed: int, cells: int = 4000, resolution: float = 0.05) -> GridMap:
 def speed(args) -> dict:
     grid = big_map(args.seed)
     rng = np.random.default_rng(args.seed)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.thread_time()
     planning = PlanningGrid(grid, robot_radius=0.3)
-    grid_s = time.perf_counter() - start
+    grid_s, grid_cpu = time.perf_counter() - start, time.thread_time() - cpu
     agents = map_gen.sample_free(rng, planning, 10)
     tasks = map_gen.sample_free(rng, planning, 30)
     paths = PathCosts(planning)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.thread_time()
     lengths = paths.lengths(agents, tasks)
     legs = paths.legs(tasks)
-    costs_s = time.perf_counter() - start
+    costs_s, costs_cpu = time.perf_counter() - start, time.thread_time() - cpu
     new_task = map_gen.sample_free(rng, planning, 1)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.thread_time()
     paths.lengths(agents, np.vstack([tasks, new_task]))
-    new_task_s = time.perf_counter() - start
+    new_task_s, new_task_cpu = time.perf_counter() - start, time.thread_time() - cpu
     moved = agents + rng.uniform(-0.2, 0.2, agents.shape)
     start = time.perf_counter()
     for _ in range(20):
@@ -95,6 +95,7 @@ def speed(args) -> dict:
             'unreachable_pairs': int(np.isinf(lengths).sum()),
             'grid_s': grid_s, 'cost_matrix_and_legs_s': costs_s,
             'after_map_total_s': grid_s + costs_s, 'new_task_s': new_task_s,
+            'after_map_total_cpu_s': grid_cpu + costs_cpu, 'new_task_cpu_s': new_task_cpu,
             'agent_move_lookup_s': lookup_s, 'decision_from_cached_costs': decide,
             'peak_rss_mb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
 
