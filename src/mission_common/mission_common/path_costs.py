@@ -120,6 +120,19 @@ class PlanningGrid:
             return f'({x:.6g}, {y:.6g}) is in map cell (row {cell[0]}, col {cell[1]}), {what}'
         return ''
 
+    def map_blocked(self, xy) -> np.ndarray:
+        """``(...)`` bool: each position ``(..., 2)`` is in an occupied or unknown map cell."""
+        xy = np.asarray(xy, dtype=float)
+        res, m = self.map.resolution, self.map
+        with np.errstate(invalid='ignore'):
+            col = np.floor((xy[..., 0] - m.origin_x) / res)
+            row = np.floor((xy[..., 1] - m.origin_y) / res)
+        inside = (col >= 0) & (col < m.width) & (row >= 0) & (row < m.height)
+        r = np.where(inside, row, 0).astype(np.int64)
+        c = np.where(inside, col, 0).astype(np.int64)
+        value = m.data[r, c]
+        return inside & ((value < 0) | (value >= BLOCKING))
+
     def line_free(self, a, b) -> bool:
         """Tell whether the straight segment ``a`` -> ``b`` stays in free planning cells."""
         a, b = np.asarray(a, float), np.asarray(b, float)
@@ -196,11 +209,14 @@ class PathCosts:
                 del store[key]
 
     def task_cells(self, task_xy) -> np.ndarray:
-        """Return the planning cell each task is reached at (-1: inside a blocked region)."""
+        """Return the planning cell each task is reached at (-1: none).
+
+        A task in an occupied or unknown map cell has none; one the inflation covers is reached
+        from the nearest free planning cell a robot can stop at.
+        """
         task_xy = np.asarray(task_xy, float).reshape(-1, 2)
-        # A task is done within its radius, but its field starts at the task: a task the
-        # inflation covers is reached from the nearest free cell a robot can stop at.
-        return self.grid.snap(task_xy)
+        cells = self.grid.snap(task_xy)
+        return np.where(self.grid.map_blocked(task_xy), -1, cells)
 
     def prepare(self, task_xy) -> None:
         """Compute the fields of the tasks at ``task_xy`` not cached yet, in one search."""

@@ -244,9 +244,16 @@ class TaskBoard:
     def problems(self) -> tuple[TaskProblem, ...]:
         """Return the tasks the fleet cannot do or that name an agent it lacks (to report).
 
-        See :func:`~mission_common.mission.mission_problems`.
+        See :func:`~mission_common.mission.mission_problems`; on a map also ``in_obstacle``
+        (the task's map cell is occupied or unknown).
         """
-        return mission_problems(self._mission)
+        problems = mission_problems(self._mission)
+        if not self._paths.on_map:
+            return problems
+        grid = self._paths.grid
+        return problems + tuple(TaskProblem(j, k.name, 'in_obstacle', grid.blocked_at(k.x, k.y))
+                                for j, k in enumerate(self._mission.tasks)
+                                if grid.blocked_at(k.x, k.y))
 
     def refusal(self, spec: TaskSpec, max_tasks: int,
                 agent_xy=None) -> tuple[str, str] | None:

@@ -218,6 +218,7 @@ class TaskServer(Node):
         if self._board is None:
             return      # the map of map_file, before the board: set up with it
         self._board.set_paths(paths, grid.bounds)
+        self._problems = self._board.problems()
         self.get_logger().info(f'map {grid.width} x {grid.height} at {grid.resolution:g} m, '
                                f'world {self._board.mission.bounds.describe()}')
         self._report_unreachable(self._board.update_reachability(self._xy))

@@ -101,3 +101,22 @@ def test_map_from_a_separate_publisher_and_a_closed_door(spawn, executor, make_n
     bad.info.width = 99
     send_until_counted(executor, server, 'map:bad_map', lambda: map_pub.publish(bad))
     assert np.isinf(server.costs()[0, 0])
+
+
+def test_board_reports_a_mission_task_in_an_obstacle_and_an_unreachable_one():
+    from mission_common.mission import AgentSpec, Mission, TaskSpec
+    from mission_common.path_costs import PathCosts, PlanningGrid
+    from task_server.task_board import TaskBoard
+
+    mission = Mission((AgentSpec('robot1', -3.0, -4.0),),
+                      (TaskSpec('wall', 0.05, -1.0), TaskSpec('room', 3.0, -3.0),
+                       TaskSpec('free', -2.0, 2.0)), 1.0, (-5.0, -5.0, 5.0, 5.0))
+    board = TaskBoard(mission)
+    assert board.problems() == ()
+    board.set_paths(PathCosts(PlanningGrid(_map(), 0.2)), _map().bounds)
+    problems = board.problems()
+    assert [(p.index, p.reason) for p in problems] == [(0, 'in_obstacle')]
+    assert 'map cell (row 40, col 50)' in problems[0].detail
+    # Both the task in the wall and the one in the closed room are left out of completion.
+    assert board.update_reachability(mission.agent_xy()) == (0, 1)
+    assert board.unreachable.tolist() == [True, True, False]
