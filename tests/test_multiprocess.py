@@ -25,6 +25,7 @@ from mission_common.node_params import agent_names
 from mission_planner.node.mission_main import agent_parameters, task_server_config_from_file
 from ros_helpers import child_env, NODE_MODULES, spin_until, stop_processes
 from task_server.task_server_node import build_mission
+from task_server.task_server_params import server_mission
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'src' / 'mission_planner' / 'config'
@@ -46,14 +47,15 @@ def process_commands(params_file=MISSION_YAML, extra=()):
     That is what the launch file starts, each reading the file and then ``extra`` ROS arguments.
     """
     server = task_server_config_from_file(params_file)
-    mission = build_mission(server)
+    mission = server_mission(server)
     common = ['--params-file', str(params_file), *extra]
     commands = {'task_server': [NODE_MODULES['task_server'], '--ros-args', *common]}
     for i, name in enumerate(agent_names(server.agents)):
         per_agent = [x for k, v in agent_parameters(mission, i, server.seed).items()
                      for x in ('-p', f'{k}:={v!r}')]
         commands[name] = [NODE_MODULES['agent'], '--ros-args', '-r', f'__ns:=/{name}',
-                          '-r', 'allocations:=/allocations', *common, *per_agent]
+                          '-r', 'allocations:=/allocations', '-r', 'map:=/map', *common,
+                          *per_agent]
     commands['planner'] = [NODE_MODULES['planner'], '--ros-args', *common]
     return commands
 
@@ -259,7 +261,7 @@ def test_the_launch_file_starts_these_processes_with_the_same_parameters(monkeyp
         assert NODE_MODULES[module] == argv[0] and kw['executable'] == module
         assert str(kw['parameters'][0]) == str(MISSION_YAML)
         if module == 'agent':
-            assert kw['remappings'] == [('allocations', '/allocations')]
+            assert kw['remappings'] == [('allocations', '/allocations'), ('map', '/map')]
             assert f'__ns:=/{name}' in argv and kw['name'] == 'agent'
             per_agent = kw['parameters'][1]
             for key, value in per_agent.items():

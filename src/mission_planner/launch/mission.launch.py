@@ -24,19 +24,20 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from mission_common.node_params import agent_names
 from mission_planner.node.mission_main import agent_parameters, task_server_config_from_file
-from task_server.task_server_node import build_mission
+from task_server.task_server_params import server_mission
 
 
 def _stack(context, *args, **kwargs):
     params_file = LaunchConfiguration('params_file').perform(context)
     server = task_server_config_from_file(params_file)
-    mission = build_mission(server)
+    mission = server_mission(server)
     nodes = [Node(package='task_server', executable='task_server', name='task_server',
                   parameters=[params_file], output='screen')]
     for i, name in enumerate(agent_names(server.agents)):
         nodes.append(Node(package='agent_sim', executable='agent', name='agent', namespace=name,
                           parameters=[params_file, agent_parameters(mission, i, server.seed)],
-                          remappings=[('allocations', '/allocations')], output='screen'))
+                          remappings=[('allocations', '/allocations'), ('map', '/map')],
+                          output='screen'))
     nodes.append(Node(package='mission_planner', executable='planner', name='planner',
                       parameters=[params_file],
                       arguments=['--executor', LaunchConfiguration('executor')],

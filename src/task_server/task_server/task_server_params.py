@@ -20,7 +20,9 @@ from mission_common.map_source import (
     MapSettings,
     path_costs_param,
     planning_resolution_param,
+    resolve_map_file,
     robot_radius_param,
+    shared_map_file,
     world_bounds,
     world_bounds_param,
 )
@@ -171,3 +173,15 @@ def build_mission(config: TaskServerConfig, paths=None) -> Mission:
     except MissionError as exc:
         raise MissionError(f'{path}: {exc}') from exc
     return mission
+
+
+def server_mission(config: TaskServerConfig) -> Mission:
+    """Return the mission a server with ``config`` starts from, its ``map_file`` read.
+
+    What :func:`build_mission` gives with the map's cost source: random poses on free cells.
+    The launch file places the agents with it.
+    """
+    if not config.map_file:
+        return build_mission(config)
+    grid = shared_map_file(resolve_map_file(config.map_file), config.frame_id)
+    return build_mission(config, config.map_settings().planning(grid))
