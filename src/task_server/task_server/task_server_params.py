@@ -21,7 +21,9 @@ from mission_common.map_source import (
     MapSettings,
     path_costs_param,
     planning_resolution_param,
+    resolve_map_file,
     robot_radius_param,
+    shared_map_file,
     world_bounds,
     world_bounds_param,
 )
@@ -255,3 +257,15 @@ def check_file_agrees(path, described: dict, fleet: Fleet) -> None:
             if here != there:
                 raise MissionError(f'{path}: agent {a.name} {what} is {here} in the file but '
                                    f'{there} in {fleet.source}')
+
+
+def server_mission(config: TaskServerConfig) -> Mission:
+    """Return the mission a server with ``config`` starts from, its ``map_file`` read.
+
+    What :func:`build_mission` gives with the map's cost source: random poses on free cells.
+    The launch file places the agents with it.
+    """
+    if not config.map_file:
+        return build_mission(config)
+    grid = shared_map_file(resolve_map_file(config.map_file), config.frame_id)
+    return build_mission(config, paths=config.map_settings().planning(grid))

@@ -45,7 +45,6 @@ publishes ``mission/explanation`` (latched JSON, :mod:`mission_planner.core.expl
 """
 
 from collections import deque
-import json
 import sys
 import time
 
