@@ -291,19 +291,39 @@ def status_from_msg(msg: UInt8MultiArray, n_tasks=None) -> np.ndarray:
     return status
 
 
-def operator_state_from_msg(msg, n_agents=None):
+def operator_state_from_msg(msg, n_agents=None, agents=None):
     """Return the ``operator/state`` JSON (std_msgs/String) as an ``OperatorState``.
 
+    :param agents: the receiver's agent names: the state's must be the same, in the same order.
     :raises RejectedInput: ``malformed_state`` (not the task server's JSON), ``wrong_agents``
-        (another fleet size than ``n_agents``).
+        (another fleet size than ``n_agents``, or other names or order than ``agents``).
     """
     try:
-        state, agents, _ = parse_state_message(msg.data)
+        state, names, _ = parse_state_message(msg.data)
     except ValueError as exc:
         raise RejectedInput('malformed_state', str(exc)) from None
-    if n_agents is not None and len(agents) != n_agents:
-        raise RejectedInput('wrong_agents', f'{len(agents)} agents, expected {n_agents}')
+    if n_agents is not None and len(names) != n_agents:
+        raise RejectedInput('wrong_agents', f'{len(names)} agents, expected {n_agents}')
+    if agents is not None and agents_mismatch(names, agents):
+        raise RejectedInput('wrong_agents', agents_mismatch(names, agents))
     return state
+
+
+def agents_mismatch(theirs, ours) -> str:
+    """Say how the task server's agent names differ from this node's ('' when they do not)."""
+    theirs, ours = [str(a) for a in theirs], [str(a) for a in ours]
+    if theirs == ours:
+        return ''
+    return (f"the task server's agents {theirs} are not this planner's {ours} (the same names "
+            f'in the same order): allocations, by agent index, would name the wrong robots')
+
+
+def state_agents(msg) -> list | None:
+    """Return the agent names of an ``operator/state`` message, or None when it is malformed."""
+    try:
+        return parse_state_message(msg.data)[1]
+    except ValueError:
+        return None
 
 
 def allocation_msg(alloc) -> Int32MultiArray:

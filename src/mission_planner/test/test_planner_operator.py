@@ -10,12 +10,16 @@ import pytest
 from std_msgs.msg import String
 
 from mission_common import qos
+from mission_common.node_main import EXIT_STARTUP
 from mission_common.operator_state import OperatorState, state_message
 from mission_common.testing import spin_until
 from mission_planner.peers.registry import make_peer, PEER_NAMES
 from mission_planner.policy.protocol import DecidedBy
 from planner_helpers import AGENTS, ready_core
 from planner_stack import stack_factory
+
+#: Seconds a wait over topics may take (a loaded machine).
+WAIT_S = 10.0
 
 stack = pytest.fixture(stack_factory, name='stack')
 
@@ -135,3 +139,29 @@ def test_operator_assign_over_topics_holds_within_two_periods(stack, executor, r
     assert last['agents'][1]['why'] == 'pinned' and last['agents'][1]['task'] == 2
     assert last['agents'][0]['forbidden'] == [1] and last['decided_by'] == 'auction_ls'
     assert set(last['plan']) == set(AGENTS)
+
+
+def test_a_task_server_with_the_agents_in_another_order_is_refused(stack, executor, capfd):
+    """The first state with the same names in another order stops the planner (exit 2).
+
+    Allocations are by agent index: each robot would be sent the other's task.
+    """
+    planner, fake = stack(policy='greedy')
+    pub = fake.create_publisher(String, 'operator/state', qos.LATCHED)
+    pub.publish(String(data=state_message(operator(), tuple(reversed(AGENTS)))))
+    assert spin_until(executor, lambda: planner.finished.done(), WAIT_S)
+    assert planner.finished.result() == EXIT_STARTUP and planner.failed
+    log = capfd.readouterr().err
+    assert "the task server's agents ['robot2', 'robot1'] are not this planner's " \
+           "['robot1', 'robot2']" in log, log
+
+
+def test_a_later_state_with_the_agents_in_another_order_is_rejected(stack, executor):
+    planner, fake = stack(policy='greedy')
+    pub = fake.create_publisher(String, 'operator/state', qos.LATCHED)
+    pub.publish(String(data=state_message(operator(pins={1: 2}), AGENTS)))
+    assert spin_until(executor, lambda: planner.core.operator.pins == {1: 2}, WAIT_S)
+    pub.publish(String(data=state_message(operator(), tuple(reversed(AGENTS)))))
+    assert spin_until(executor, lambda: planner.rejected.get('operator/state:wrong_agents'),
+                      WAIT_S), planner.rejected
+    assert planner.core.operator.pins == {1: 2} and not planner.failed

@@ -148,6 +148,7 @@ class Planner(Node):
         self._limiter = RateLimiter(cfg.max_input_rate, cfg.max_input_rate)
         self.finished = Future()
         self._failed = False
+        self._operator_seen = False
         self._failure = ''
         self._policy_desc = {}
         try:
@@ -434,9 +435,17 @@ class Planner(Node):
             self._poll(TASK_COSTS.name)
 
     def _on_operator(self, msg):
+        names = messages.state_agents(msg)
+        if (not self._operator_seen and not self._failed and names is not None
+                and len(names) == len(self._names) and list(names) != list(self._names)):
+            # The first state: the task server was started with the agents in another order.
+            self._fail(f'{OPERATOR_STATE.name}: {messages.agents_mismatch(names, self._names)}; '
+                       f'give the task server and the planner the same agents')
+            return
         state = self._admit(OPERATOR_STATE.name, messages.operator_state_from_msg, msg,
-                            n_agents=len(self._names))
+                            n_agents=len(self._names), agents=self._names)
         if state is not None:
+            self._operator_seen = True
             for line in self.core.set_operator(state):  # what guided learning learned
                 self.get_logger().info(line)
             self._poll(OPERATOR_STATE.name)
