@@ -5,6 +5,8 @@
 
 import json
 import math
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,7 +14,7 @@ import pytest
 from mission_common.progress import DONE
 from mission_common.testing import spin_until
 from mission_planner.observer.estimator import ObserverParams, ProgressObserver
-from mission_planner.observer.store import FORMAT, ModelFile, ModelFileError
+from mission_planner.observer.store import FORMAT, MAX_MODEL_BYTES, ModelFile, ModelFileError
 from planner_stack import stack_factory
 
 WORLD, SPEED = 4.0, 1.48
@@ -106,6 +108,27 @@ class Logger:
 
     def __init__(self, lines):
         self.info = self.warning = lines.append
+
+
+@pytest.mark.parametrize('kind', ['fifo', 'device', 'directory', 'huge'])
+def test_only_a_regular_file_of_bounded_size_is_read(tmp_path, kind):
+    """A FIFO would block the start-up (signals included), /dev/zero fill the memory."""
+    path = tmp_path / 'observer.json'
+    if kind == 'fifo':
+        os.mkfifo(path)
+    elif kind == 'device':
+        path = Path('/dev/zero')
+    elif kind == 'directory':
+        path.mkdir()
+    else:
+        path.write_text(' ' * (MAX_MODEL_BYTES + 1) + '{}')
+    store = ModelFile(path, NAMES)
+    logged = []
+    store.load_or_warn(ProgressObserver(2, WORLD, SPEED, ObserverParams(grid=2)), Logger(logged))
+    assert store.state.startswith('rejected') and str(path) in logged[-1], logged
+    assert ('not a regular file' if kind != 'huge' else 'larger than') in logged[-1]
+    # Refused: never written over (a device, another program's pipe).
+    assert store.save(learned_observer()) is None
 
 
 def test_no_file_is_a_no_op(tmp_path):

@@ -27,15 +27,36 @@ import json
 import math
 import os
 from pathlib import Path
+import stat
 import tempfile
 
 from mission_planner.observer.estimator import ProgressObserver
 
 FORMAT = 'mission_planner.observer/1'
+#: Most bytes a model file may hold (one is a few kilobytes per agent).
+MAX_MODEL_BYTES = 16 << 20
 
 
 class ModelFileError(ValueError):
     """A model file that cannot be read or does not fit this planner."""
+
+
+def read_bounded(path: Path, limit: int) -> str:
+    """Return the text of the regular file ``path``, at most ``limit`` bytes.
+
+    Opened without blocking and checked to be a regular file before anything is read: a FIFO
+    would block the start-up (and the stop signals with it), a device like ``/dev/zero``
+    never ends. :raises ModelFileError: not a regular file, or larger than ``limit``.
+    """
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise ModelFileError(f'{path}: not a regular file')
+    with os.fdopen(fd, 'rb') as f:
+        data = f.read(limit + 1)
+    if len(data) > limit:
+        raise ModelFileError(f'{path}: larger than {limit} bytes: not a model file')
+    return data.decode('utf-8')
 
 
 def model_record(observer: ProgressObserver, agent_names, kept: dict | None = None) -> dict:
@@ -106,7 +127,7 @@ class ModelFile:
         if self.path is None or not self.path.exists():
             return 'no model file' if self.path is None else f'{self.path}: new'
         try:
-            record = json.loads(self.path.read_text())
+            record = json.loads(read_bounded(self.path, MAX_MODEL_BYTES))
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise ModelFileError(f'{self.path}: cannot read ({exc})') from None
         try:
