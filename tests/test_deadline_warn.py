@@ -3,8 +3,9 @@
 The whole stack in one process (``mission_main.running_stack``) on a mission file whose task 0
 must be done 0.2 s after the mission start, well before any robot can reach it, while task 1
 has a loose deadline and task 2 none: the planner's ``/diagnostics`` turns WARN naming task 0
-only, and the decision explanation carries the reason (``late``). A malformed
-``tasks/windows`` is rejected with a counter and the last good windows kept.
+only, and the decision explanation carries the reason (``late``). A ``tasks/windows`` from
+anyone but the task server is rejected with a counter (``foreign_publisher``: while it is in
+the graph, malformed or not) and the last good windows kept.
 """
 
 import json
@@ -39,7 +40,6 @@ class Probe(Node):
             self.create_subscription(String, 'mission/explanation',
                                      lambda m: self.explanations.append(json.loads(m.data)),
                                      qos.LATCHED)]
-        self.windows_pub = self.create_publisher(Float64MultiArray, 'tasks/windows', qos.LATCHED)
 
     def _on_diag(self, msg):
         for status in msg.status:
@@ -74,13 +74,16 @@ def test_a_task_predicted_past_its_deadline_is_a_warn_with_the_reason(tmp_path):
             assert late[0]['deadline_s'] == 0.2 and late[0]['predicted_s'] > 0.2
             assert all('late' in e for e in probe.explanations)
 
-            # A malformed windows message: counted, the last good windows kept (still WARN).
+            # A malformed windows message of a second publisher: counted, the last good
+            # windows kept (WARN again once that publisher is gone).
             bad = Float64MultiArray(data=[1.0, 2.0])
-            send_until_counted(spinner, stack.planner, 'tasks/windows:wrong_layout',
-                               lambda: probe.windows_pub.publish(bad))
+            pub = probe.create_publisher(Float64MultiArray, 'tasks/windows', qos.LATCHED)
+            send_until_counted(spinner, stack.planner, 'tasks/windows:foreign_publisher',
+                               lambda: pub.publish(bad))
+            probe.destroy_publisher(pub)
             seen = len(probe.diags)
             assert spin_until(spinner, lambda: len(probe.warned()) and len(probe.diags) > seen
-                              and probe.diags[-1][0] == b'\x01', 5.0)
+                              and probe.diags[-1][0] == b'\x01', 10.0), probe.diags[-1]
         finally:
             spinner.remove_node(probe)
             probe.destroy_node()

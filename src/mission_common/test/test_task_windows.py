@@ -43,3 +43,26 @@ def test_malformed_windows_are_rejected_with_a_reason():
     for window_open, window_close in ((2.0, 1.0), (math.nan, 1.0), (0.0, math.nan),
                                       (-1.0, 1.0), (math.inf, math.inf)):
         assert reason(windows_msg(0.0, [window_open], [window_close])) == 'bad_window'
+
+
+def test_a_start_far_from_the_receivers_clock_and_oversized_arrays_are_rejected():
+    now = 1.8e9   # seconds of a system clock
+    ok = windows_msg(now - 30.0, [0.0] * 4, [5.0] * 4)
+    assert windows_from_msg(ok, now=now)[0] == now - 30.0
+    # Start 0 (1970): every task would look late; a start in the future, equally wrong.
+    assert reason(windows_msg(0.0, [0.0] * 4, [5.0] * 4), now=now) == 'implausible_start'
+    assert reason(windows_msg(now + 3600.0, [0.0] * 4, [5.0] * 4),
+                  now=now) == 'implausible_start'
+    # A simulated clock (use_sim_time) starts at 0: a start near it is fine.
+    assert windows_from_msg(windows_msg(0.0, [0.0], [1.0]), now=12.0)[0] == 0.0
+    # 500,000 values for a mission of tasks/poses' size: refused before it is read.
+    huge = windows_msg(now, [0.0] * 249_999, [1.0] * 249_999)
+    with pytest.raises(RejectedInput) as info:
+        windows_from_msg(huge, now=now)
+    assert info.value.reason == 'wrong_size' and 'at most' in info.value.detail
+    # The size message says what was expected.
+    short = windows_msg(now, [0.0] * 4, [1.0] * 4)
+    short.data = list(short.data)[:-1]
+    with pytest.raises(RejectedInput) as info:
+        windows_from_msg(short)
+    assert info.value.detail == '8 values for 4 tasks: expected 9 (the start, 2 per task)'

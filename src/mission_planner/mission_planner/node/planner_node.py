@@ -451,7 +451,7 @@ class Planner(Node):
             self._poll(OPERATOR_STATE.name)
 
     def _on_windows(self, msg):
-        windows = self._admit(TASK_WINDOWS.name, windows_from_msg, msg)
+        windows = self._admit(TASK_WINDOWS.name, windows_from_msg, msg, now=self._clock_s())
         if windows is not None:
             self._deadlines.set_windows(*windows)
 
