@@ -50,6 +50,19 @@ def test_approaching_a_task_is_progress_but_the_first_sight_of_a_pair_is_not():
     assert core.watchdog_active
 
 
+def test_an_agent_dwelling_at_its_task_is_progress():
+    """A long dwell (12 s and more) is work being done, not a live-lock."""
+    core = ready_core(livelock_steps=3, odom_timeout=100.0)
+    core.decide(0.1)  # greedy allocates [0, 1]
+    # robot1 arrives at task 0 (1, 1) and dwells there; robot2 stays where it is.
+    core.set_odom(0, (1.0, 1.0), 0.15)
+    for k in range(2, 40):   # 0.5 s apart: 19 s at the task
+        core.set_odom(0, (1.0, 1.0), 0.5 * k)
+        core.decide(0.5 * k)
+    assert not core.watchdog_active and core.counters['watchdog_activations'] == 0
+    assert core.steps_without_progress == 0
+
+
 def test_a_done_task_counts_as_progress_and_livelock_steps_0_disables_the_watchdog():
     core = ready_core(livelock_steps=2)
     core.set_policy(3, Stub([-1, -1]))

@@ -434,7 +434,8 @@ class PlannerCore:
         s = self.options
         if self._watchdog.update(self.snapshot.done, self.alloc, self.available(now),
                                  self.agent_task_distance, limit=s.livelock_steps,
-                                 progress_eps=s.progress_eps):
+                                 progress_eps=s.progress_eps,
+                                 at_task=s.task_radius + s.progress_eps):
             self._trigger.forget()
             if self.watchdog_active:
                 self.counters['watchdog_activations'] += 1

@@ -6,7 +6,9 @@
 A policy can live-lock: allocate nobody, or keep agents switching between tasks, so that no
 task is ever completed. The watchdog counts regular decisions without task progress; after
 ``limit`` of them greedy decides until a task is completed. Approaching a task alone does not
-end it: the policy that stalled would stall again. Pure: numpy only, no rclpy.
+end it: the policy that stalled would stall again. An allocated agent at its task (within the
+task radius) is dwelling there, which is progress however long the dwell. Pure: numpy only,
+no rclpy.
 """
 
 import math
@@ -17,8 +19,9 @@ import numpy as np
 class LivelockWatchdog:
     """Decisions without task progress, and whether greedy has taken over.
 
-    Progress is a task completed, or an allocated agent closer to its task than ever before
-    (by ``progress_eps``; the first sight of a pair is not progress).
+    Progress is a task completed, an allocated agent closer to its task than ever before (by
+    ``progress_eps``; the first sight of a pair is not progress), or one at its task (within
+    ``at_task``: dwelling).
 
     :ivar active: greedy decides (the policy made no progress for ``limit`` decisions).
     :ivar steps_without_progress: regular decisions since the last progress.
@@ -39,12 +42,13 @@ class LivelockWatchdog:
         self._pair_best = pair_best
 
     def update(self, done: np.ndarray, alloc: np.ndarray, available: np.ndarray, distance, *,
-               limit: int, progress_eps: float) -> bool:
+               limit: int, progress_eps: float, at_task: float = 0.0) -> bool:
         """Count one regular decision; return whether :attr:`active` changed.
 
         :param done: ``(m,)`` done tasks; :param alloc: ``(n,)`` the current allocation.
         :param distance: ``distance(i, j)``, agent ``i`` to task ``j`` (nan when unknown).
         :param limit: decisions without progress before greedy takes over (0 = never).
+        :param at_task: an allocated agent this near its open task is dwelling (progress).
         """
         done_count = int(done.sum())
         completed = done_count > self._done_count
@@ -58,6 +62,8 @@ class LivelockWatchdog:
             d = distance(i, j)
             if not math.isfinite(d):
                 continue
+            if d <= at_task:
+                approached = True   # dwelling at its task
             best = self._pair_best[i, j]
             if d < best - progress_eps:
                 approached = approached or math.isfinite(best)
