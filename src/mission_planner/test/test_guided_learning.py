@@ -16,6 +16,7 @@ from mission_planner.guided.learning import (
     MAX_GUIDED_VERSIONS,
 )
 from mission_planner.learning.policy_file import load_policy, read_meta, shipped_policy_path
+from mission_planner.node.params import PlannerParams
 from mission_planner.policy.protocol import DecidedBy
 from planner_helpers import AGENTS, ready_core
 from planner_stack import stack_factory
@@ -165,3 +166,16 @@ def test_a_save_request_writes_only_what_was_learned_since_and_versions_are_boun
     kept = list(range(4, MAX_GUIDED_VERSIONS + 4))
     assert names == sorted(f'order_2x3.guided-{n}.npz' for n in kept), names
     assert guided.stats()['guided_save_refusals'] == 3 + MAX_GUIDED_VERSIONS + 3
+
+
+def test_a_policy_directory_that_is_a_file_is_said_so(shipped, tmp_path):
+    a_file = tmp_path / 'passwd'
+    a_file.write_text('root:x:0:0\n')
+    with pytest.raises(ValueError, match=f'guided_policy_dir {a_file} is not a directory'):
+        PlannerParams(guided_policy_dir=str(a_file)).validate()
+    core, guided = learned_core(shipped, a_file)
+    core.decide(0.0)
+    guided.on_operator(pinned(pins={1: 2}))
+    paths, line = guided.save('request')
+    assert paths == [] and f'{a_file}: is not a directory' in line, line
+    assert a_file.read_text() == 'root:x:0:0\n'

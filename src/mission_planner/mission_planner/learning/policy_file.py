@@ -177,6 +177,9 @@ def save_versioned(directory, policy: LearnedPolicy, guided: dict, keep: int = 0
     :raises OSError: the directory cannot be created or written.
     """
     directory = Path(directory).expanduser()
+    if directory.exists() and not directory.is_dir():
+        raise PolicyFileError(directory, 'is not a directory: guided policies are written '
+                                         'into a directory (guided_policy_dir)')
     if directory.resolve() == SHIPPED_DIR.resolve():
         raise PolicyFileError(directory, 'the shipped policies are never overwritten or added '
                                          'to: choose another directory for guided policies')

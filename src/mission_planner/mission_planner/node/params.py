@@ -5,6 +5,7 @@
 
 from dataclasses import dataclass
 import math
+from pathlib import Path
 
 from mission_common.fleet import apply_fleet, check_goal_interfaces, Fleet, fleet_from_params
 from mission_common.map_source import (
@@ -172,6 +173,10 @@ class PlannerParams:
         require_non_negative('planning_resolution', self.planning_resolution)
         if self.fleet and self.fleet_file:
             raise ValueError('give the fleet once: fleet or fleet_file, not both')
+        guided_dir = Path(self.guided_policy_dir).expanduser()
+        if self.guided_policy_dir and guided_dir.exists() and not guided_dir.is_dir():
+            raise ValueError(f'guided_policy_dir {self.guided_policy_dir} is not a directory '
+                             f'(the adapted policies are written into it)')
 
     def map_settings(self) -> MapSettings:
         return MapSettings(self.map_file, self.path_costs, self.robot_radius,
