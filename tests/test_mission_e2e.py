@@ -24,8 +24,10 @@ from mission_planner.node.mission_main import (
     find_config,
     main,
     mission_result,
+    MissionResult,
     run_mission,
     running_stack,
+    summary_lines,
     task_server_config_from_file,
 )
 from ros_helpers import spin_for, spin_until
@@ -154,3 +156,15 @@ def test_the_mission_params_file_describes_the_default_mission():
     cfg = task_server_config_from_file(path)
     assert cfg.agents == ('robot1', 'robot2') and cfg.random_tasks == 3
     assert cfg.world_size == 4.0 and cfg.seed == 0 and cfg.mission_file == ''
+
+
+def test_a_mission_of_cancelled_tasks_says_so():
+    """Every task cancelled: complete, and the summary says 0 done, 4 cancelled."""
+    result = MissionResult(0, complete=True, seconds=2.0, task_xy=np.zeros((4, 2)),
+                           cancelled=4, agents=('robot1',))
+    assert summary_lines(result)[0].startswith('mission complete: 0 done, 4 cancelled of 4 '
+                                               'tasks in 2.00 s')
+    stopped = MissionResult(0, stopped_by='SIGINT', seconds=1.0, task_xy=np.zeros((4, 2)),
+                            completed=[(0, 'robot1', 0.5)], cancelled=2)
+    assert summary_lines(stopped)[0].startswith(
+        'mission stopped by SIGINT after 1.00 s: 1/4 tasks done, 2 cancelled')

@@ -78,6 +78,10 @@ def test_stats_are_plain_values_for_diagnostics():
     stats = core.stats(0.1)
     assert type(stats['decided_by']) is str and stats['decided_by'] == 'greedy'
     assert (stats['tasks'], stats['tasks_done'], stats['allocation']) == (3, 1, '2 1')
+    # Cancelled tasks are finished, not done.
+    core.set_status((3, 3, 2))
+    stats = core.stats(0.2)
+    assert (stats['tasks_done'], stats['tasks_cancelled']) == (1, 2)
     assert (stats['agents_available'], stats['odom_received']) == (2, 2)
 
 

@@ -38,7 +38,7 @@ import numpy as np
 
 from mission_common.operator_state import OperatorState
 from mission_common.path_costs import PathCosts
-from mission_common.progress import CANCELLED
+from mission_common.progress import CANCELLED, DONE
 from mission_common.world import WorldBounds
 from mission_planner.core.allocation import (
     AllocationError,
@@ -538,7 +538,9 @@ class PlannerCore:
         out = dict(self.counters)
         out.update({
             'tasks': -1 if self.n_tasks is None else self.n_tasks,
-            'tasks_done': 0 if self.snapshot is None else int(self.snapshot.done.sum()),
+            # Done only: a cancelled task is finished (snapshot.done) but not done.
+            'tasks_done': 0 if self.snapshot is None else int(
+                (self.snapshot.status == DONE).sum()),
             'tasks_cancelled': 0 if self.snapshot is None else int(
                 (self.snapshot.status == CANCELLED).sum()),
             'pins': ' '.join(f'{i}:{j}' for i, j in sorted(self.operator.pins.items())),

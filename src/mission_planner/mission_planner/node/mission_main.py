@@ -119,6 +119,7 @@ class MissionResult:
         counterpart of the simulator's decision steps.
     :ivar seconds: from the planner's first decision to the last task done (or the timeout).
     :ivar completed: ``(task, agent name, seconds)`` in completion order.
+    :ivar cancelled: tasks the operator cancelled (finished, not done).
     """
 
     exit_code: int
@@ -140,6 +141,7 @@ class MissionResult:
     stopped_by: str = ''
     #: The map the mission ran on (:class:`mission_common.maps.GridMap`), None without one.
     grid: object = None
+    cancelled: int = 0
 
 
 class MissionMonitor(Node):
@@ -176,6 +178,11 @@ class MissionMonitor(Node):
 
     def _t(self) -> float:
         return time.monotonic() - self._t0
+
+    @property
+    def cancelled(self) -> int:
+        """Tasks cancelled on the board (finished, never done)."""
+        return int(self._board().counts()['cancelled'])
 
     def _on_alloc(self, msg):
         alloc = list(msg.data)
@@ -221,18 +228,23 @@ def write_png(result: MissionResult, path) -> Path:
 
 def summary_lines(result: MissionResult) -> list:
     lines = []
+    m = len(result.task_xy)
+    # Cancelled tasks are finished, never done: counted apart.
+    cancelled = f', {result.cancelled} cancelled' if result.cancelled else ''
     if result.stopped_by and not result.complete:
         lines.append(f'mission stopped by {result.stopped_by} after {result.seconds:.2f} s: '
-                     f'{len(result.completed)}/{len(result.task_xy)} tasks done, '
+                     f'{len(result.completed)}/{m} tasks done{cancelled}, '
                      f'{result.steps} decision steps')
     elif result.complete:
-        lines.append(f'mission complete: {len(result.task_xy)} tasks in {result.seconds:.2f} s, '
+        tasks = (f'{len(result.completed)} done, {result.cancelled} cancelled of {m} tasks'
+                 if result.cancelled else f'{m} tasks')
+        lines.append(f'mission complete: {tasks} in {result.seconds:.2f} s, '
                      f'{result.steps} decision steps at {result.decision_rate:g} Hz '
                      f'({result.decisions} decisions, {result.event_decisions} event-driven, '
                      f'{result.allocation_changes} allocation changes), policy {result.policy}')
     else:
         lines.append(f'mission NOT complete after {result.seconds:.2f} s: '
-                     f'{len(result.completed)}/{len(result.task_xy)} tasks done, '
+                     f'{len(result.completed)}/{m} tasks done{cancelled}, '
                      f'{result.steps} decision steps')
     for agent in result.agents:
         did = [f'task {j} ({t:.2f} s)' for j, a, t in result.completed if a == agent]
@@ -362,6 +374,7 @@ def mission_result(stack: Stack, stopped_by: str = '') -> MissionResult:
         agents=stack.agents,
         task_xy=stack.mission.task_arrays().xy if core.snapshot is None else core.snapshot.xy,
         completed=list(monitor.completed), allocations=list(monitor.allocations),
+        cancelled=monitor.cancelled,
         trajectories={a: list(xy) for a, xy in monitor.trajectories.items()},
         # A planner that stopped has logged its one-line reason already.
         error='', grid=stack.nodes[0].map_grid)

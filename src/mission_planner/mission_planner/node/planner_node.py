@@ -584,7 +584,8 @@ def allocation_report(core, now: float, *, policy: str, decision_rate: float, ev
         level, notes = DiagnosticStatus.WARN, ['waiting for tasks/poses, costs and status']
     else:
         label = core.policy_label()
-        notes.append(f'{stats["tasks_done"]}/{m} tasks done, {label} deciding')
+        cancelled = f', {stats["tasks_cancelled"]} cancelled' if stats['tasks_cancelled'] else ''
+        notes.append(f'{stats["tasks_done"]}/{m} tasks done{cancelled}, {label} deciding')
         if label in (DecidedBy.GREEDY_WATCHDOG, DecidedBy.GREEDY_NO_POLICY):
             level = DiagnosticStatus.WARN
         if stats['stuck']:
