@@ -175,7 +175,7 @@ def test_a_policy_directory_that_is_a_file_is_said_so(shipped, tmp_path):
         PlannerParams(guided_policy_dir=str(a_file)).validate()
     core, guided = learned_core(shipped, a_file)
     core.decide(0.0)
-    guided.on_operator(pinned(pins={1: 2}))
+    core.set_operator(pinned(pins={1: 2}))
     paths, line = guided.save('request')
     assert paths == [] and f'{a_file}: is not a directory' in line, line
     assert a_file.read_text() == 'root:x:0:0\n'

@@ -435,7 +435,7 @@ class PlannerCore:
         if self._watchdog.update(self.snapshot.done, self.alloc, self.available(now),
                                  self.agent_task_distance, limit=s.livelock_steps,
                                  progress_eps=s.progress_eps,
-                                 at_task=s.task_radius + s.progress_eps):
+                                 at_task=self.config.task_radius + s.progress_eps):
             self._trigger.forget()
             if self.watchdog_active:
                 self.counters['watchdog_activations'] += 1
