@@ -5,9 +5,11 @@
    ``tests/test_signals.py`` (SIGINT twice to every node mid-mission, then a restart on the same
    database) and of ``bench/fault_scenarios.py`` (a second task server on the same database, a
    rogue ``allocations`` publisher, an agent host's link down and back: network namespaces,
-   root only, else the row is skipped with the reason), ``--runs`` times on seeded random 2 x 3
-   missions, every node in its own process. A run survives when the mission completes and every
-   check of the scenario holds; tasks lost = tasks not done at the end.
+   root only, else the row is skipped with the reason; a forged ``operator/state``, floods of
+   ``operator/save_policy`` and of operator commands, stop signals during start-up),
+   ``--runs`` times on seeded random 2 x 3 missions, every node in its own process. A run
+   survives when the mission completes and every check of the scenario holds; tasks lost =
+   tasks not done at the end.
 2. **Malformed messages**: the whole stack in separate processes; this process publishes
    ``--messages`` malformed messages (random categories: NaN/inf poses, empty or wrong frames,
    wrong sizes and layouts, NaN/negative costs, statuses out of range, allocations naming unknown
@@ -63,6 +65,10 @@ SCENARIOS = {
     'repeated SIGINT + restart': signals.repeated_sigint,
     'duplicate task server': scenarios.duplicate_task_server,
     'rogue allocations': scenarios.rogue_allocations,
+    'forged operator state': scenarios.forged_operator_state,
+    'save flood': scenarios.save_flood,
+    'command flood': scenarios.command_flood,
+    'signals at start-up': scenarios.signals_at_start_up,
 }
 #: Rows with processes of their own: name -> (why it cannot run here or '', scenario(workdir)).
 OWN_PROCESS_ROWS = {
