@@ -239,7 +239,8 @@ def load_launch_file(monkeypatch, share: Path):
     return namespace['generate_launch_description']()
 
 
-def test_the_launch_file_starts_these_processes_with_the_same_parameters(monkeypatch):
+def test_the_launch_file_starts_these_processes_with_the_same_parameters(monkeypatch,
+                                                                         tmp_path):
     description = load_launch_file(monkeypatch, ROOT / 'src' / 'mission_planner')
     args = {a.args[0]: a.kwargs['default_value'] for a in description
             if isinstance(a, _Record) and a.args}
@@ -270,8 +271,17 @@ def test_the_launch_file_starts_these_processes_with_the_same_parameters(monkeyp
     starts = [(described[a]['parameters'][1]['start_x'], described[a]['parameters'][1]['start_y'])
               for a in ('robot1', 'robot2')]
     np.testing.assert_allclose(starts, mission.agent_xy())
-    with_rviz = opaque[0].kwargs['function']({'params_file': str(MISSION_YAML),
-                                              'executor': 'events', 'rviz': 'true'})
+    # rviz:=true without rviz2: nothing is started, one line says how to install it.
+    launch_with_rviz = {'params_file': str(MISSION_YAML), 'executor': 'events', 'rviz': 'true'}
+    monkeypatch.setenv('AMENT_PREFIX_PATH', str(tmp_path / 'no_rviz'))
+    with pytest.raises(RuntimeError, match='apt install ros-jazzy-rviz2'):
+        opaque[0].kwargs['function'](launch_with_rviz)
+    # With rviz2 in the ament index: the four nodes and RViz.
+    index = tmp_path / 'ros' / 'share' / 'ament_index' / 'resource_index' / 'packages'
+    index.mkdir(parents=True)
+    (index / 'rviz2').write_text('')
+    monkeypatch.setenv('AMENT_PREFIX_PATH', str(tmp_path / 'ros'))
+    with_rviz = opaque[0].kwargs['function'](launch_with_rviz)
     rviz = [n.kwargs for n in with_rviz if n.kwargs['package'] == 'rviz2']
     assert len(with_rviz) == len(nodes) + 1 and len(rviz) == 1
     assert rviz[0]['arguments'] == ['-d', str(ROOT / 'src' / 'mission_planner' / 'rviz' /
