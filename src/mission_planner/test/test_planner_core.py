@@ -211,3 +211,11 @@ def test_the_greedy_policy_object_is_shared_by_fallbacks():
         PlannerCore(())
     with pytest.raises(ValueError):
         Options(events='sometimes')
+
+
+def test_every_decision_s_compute_time_is_kept_for_the_diagnostics():
+    core = ready_core()
+    for k in range(5):
+        core.decide(0.1 * k)
+    assert len(core.decision_compute_s) == core.counters['decisions'] == 5
+    assert all(0.0 <= s < 1.0 for s in core.decision_compute_s)

@@ -189,3 +189,7 @@ def test_a_forged_operator_state_and_windows_are_rejected_while_their_publisher_
     assert 'publishers on' not in fake.last_diag['_message']
     assert planner.core.operator.pins == {} and planner.core.operator.forbidden == set()
     assert fake.last_diag['operator/state_publishers'] == '/task_server'
+    # What each decision took to compute, beside the input-to-allocation latency.
+    assert float(fake.last_diag['decision_compute_ms_p99']) >= 0.0
+    assert float(fake.last_diag['decision_compute_ms_max']) >= float(
+        fake.last_diag['decision_compute_ms_median'])

@@ -28,11 +28,15 @@ itself a short orchestrator over named parts, each in its own pure module with t
   term to every policy's costs and hands the core the Q table it adapted.
 
 The core keeps the counters and the record of every decision. Time is passed in explicitly
-(seconds, any monotonic clock), so every behaviour is testable without ROS.
+(seconds, any monotonic clock), so every behaviour is testable without ROS; only what each
+decision took to compute (``decision_compute_s``, for ``/diagnostics``) is measured on the
+wall clock.
 """
 
+from collections import deque
 from dataclasses import replace
 import math
+import time
 
 import numpy as np
 
@@ -66,6 +70,8 @@ from mission_planner.policy.protocol import DecidedBy, DecisionInputs
 __all__ = ('AllocationError', 'check_allocation', 'Configuration', 'Decision', 'EVENT_MODES',
            'Options', 'PlannerCore')
 
+#: Recent decisions whose compute time is kept (for /diagnostics).
+DECISION_TIMES_KEPT = 1000
 _COUNTERS = ('decisions', 'timer_decisions', 'event_decisions', 'allocation_changes',
              'greedy_fallbacks', 'invalid_actions', 'watchdog_activations', 'goals_sent',
              'goals_resent', 'goal_failures', 'mission_steps')
@@ -117,6 +123,8 @@ class PlannerCore:
         self.alloc = np.full(n, -1, dtype=np.int64)
         self.last = None
         self.counters = dict.fromkeys(_COUNTERS, 0)
+        #: seconds (wall clock) each recent decision's policy and checks took to compute.
+        self.decision_compute_s = deque(maxlen=DECISION_TIMES_KEPT)
         self.complete_at = None
         self.first_decision_at = None
 
@@ -397,7 +405,9 @@ class PlannerCore:
         if self._pin_hold:
             pins = self._pin_hold.pins(pins, self.operator, self.snapshot.done, now,
                                        self.options.hold_s)
+        started = time.perf_counter()
         checked = checked_allocation(policy, label, self.greedy, inputs, pins)
+        self.decision_compute_s.append(time.perf_counter() - started)
         new, previous = checked.alloc, self.alloc
         goals = self._goals.assign(new, previous, self.agent_task_distance, now)
         for i in goals:

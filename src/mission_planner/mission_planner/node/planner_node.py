@@ -562,7 +562,9 @@ def allocation_report(core, now: float, *, policy: str, decision_rate: float, ev
 
     :param core: the :class:`~mission_planner.core.planner_core.PlannerCore`.
     :param policy: what decides the current task count (the node's description).
-    :param event_latency: seconds from input to allocations publish of recent event decisions.
+    :param event_latency: seconds from input to allocations publish of recent event decisions
+        (``input_to_allocation_ms_*``); the core's ``decision_compute_s`` gives
+        ``decision_compute_ms_*``, what the deciding itself took (every decision).
     :param deadlines: a :class:`~.deadlines.DeadlineMonitor` (None: none), with
         ``clock_s`` the ROS clock (s) for mission time.
     """
@@ -572,11 +574,13 @@ def allocation_report(core, now: float, *, policy: str, decision_rate: float, ev
     values['policy'] = policy
     values['policy_now'] = core.policy_label() if m is not None else ''
     values['decision_rate'] = decision_rate
-    if event_latency:
-        lat = sorted(event_latency)
-        values['input_to_allocation_ms_median'] = f'{lat[len(lat) // 2] * 1e3:.3f}'
-        values['input_to_allocation_ms_p99'] = f'{lat[int(0.99 * (len(lat) - 1))] * 1e3:.3f}'
-        values['input_to_allocation_ms_max'] = f'{lat[-1] * 1e3:.3f}'
+    for name, seconds in (('input_to_allocation', event_latency),
+                          ('decision_compute', core.decision_compute_s)):
+        if seconds:
+            lat = sorted(seconds)
+            values[f'{name}_ms_median'] = f'{lat[len(lat) // 2] * 1e3:.3f}'
+            values[f'{name}_ms_p99'] = f'{lat[int(0.99 * (len(lat) - 1))] * 1e3:.3f}'
+            values[f'{name}_ms_max'] = f'{lat[-1] * 1e3:.3f}'
     level, notes = DiagnosticStatus.OK, []
     if failed:
         level, notes = DiagnosticStatus.ERROR, ['stopped: no usable policy']
