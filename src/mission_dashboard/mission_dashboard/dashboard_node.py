@@ -136,7 +136,7 @@ class Dashboard(Node):
         guard_updates(self, DashboardParams, self._on_config)
         self._server = DashboardServer(
             cfg.host, cfg.port, gate=self._gate, page_token=token if embed else '',
-            snapshot=self._view.snapshot, map_dict=self._view.map_dict, submit=self._submit,
+            snapshot=self._snapshot, map_dict=self._view.map_dict, submit=self._submit,
             forget=self._forget, answer_timeout=cfg.answer_timeout,
             update_period=cfg.update_period)
         try:
@@ -155,6 +155,10 @@ class Dashboard(Node):
             return None
         names = {host, f'[{host}]'} | ({'localhost', '127.0.0.1'} if is_loopback(host) else set())
         return {f'{name}:{port}' for name in names}
+
+    def _snapshot(self) -> dict:
+        # The refusal counters as they are now (the view's copy is refreshed once a second).
+        return {**self._view.snapshot(), 'dashboard': self._gate.counters()}
 
     def _seconds(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
