@@ -17,10 +17,11 @@ import urllib.error
 import urllib.request
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from nav_msgs.msg import OccupancyGrid
+from geometry_msgs.msg import PoseArray
+from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
 import pytest
-from std_msgs.msg import Int32, Int32MultiArray, String
+from std_msgs.msg import Int32, Int32MultiArray, String, UInt8MultiArray
 
 from mission_common import messages, qos
 from mission_common.testing import (
@@ -47,15 +48,15 @@ class FakeTaskServer:
     def __init__(self, node):
         self.node = node
         self.pubs = {name: node.create_publisher(t, name, profile) for name, t, profile in (
-            ('tasks/poses', messages.PoseArray, qos.LATCHED),
+            ('tasks/poses', PoseArray, qos.LATCHED),
             ('tasks/names', String, qos.LATCHED),
-            ('tasks/status', messages.UInt8MultiArray, qos.LATCHED),
+            ('tasks/status', UInt8MultiArray, qos.LATCHED),
             ('allocations', Int32MultiArray, qos.LATCHED),
             ('mission/explanation', String, qos.LATCHED),
             ('operator/state', String, qos.LATCHED),
             ('map', OccupancyGrid, qos.LATCHED),
             ('/diagnostics', DiagnosticArray, qos.RELIABLE))}
-        self.odom = node.create_publisher(messages.Odometry, 'robot1/odom', qos.SENSOR)
+        self.odom = node.create_publisher(Odometry, 'robot1/odom', qos.SENSOR)
         self.commands = []
         node.create_subscription(Int32MultiArray, 'operator/assign', self._on_assign,
                                  qos.RELIABLE)
