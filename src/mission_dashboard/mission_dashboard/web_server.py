@@ -29,6 +29,10 @@ from mission_dashboard.commands import RequestError
 STATIC = Path(__file__).resolve().parent / 'static'
 #: Seconds :meth:`DashboardServer.start` waits for the socket to be bound.
 START_TIMEOUT = 10.0
+#: Seconds one update may take to go out to one page before that page is closed.
+SEND_TIMEOUT = 2.0
+#: Closes under way (a task the loop holds no reference to may be collected).
+_closing = set()
 #: What the page may load and run: its own files only (no inline script, no other origin).
 SECURITY_HEADERS = {
     'Content-Security-Policy': "default-src 'none'; script-src 'self'; style-src 'self'; "
@@ -251,7 +255,12 @@ async def _send(ws, text: str) -> None:
     if ws.closed:
         return
     try:
-        await ws.send_str(text)
+        # A page that stops reading must not hold up the others: it is closed.
+        await asyncio.wait_for(ws.send_str(text), SEND_TIMEOUT)
+    except asyncio.TimeoutError:
+        # Closed beside the broadcast (a close waits for the page's answer).
+        _closing.add(task := asyncio.ensure_future(ws.close(code=1008, message=b'too slow')))
+        task.add_done_callback(_closing.discard)
     except (ConnectionError, RuntimeError):
         pass    # the page went away: its handler removes it
 
