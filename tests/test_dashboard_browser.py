@@ -7,6 +7,7 @@ sent from the page at least once.
 """
 
 import pytest
+from selenium.webdriver.common.action_chains import ActionChains
 from selenium.webdriver.common.by import By
 from selenium.webdriver.common.keys import Keys
 from selenium.webdriver.support.ui import Select
@@ -184,3 +185,17 @@ def test_a_click_on_the_map_adds_a_task_there(stack, page):
     x, y = probe.poses[before]
     assert (x, y) == pytest.approx((2.44, 2.0), abs=0.02)
     wait_page(page, lambda d: len(texts(d, '#tasks tbody tr')) == before + 1)
+
+
+def test_dragging_a_robot_onto_a_task_pins_it(stack, page):
+    _, probe = stack
+    robot = page.find_element(By.CSS_SELECTOR, '#map g.agent[data-agent-index="1"] circle')
+    task = page.find_element(By.CSS_SELECTOR, '#map g.task[data-task-index="3"] circle')
+    ActionChains(page).drag_and_drop(robot, task).perform()
+    assert answer(page) == 'pin robot2 / delta (dragged): accepted'
+    assert probe.when(lambda p: [1, 3] in p.operator['pins']).result(WAIT)
+    assert probe.when(lambda p: p.alloc[1] == 3).result(WAIT)
+    click(page, '#agents tbody tr[data-agent-index="1"]')
+    click(page, '#release')
+    assert answer(page) == 'release robot2: accepted'
+    assert probe.when(lambda p: [1, 3] not in p.operator['pins']).result(WAIT)

@@ -15,6 +15,7 @@ const AGENT_COLOURS = ['#1f77b4', '#d62728', '#9467bd', '#8c564b', '#17becf', '#
 
 const page = {
   state: null, map: null, mapImage: null, selected: null, adding: false, frame: 0,
+  dragging: null,
   token: document.querySelector('meta[name="dashboard-token"]').content,
 };
 
@@ -129,6 +130,8 @@ function makeAgent(i) {
                 label: el('text', {class: 'agent-label', 'text-anchor': 'middle'})};
   g.append(item.circle, item.heading, item.label);
   g.addEventListener('click', (ev) => { ev.stopPropagation(); select('agent', i); });
+  // Dragged onto a task, the robot is pinned to it (the drop is handled by the map).
+  g.addEventListener('pointerdown', (ev) => { page.dragging = i; ev.preventDefault(); });
   return item;
 }
 
@@ -432,6 +435,17 @@ function wire() {
   $('add-mode').addEventListener('click', () => {
     page.adding = !page.adding;
     $('add-mode').setAttribute('aria-pressed', String(page.adding));
+  });
+  document.addEventListener('pointerup', (ev) => {
+    const i = page.dragging;
+    page.dragging = null;
+    if (i === null || !page.state) return;
+    const under = document.elementFromPoint(ev.clientX, ev.clientY);
+    const task = under && under.closest('#map g.task');
+    if (!task) return;
+    const j = Number(task.dataset.taskIndex);
+    const name = page.state.agents[i].name;
+    send({kind: 'assign', agent: name, task: j}, `pin ${name} / ${taskName(j)} (dragged)`);
   });
   $('map').addEventListener('click', (ev) => {
     if (!page.adding || !page.state) return;
