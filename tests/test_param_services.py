@@ -12,8 +12,8 @@ import array
 
 import pytest
 from rcl_interfaces.msg import Parameter as ParameterMsg
-from rcl_interfaces.msg import ParameterType
-from rcl_interfaces.srv import GetParameters, ListParameters
+from rcl_interfaces.msg import ParameterType, ParameterValue
+from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
 from rclpy.parameter import Parameter
 
 from agent_sim.agent_node import Agent
@@ -92,3 +92,37 @@ def test_every_parameter_has_a_value_that_dump_shows_and_a_restart_takes_back(
         Parameter(name, value=value) if value != [] else Parameter(name)
         for name, value in values.items()])
     assert plain(dump(executor, probe, f'{other_namespace}/{base_name}')) == values
+
+
+def ros2cli_value(value) -> ParameterValue:
+    """Encode a params-file value as ``ros2 param load`` does (an empty list: a bool array)."""
+    if isinstance(value, list):
+        if all(isinstance(v, bool) for v in value):
+            return ParameterValue(type=ParameterType.PARAMETER_BOOL_ARRAY, bool_array_value=value)
+        if all(isinstance(v, int) for v in value):
+            return ParameterValue(type=ParameterType.PARAMETER_INTEGER_ARRAY,
+                                  integer_array_value=value)
+        if all(isinstance(v, float) for v in value):
+            return ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+                                  double_array_value=value)
+        return ParameterValue(type=ParameterType.PARAMETER_STRING_ARRAY, string_array_value=value)
+    return Parameter('p', value=value).get_parameter_value()
+
+
+@pytest.mark.parametrize('node_name', ['/task_server', '/robot1/agent', '/planner'])
+def test_ros2_param_load_of_the_dump_takes_every_writable_parameter_back(
+        spawn, executor, make_node, nodes, node_name):
+    cls, needed, _ = nodes[node_name]
+    namespace, _ = node_name.rsplit('/', 1)
+    node = spawn(cls, namespace=namespace or '/', parameter_overrides=overrides(**needed))
+    probe = make_node('param_probe')
+    values = plain(dump(executor, probe, node_name))
+    writable = {name: value for name, value in values.items()
+                if not node.describe_parameter(name).read_only}
+    setter = probe.create_client(SetParameters, f'{node_name}/set_parameters')
+    request = SetParameters.Request(parameters=[
+        ParameterMsg(name=name, value=ros2cli_value(value)) for name, value in writable.items()])
+    results = call(executor, setter, request).results
+    refused = {name: r.reason for name, r in zip(writable, results) if not r.successful}
+    assert not refused, refused
+    assert plain(dump(executor, probe, node_name)) == values

@@ -33,6 +33,12 @@ _ARRAY_TYPES = {
 }
 
 
+#: The array types an empty list can arrive as (rclpy infers bytes; ros2cli sends bools).
+_EMPTY_ARRAY_KINDS = (Parameter.Type.BYTE_ARRAY, Parameter.Type.BOOL_ARRAY,
+                      Parameter.Type.INTEGER_ARRAY, Parameter.Type.DOUBLE_ARRAY,
+                      Parameter.Type.STRING_ARRAY)
+
+
 def param(default, description: str, *, read_only: bool = False):
     """Declare a dataclass field that is also a ROS parameter (tuples become arrays)."""
     meta = {'description': description, 'read_only': read_only}
@@ -62,7 +68,10 @@ def declare_config(node, cls) -> None:
     (it would become a byte array, or stay unset): such a parameter is declared by type, set
     to the empty array of that type, and only then made read-only if it is, so that
     GetParameters (``ros2 param get``, ``dump``) answers a value for it as for every other one.
+    An update to an empty list of another array type (``ros2 param load`` of a dump sends
+    ``[]`` as a bool array) is taken as the empty array of the declared type.
     """
+    arrays = {}
     for field in dataclasses.fields(cls):
         descriptor = ParameterDescriptor(
             name=field.name, type=_param_type(cls, field),
@@ -73,6 +82,7 @@ def declare_config(node, cls) -> None:
             node.declare_parameter(field.name, default, descriptor)
             continue
         kind = Parameter.Type(descriptor.type)
+        arrays[field.name] = kind
         writable = ParameterDescriptor(name=descriptor.name, type=descriptor.type,
                                        description=descriptor.description)
         try:
@@ -84,6 +94,17 @@ def declare_config(node, cls) -> None:
             node.set_parameters([Parameter(field.name, kind, [])])
         if descriptor.read_only:
             node.set_descriptor(field.name, descriptor)
+    node.add_pre_set_parameters_callback(lambda params: [_retyped_empty(p, arrays)
+                                                         for p in params])
+
+
+def _retyped_empty(param: Parameter, arrays: dict) -> Parameter:
+    """``param``, or the declared array type's empty array for an empty array of another."""
+    kind = arrays.get(param.name)
+    if (kind is None or param.type_ == kind or param.type_ not in _EMPTY_ARRAY_KINDS
+            or len(param.value)):
+        return param
+    return Parameter(param.name, kind, [])
 
 
 def _coerce(cls, field, value):
