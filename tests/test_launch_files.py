@@ -18,6 +18,7 @@ import types
 import pytest
 
 from agent_sim.agent_node import AgentConfig
+from mission_dashboard.dashboard_params import DashboardParams
 from mission_planner.node.params import PlannerParams
 from task_server.task_server_params import TaskServerConfig
 
@@ -26,7 +27,8 @@ LAUNCH = ROOT / 'src' / 'mission_planner' / 'launch'
 LAUNCH_FILES = sorted(LAUNCH.glob('*.launch.py'))
 #: This stack's executables and the parameters each declares.
 OURS = {('task_server', 'task_server'): TaskServerConfig, ('agent_sim', 'agent'): AgentConfig,
-        ('mission_planner', 'planner'): PlannerParams}
+        ('mission_planner', 'planner'): PlannerParams,
+        ('mission_dashboard', 'dashboard'): DashboardParams}
 #: Executables of other packages a launch file may start (installed with RViz 2 / Nav2).
 OTHERS = {('rviz2', 'rviz2'), ('nav2_map_server', 'map_server'),
           ('nav2_lifecycle_manager', 'lifecycle_manager')}

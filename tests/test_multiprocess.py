@@ -247,7 +247,8 @@ def test_the_launch_file_starts_these_processes_with_the_same_parameters(monkeyp
     assert Path(args['params_file']) == MISSION_YAML
     opaque = [a for a in description if isinstance(a, _Record) and 'function' in a.kwargs]
     nodes = opaque[0].kwargs['function']({'params_file': str(MISSION_YAML),
-                                          'executor': 'events', 'rviz': 'false'})
+                                          'executor': 'events', 'rviz': 'false',
+                                          'dashboard': 'false'})
     described = {}
     for node in nodes:
         kw = node.kwargs
@@ -272,7 +273,8 @@ def test_the_launch_file_starts_these_processes_with_the_same_parameters(monkeyp
               for a in ('robot1', 'robot2')]
     np.testing.assert_allclose(starts, mission.agent_xy())
     # rviz:=true without rviz2: nothing is started, one line says how to install it.
-    launch_with_rviz = {'params_file': str(MISSION_YAML), 'executor': 'events', 'rviz': 'true'}
+    launch_with_rviz = {'params_file': str(MISSION_YAML), 'executor': 'events', 'rviz': 'true',
+                        'dashboard': 'false'}
     monkeypatch.setenv('AMENT_PREFIX_PATH', str(tmp_path / 'no_rviz'))
     with pytest.raises(RuntimeError, match='apt install ros-jazzy-rviz2'):
         opaque[0].kwargs['function'](launch_with_rviz)
@@ -286,3 +288,10 @@ def test_the_launch_file_starts_these_processes_with_the_same_parameters(monkeyp
     assert len(with_rviz) == len(nodes) + 1 and len(rviz) == 1
     assert rviz[0]['arguments'] == ['-d', str(ROOT / 'src' / 'mission_planner' / 'rviz' /
                                                'mission.rviz')]
+    # dashboard:=true: the four nodes and the dashboard, with the mission's params file.
+    with_dashboard = opaque[0].kwargs['function']({**launch_with_rviz, 'rviz': 'false',
+                                                   'dashboard': 'true'})
+    dashboard = [n.kwargs for n in with_dashboard if n.kwargs['package'] == 'mission_dashboard']
+    assert len(with_dashboard) == len(nodes) + 1 and len(dashboard) == 1
+    assert dashboard[0]['executable'] == 'dashboard'
+    assert str(dashboard[0]['parameters'][0]) == str(MISSION_YAML)

@@ -115,11 +115,11 @@ def test_a_command_refused_as_a_flood_says_so(tmp_path):
     proc, log = start_task_server(tmp_path, '-p', 'max_command_rate:=0.05')
     try:
         assert run('state', timeout=START_TIMEOUT)[0] == 0
-        assert run('forbid', 'robot2', '1') == (0, ['accepted: forbid robot2 1'])
+        assert run('forbid', 'robot2', '1') == (0, ['accepted: forbid robot2 task 1 (gate)'])
         code, lines = run('forbid', 'robot2', '0')
         assert code == 1 and lines[0].startswith('refused: flood'), lines
         assert 'operator/forbid' in lines[0]
-        state = json.loads(run('state')[1][0])
+        state = json.loads('\n'.join(run('state', as_json=True)[1]))
         assert state['forbidden'] == [[1, 1]] and state['floods'] == 1
     finally:
         stop_processes([proc])

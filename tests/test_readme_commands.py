@@ -19,7 +19,9 @@ import pytest
 
 from agent_sim.agent_node import AgentConfig
 from mission_common.node_main import EXIT_STARTUP, parse_command_line
+from mission_dashboard.dashboard_params import DashboardParams
 from mission_planner.cli import commands, operator
+from mission_planner.node import dashboard_option
 from mission_planner.node.mission_main import add_options as mission_options
 from mission_planner.node.params import PlannerParams
 from mission_planner.node.planner_node import add_options as planner_options
@@ -33,7 +35,11 @@ MISSION_YAML = ROOT / 'src' / 'mission_planner' / 'config' / 'mission.yaml'
 #: executable -> (its own options, the parameter dataclasses whose names ``-p`` may set)
 NODES = {'task_server': (None, (TaskServerConfig,)), 'agent': (None, (AgentConfig,)),
          'planner': (planner_options, (PlannerParams,)),
-         'mission': (mission_options, (TaskServerConfig, AgentConfig, PlannerParams))}
+         'mission': (mission_options, (TaskServerConfig, AgentConfig, PlannerParams,
+                                       DashboardParams)),
+         'dashboard': (None, (DashboardParams,))}
+#: Parameters an executable declares besides its nodes' dataclasses.
+OWN_PARAMETERS = {'mission': {dashboard_option.PARAMETER}}
 
 
 def code_lines(text: str):
@@ -102,6 +108,7 @@ def problem(exe: str, args) -> str:
         return f'{exe} refuses {args}'
     ros = args[args.index('--ros-args') + 1:] if '--ros-args' in args else []
     names = {f.name for cls in configs for f in dataclasses.fields(cls)}
+    names |= OWN_PARAMETERS.get(exe, set())
     unknown = [ros[k + 1].split(':=')[0] for k, a in enumerate(ros[:-1]) if a == '-p'
                and ros[k + 1].split(':=')[0] not in names]
     return f'{exe} declares no parameter {unknown}' if unknown else ''
