@@ -105,7 +105,7 @@ def test_cancel_from_the_page_makes_the_status_3(stack, page):
         d, '#tasks tbody tr[data-task-index="4"] .status') == ['cancelled'])
     # The task server's refusal, in its words.
     click(page, '#cancel-task')
-    assert answer(page) == 'cancel epsilon: refused (200) task 4 is cancelled'
+    assert answer(page) == 'cancel epsilon: refused (200) task 4 (epsilon) is cancelled'
 
 
 def test_a_pin_made_on_the_page_holds_in_allocations(stack, page):
