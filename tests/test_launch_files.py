@@ -29,9 +29,8 @@ LAUNCH_FILES = sorted(LAUNCH.glob('*.launch.py'))
 OURS = {('task_server', 'task_server'): TaskServerConfig, ('agent_sim', 'agent'): AgentConfig,
         ('mission_planner', 'planner'): PlannerParams,
         ('mission_dashboard', 'dashboard'): DashboardParams}
-#: Executables of other packages a launch file may start (installed with RViz 2 / Nav2).
-OTHERS = {('rviz2', 'rviz2'), ('nav2_map_server', 'map_server'),
-          ('nav2_lifecycle_manager', 'lifecycle_manager')}
+#: Executables of other packages a launch file may start (installed with RViz 2).
+OTHERS = {('rviz2', 'rviz2')}
 
 
 def calls(tree, name):
@@ -108,7 +107,7 @@ def load(path, monkeypatch):
 
 
 def test_the_fleet_launch_file_starts_no_simulated_agent_and_hands_both_nodes_the_fleet(
-        monkeypatch):
+        monkeypatch, tmp_path):
     description = load(LAUNCH / 'fleet.launch.py', monkeypatch)
     defaults = {a.args[0]: a.kwargs['default_value'] for a in description if a.args}
     stack = next(a for a in description if 'function' in a.kwargs).kwargs['function']
@@ -119,11 +118,20 @@ def test_the_fleet_launch_file_starts_no_simulated_agent_and_hands_both_nodes_th
     assert [n.kwargs['parameters'] for n in nodes] == [[defaults['params_file'], {}]] * 2
 
     given = dict(defaults, fleet_file='/f/fleet.yaml', mission_file='/f/mission.yaml',
-                 map_file='/f/map.yaml', rviz='true')
+                 map_file='/f/map.yaml', rviz='true', dashboard='true')
+    # rviz:=true without rviz2 in the ament index: nothing starts, one line says why.
+    monkeypatch.setenv('AMENT_PREFIX_PATH', str(tmp_path / 'no_rviz'))
+    with pytest.raises(RuntimeError, match='apt install ros-jazzy-rviz2'):
+        stack(given)
+    index = tmp_path / 'ros' / 'share' / 'ament_index' / 'resource_index' / 'packages'
+    index.mkdir(parents=True)
+    (index / 'rviz2').write_text('')
+    monkeypatch.setenv('AMENT_PREFIX_PATH', str(tmp_path / 'ros'))
     nodes = {n.kwargs['executable']: n.kwargs for n in stack(given)}
-    assert set(nodes) == {'task_server', 'planner', 'map_server', 'lifecycle_manager', 'rviz2'}
+    assert set(nodes) == {'task_server', 'planner', 'dashboard', 'rviz2'}
+    # The map file goes to both nodes (the task server publishes it on map).
     assert nodes['task_server']['parameters'][1] == {'fleet_file': '/f/fleet.yaml',
-                                                     'mission_file': '/f/mission.yaml'}
-    assert nodes['planner']['parameters'][1] == {'fleet_file': '/f/fleet.yaml'}
-    assert nodes['map_server']['parameters'] == [{'yaml_filename': '/f/map.yaml'}]
-    assert nodes['lifecycle_manager']['parameters'][0]['node_names'] == ['map_server']
+                                                     'mission_file': '/f/mission.yaml',
+                                                     'map_file': '/f/map.yaml'}
+    assert nodes['planner']['parameters'][1] == {'fleet_file': '/f/fleet.yaml',
+                                                 'map_file': '/f/map.yaml'}

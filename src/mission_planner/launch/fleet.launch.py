@@ -6,16 +6,18 @@
     ros2 launch mission_planner fleet.launch.py fleet_file:=/path/fleet.yaml \
         mission_file:=/path/mission.yaml
     ros2 launch mission_planner fleet.launch.py params_file:=/path/params.yaml rviz:=true \
-        map_file:=/path/map.yaml
+        map_file:=/path/map.yaml dashboard:=true
     ros2 launch mission_planner fleet.launch.py -s        # every argument, described
 
 The robots (Nav2 or any base that takes ``<name>/goal_pose`` and publishes ``<name>/odom`` or
 ``<name>/amcl_pose``) run on their own; the fleet file names them once for both nodes
-(``fleet_file``, docs/design.md "The fleet"). ``fleet_file`` and ``mission_file`` given here win
-over the params file's; left empty, the params file says (or the nodes' defaults). A
-``map_file`` is served on ``/map`` by Nav2's map server (a lifecycle node, activated by Nav2's
-lifecycle manager), for RViz; the robots' own Nav2 stacks keep theirs. tests/test_launch_files.py
-checks this file statically (no launch packages are installable there).
+(``fleet_file``, docs/design.md "The fleet"). ``fleet_file``, ``mission_file`` and ``map_file``
+given here win over the params file's; left empty, the params file says (or the nodes'
+defaults). With a ``map_file`` both nodes read it and the task server publishes it (latched) on
+``map`` for RViz and the dashboard; without one they read ``map`` (Nav2's map server).
+``rviz:=true`` without rviz2 installed starts nothing and says how to install it.
+tests/test_launch_files.py checks this file statically (no launch packages are installable
+there).
 """
 
 import os  # noqa: I001 (ruff takes launch/ for this package)
@@ -25,6 +27,7 @@ from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+from mission_common.launch_checks import launch_flag, launch_problem
 
 
 def _given(values: dict) -> dict:
@@ -33,6 +36,11 @@ def _given(values: dict) -> dict:
 
 
 def _stack(context, *args, **kwargs):
+    # Refuse before any node starts: a missing package would fail only after the others run.
+    rviz = launch_flag('rviz', LaunchConfiguration('rviz').perform(context))
+    problem = launch_problem(rviz, os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep))
+    if problem is not None:
+        raise RuntimeError(problem)
     params_file = LaunchConfiguration('params_file').perform(context)
     fleet_file = LaunchConfiguration('fleet_file').perform(context)
     mission_file = LaunchConfiguration('mission_file').perform(context)
@@ -40,22 +48,18 @@ def _stack(context, *args, **kwargs):
     nodes = [
         Node(package='task_server', executable='task_server', name='task_server',
              parameters=[params_file, _given({'fleet_file': fleet_file,
-                                              'mission_file': mission_file})],
+                                              'mission_file': mission_file,
+                                              'map_file': map_file})],
              output='screen'),
         Node(package='mission_planner', executable='planner', name='planner',
-             parameters=[params_file, _given({'fleet_file': fleet_file})],
+             parameters=[params_file, _given({'fleet_file': fleet_file, 'map_file': map_file})],
              arguments=['--executor', LaunchConfiguration('executor')], output='screen'),
     ]
-    if map_file:
-        nodes += [
-            Node(package='nav2_map_server', executable='map_server', name='map_server',
-                 parameters=[{'yaml_filename': map_file}], output='screen'),
-            Node(package='nav2_lifecycle_manager', executable='lifecycle_manager',
-                 name='lifecycle_manager_map',
-                 parameters=[{'autostart': True, 'node_names': ['map_server']}],
-                 output='screen'),
-        ]
-    if LaunchConfiguration('rviz').perform(context).lower() in ('true', '1'):
+    if launch_flag('dashboard', LaunchConfiguration('dashboard').perform(context)):
+        # The operator's web dashboard (mission_dashboard): http://127.0.0.1:8080/ by default.
+        nodes.append(Node(package='mission_dashboard', executable='dashboard', name='dashboard',
+                          parameters=[params_file], output='screen'))
+    if rviz:
         config = os.path.join(get_package_share_directory('mission_planner'), 'rviz',
                               'mission.rviz')
         nodes.append(Node(package='rviz2', executable='rviz2', name='rviz2',
@@ -80,11 +84,14 @@ def generate_launch_description():
                         'empty = the params file says'),
         DeclareLaunchArgument(
             'map_file', default_value='',
-            description="a map's YAML, served on /map by nav2_map_server for RViz; empty = "
-                        'no map server'),
+            description='a map_server YAML both nodes read (the task server publishes it on '
+                        'map); empty = the params file says, else the map topic'),
         DeclareLaunchArgument('executor', default_value='events',
                               description="the planner's rclpy executor: events or single"),
         DeclareLaunchArgument('rviz', default_value='false',
                               description='also start RViz 2 with rviz/mission.rviz'),
+        DeclareLaunchArgument('dashboard', default_value='false',
+                              description="also start the operator's web dashboard "
+                                          '(mission_dashboard, 127.0.0.1:8080)'),
         OpaqueFunction(function=_stack),
     ])
