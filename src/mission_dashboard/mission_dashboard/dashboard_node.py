@@ -22,7 +22,7 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
-from nav_msgs.msg import OccupancyGrid, Odometry
+from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
@@ -46,6 +46,7 @@ from mission_common.topics import (
     AMCL_POSE,
     DIAGNOSTICS,
     EXPLANATION,
+    MAP,
     ODOM,
     OPERATOR_ALLOW,
     OPERATOR_ASSIGN,
@@ -58,7 +59,6 @@ from mission_common.topics import (
     TASK_POSES,
     TASK_STATUS,
     TASK_WINDOWS,
-    Topic,
 )
 from mission_dashboard.access import AccessError, AccessGate, is_loopback, resolve_token
 from mission_dashboard.commands import parse_request, PendingAnswers
@@ -66,8 +66,6 @@ from mission_dashboard.dashboard_params import DashboardParams
 from mission_dashboard.mission_view import GridImage, MissionView, parse_explanation, reduce_grid
 from mission_dashboard.web_server import DashboardServer
 
-#: The occupancy grid, as Nav2's map_server publishes it (reliable, transient local).
-MAP = Topic('map', OccupancyGrid, 'latched', 'occupancy grid drawn under the mission')
 COMMAND_TOPICS = (TASK_CANCEL, OPERATOR_ASSIGN, OPERATOR_FORBID, OPERATOR_ALLOW,
                   OPERATOR_PRIORITY, TASK_ADD)
 PUBLISHES = (*COMMAND_TOPICS, DIAGNOSTICS)
