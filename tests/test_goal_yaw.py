@@ -31,15 +31,20 @@ def test_goal_yaw_is_the_task_heading_or_the_direction_of_travel(spawn, executor
     server = spawn(TaskServer, parameter_overrides=overrides(agents=['robot1'],
                                                              mission_file=path))
     robot = spawn(OutsideRobot, name='robot1', xy=(0.2, 0.2), speed=2.0)
-    spawn(Planner, parameter_overrides=overrides(agents=['robot1'], policy='greedy'))
+    planner = spawn(Planner, parameter_overrides=overrides(agents=['robot1'], policy='greedy'))
     sender = make_node('task_adder')
     add = sender.create_publisher(PoseStamped, 'tasks/add', qos.RELIABLE)
     goal = messages.pose_stamped_msg(ADDED[0], ADDED[1], 'map', sender.get_clock().now().to_msg(),
                                      yaw=ADDED[2])
-    assert spin_until(executor, lambda: len(server.task_status) == 3 or add.publish(goal), 5.0)
+    assert spin_until(executor, lambda: add.get_subscription_count() > 0, 5.0)
+    add.publish(goal)   # reliable, to a matched subscription: once
+    assert spin_until(executor, lambda: len(server.task_status) == 3, 5.0)
     assert spin_until(executor, lambda: (server.task_status == DONE).all(), 30.0), \
         server.task_status
 
+    # tasks/names reaches the planner (its marker labels), the added task's too.
+    assert spin_until(executor, lambda: planner.task_names == ('task0', 'task1', 'task2'), 5.0), \
+        (planner.task_names, planner.rejected)
     seen = {}
     for (x, y, yaw), start in zip(robot.goals, robot.goal_from):
         seen.setdefault((round(x, 3), round(y, 3)), []).append((yaw, start))

@@ -76,6 +76,13 @@ def test_released_pins_allowed_pairs_and_finished_tasks_are_deleted():
     assert not {m.ns for m in build()} & {'pins', 'pin_labels', 'forbidden'}
 
 
+def test_task_labels_carry_the_names_of_tasks_names_where_known():
+    markers = mission_markers(TASKS, np.zeros(3), AGENTS_XY, np.array([0, 1]), NAMES,
+                              frame_id='map', stamp=Time(), task_names=('dock', 'gate')).markers
+    assert [m.text for m in by_ns(markers, 'task_labels').values()] == ['0 dock', '1 gate',
+                                                                       'task 2']
+
+
 def test_cancelled_tasks_have_their_own_colour():
     tasks = by_ns(build(status=(0, DONE, CANCELLED)), 'tasks')
     colours = {j: (m.color.r, m.color.g, m.color.a) for j, m in tasks.items()}

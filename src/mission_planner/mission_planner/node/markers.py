@@ -148,7 +148,7 @@ def operator_markers(task_xy, status, agent_xy, operator, *, frame_id: str, stam
 
 def mission_markers(task_xy, status, agent_xy, alloc, agent_names, *, frame_id: str, stamp,
                     available=None, world_size: float = 4.0, operator=None,
-                    routes=None, unreachable=()) -> MarkerArray:
+                    routes=None, unreachable=(), task_names=()) -> MarkerArray:
     """Build the markers of one mission state.
 
     :param task_xy: ``(m, 2)`` task positions; :param status: ``(m,)`` 0 open, 1 in progress,
@@ -159,6 +159,8 @@ def mission_markers(task_xy, status, agent_xy, alloc, agent_names, *, frame_id: 
     :param routes: on a map, ``{agent index: (k, 2) waypoints}``: each allocated agent's planned
         path to its task (a line strip in ``paths``); None: no path markers.
     :param unreachable: open tasks no agent can reach on the map (drawn black, labelled so).
+    :param task_names: the tasks' names (``tasks/names``): a label is ``3 north_west`` where the
+        name is known, else ``task 3``.
     """
     task_xy = np.asarray(task_xy, dtype=float).reshape(-1, 2)
     agent_xy = np.asarray(agent_xy, dtype=float).reshape(-1, 2)
@@ -177,7 +179,8 @@ def mission_markers(task_xy, status, agent_xy, alloc, agent_names, *, frame_id: 
         out.markers.append(m)
         label = _place(_marker('task_labels', j, Marker.TEXT_VIEW_FACING, frame_id, stamp,
                                (0, 0, size)), x, y, size * 1.2)
-        label.text = f'task {j}' + (' (unreachable)' if cut_off else '')
+        label.text = (f'{j} {task_names[j]}' if j < len(task_names) else f'task {j}') + (
+            ' (unreachable)' if cut_off else '')
         label.color = _colour(WHITE)
         out.markers.append(label)
     for i in range(n):

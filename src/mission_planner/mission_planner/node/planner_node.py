@@ -88,6 +88,7 @@ from mission_common.topics import (
     OPERATOR_STATE,
     SAVE_POLICY,
     TASK_COSTS,
+    TASK_NAMES,
     TASK_POSES,
     TASK_STATUS,
     TASK_WINDOWS,
@@ -107,8 +108,8 @@ from mission_planner.policy.protocol import DecidedBy
 from mission_planner.policy.resolution import PolicyResolver
 
 PUBLISHES = (ALLOCATIONS, GOAL_POSE, EXPLANATION, MARKERS, DIAGNOSTICS)
-SUBSCRIBES = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_WINDOWS, OPERATOR_STATE, SAVE_POLICY,
-              ODOM, AMCL_POSE, MAP)
+SUBSCRIBES = (TASK_POSES, TASK_COSTS, TASK_STATUS, TASK_WINDOWS, TASK_NAMES, OPERATOR_STATE,
+              SAVE_POLICY, ODOM, AMCL_POSE, MAP)
 SUMMARY = """
 Planner: allocates tasks to agents with the learned policy (or a peer planner) from
 the task server's latched topics, the operator's state and the agents' odometry."""
@@ -200,6 +201,9 @@ class Planner(Node):
                                   self._on_goal_failure)
         self._sources = pose_sources(cfg.pose_sources, len(cfg.agents))
         self._odom_topics = subscribe_poses(self, cfg.agents, self._sources, self._on_odom)
+        self._task_names = ()   # tasks/names: the markers' labels
+        self._sub_names = self.create_subscription(
+            TASK_NAMES.msg_type, TASK_NAMES.name, self._on_task_names, TASK_NAMES.qos)
         self._decision_timer = self.create_timer(1.0 / cfg.decision_rate, self._on_tick)
         guard_updates(self, PlannerParams, self._on_config)
         what = (cfg.policy if cfg.policy != 'learned' else
@@ -498,7 +502,7 @@ class Planner(Node):
             frame_id=self._cfg.frame_id, stamp=self.get_clock().now().to_msg(),
             available=self.core.available(now), world_size=self.core.cost_scale,
             operator=self.core.operator, routes=self._planned_routes(),
-            unreachable=set(self.core.unreachable_tasks())))
+            unreachable=set(self.core.unreachable_tasks()), task_names=self._task_names))
 
     def _planned_routes(self):
         """Each allocated agent's path to its task on the map (None off the map)."""
@@ -508,6 +512,16 @@ class Planner(Node):
         xy = self.core.odom_xy
         return {i: paths.route(xy[i], snap.xy[j]) for i, j in enumerate(self.core.alloc.tolist())
                 if 0 <= j < snap.n_tasks and np.isfinite(xy[i]).all()}
+
+    def _on_task_names(self, msg) -> None:
+        names = self._admit(TASK_NAMES.name, messages.task_names_from_msg, msg)
+        if names is not None:
+            self._task_names = tuple(names)
+
+    @property
+    def task_names(self) -> tuple:
+        """The latest ``tasks/names`` (task order), for labels."""
+        return self._task_names
 
     def _publish_diagnostics(self, now: float) -> None:
         level, notes, values = allocation_report(
