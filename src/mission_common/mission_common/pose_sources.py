@@ -84,4 +84,6 @@ def pose_sources_param():
 def amcl_pose_timeout_param():
     """Declare the ``amcl_pose_timeout`` parameter field (see :func:`pose_timeouts`)."""
     return param(0.0, 'seconds after which an amcl_pose agent without a new pose is stale; '
-                 '0 = never (AMCL publishes only when the robot moves)')
+                 '0 = never (AMCL publishes only when the robot moves: an idle robot is silent; '
+                 "one with a goal that sends no pose is stuck after the planner's "
+                 'stuck_timeout_s)')

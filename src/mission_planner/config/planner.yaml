@@ -71,7 +71,8 @@
     # (Nav2's PoseWithCovarianceStamped); empty = odom for all (read-only: set at startup)
     pose_sources: []
     # seconds after which an amcl_pose agent without a new pose is stale; 0 = never (AMCL publishes
-    # only when the robot moves)
+    # only when the robot moves: an idle robot is silent; one with a goal that sends no pose is
+    # stuck after the planner's stuck_timeout_s)
     amcl_pose_timeout: 0.0
     # decide at once on 'urgent' input changes (an agent's availability, the task count; a task
     # done for a route planner), on 'all' reduced-state changes (also task done, cost levels), or

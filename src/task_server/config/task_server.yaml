@@ -62,7 +62,8 @@
     # (Nav2's PoseWithCovarianceStamped); empty = odom for all (read-only: set at startup)
     pose_sources: []
     # seconds after which an amcl_pose agent without a new pose is stale; 0 = never (AMCL publishes
-    # only when the robot moves)
+    # only when the robot moves: an idle robot is silent; one with a goal that sends no pose is
+    # stuck after the planner's stuck_timeout_s)
     amcl_pose_timeout: 0.0
     # per-topic limit (Hz) on odom and allocations; excess is rejected as flood
     max_message_rate: 1000.0
