@@ -6,13 +6,17 @@
 Four robots that are not this project's agents (``map_robots.PathRobot``: goal_pose in, odom
 out, their own path on the map) and twelve tasks on a map with a wall; the map comes from a
 node of its own on ``map``. Every mission completes with no dual allocation, the tasks'
-negative coordinates included.
+negative coordinates included; the one-process ``mission`` on the shipped cave (negative
+origin) completes and draws the rock.
 """
 
+import numpy as np
+from PIL import Image
 from std_msgs.msg import Int32MultiArray
 
 from map_robots import AGENTS, BOUNDS, MapPublisher, PathRobot, SPEED, wall_map, wall_mission
 from mission_common import qos
+from mission_planner.node.mission_main import run_mission, write_png
 from mission_planner.node.planner_node import Planner
 from ros_helpers import overrides, spin_until
 from task_server.task_server_node import TaskServer
@@ -55,3 +59,19 @@ def test_four_outside_robots_complete_twelve_tasks_on_a_map_with_a_wall(spawn, e
     assert result['complete'], result
     assert result['dual'] == 0 and result['blocked_visits'] == 0
     assert not result['rejected'] and not result['planner_rejected']
+
+
+def test_mission_on_the_cave_map_with_a_negative_origin_completes_and_draws_it(tmp_path):
+    result = run_mission(['--ros-args', '-p', 'map_file:=cave.yaml', '-p', 'random_tasks:=3',
+                          '-p', 'seed:=1'], timeout=90.0, echo=None)
+    assert result.complete, result.error
+    assert result.grid is not None and result.grid.origin_x < 0 and result.grid.origin_y < 0
+    assert (result.task_xy < 0).any()
+    blocked = result.grid.blocked()
+    for xy in result.trajectories.values():
+        for x, y in xy:
+            assert not blocked[result.grid.cell_of(x, y)], (x, y)
+    png = write_png(result, tmp_path / 'cave.png')
+    with Image.open(png) as img:
+        pixels = np.asarray(img.convert('L'))
+    assert (pixels < 40).mean() > 0.05        # the cave's rock is drawn
