@@ -75,3 +75,30 @@ def test_mission_on_the_cave_map_with_a_negative_origin_completes_and_draws_it(t
     with Image.open(png) as img:
         pixels = np.asarray(img.convert('L'))
     assert (pixels < 40).mean() > 0.05        # the cave's rock is drawn
+
+
+def test_a_new_map_on_the_topic_changes_the_planners_costs_within_a_decision_period(
+        spawn, executor, make_node, tmp_path):
+    mission = wall_mission(30, tmp_path / 'wall_30.yaml')
+    publisher = spawn(MapPublisher, grid=wall_map())
+    for a in mission.agents:
+        spawn(PathRobot, name=a.name, xy=(a.x, a.y), speed=0.1)
+    shared = dict(agents=AGENTS, world_bounds=BOUNDS)
+    server = spawn(TaskServer, parameter_overrides=overrides(
+        mission_file=str(tmp_path / 'wall_30.yaml'), task_radius=0.1, **shared))
+    planner = spawn(Planner, parameter_overrides=overrides(agent_speed=0.1, task_radius=0.1,
+                                                           **shared))
+    assert spin_until(executor, lambda: planner.core.paths.on_map
+                      and planner.core.snapshot is not None, 10.0)
+    assert np.isfinite(planner.core.live_costs()).all()
+    sides = np.sign(mission.agent_xy()[:, 0])
+    assert len(set(sides)) == 2           # robots on both sides of the wall
+    publisher.publish(wall_map(wall_top=5.0))     # the wall now closes the room in two
+    grid = planner.core.paths.grid
+    assert spin_until(executor, lambda: planner.core.paths.grid is not grid, 2.0)
+    # Every pair across the wall costs inf at once, in the planner and on tasks/costs.
+    assert spin_until(executor, lambda: np.isinf(planner.core.live_costs()).any()
+                      and np.isinf(server.costs()).any(), 0.5)
+    task_sides = np.sign(mission.task_arrays().xy[:, 0])
+    across = sides[:, None] != task_sides[None, :]
+    np.testing.assert_array_equal(np.isinf(server.costs()), across)
