@@ -54,10 +54,10 @@ def test_route_planner_takes_the_agent_on_the_task_side_of_the_wall():
 
 def test_core_live_costs_follow_the_path_and_mask_unreachable_pairs():
     grid = _wall_map()
-    core = PlannerCore(('robot1', 'robot2'), Configuration(world_size=10.0))
+    core = PlannerCore(('robot1', 'robot2'), Configuration(world_size=4.0))
     paths = PathCosts(PlanningGrid(grid, robot_radius=0.2))
     core.set_paths(paths, WorldBounds(*grid.bounds))
-    assert core.cost_scale == 10.0
+    assert core.cost_scale == 10.0 and core.config.world_size == 4.0   # the map's scale
     # The observer's regions tile the map: its lower-left corner is region (0, 0), not clamped.
     assert core.model.observer.region((-4.9, -4.9)) == (0, 0)
     assert core.model.observer.region((4.9, 4.9)) == (3, 3)
