@@ -78,8 +78,9 @@ $(BROWSER_STAMP): $(VENV_STAMP)
 			--no-install-recommends chromium chromium-driver; }
 	touch $@
 
+# `make demo MAP=warehouse.yaml` (or office.yaml, cave.yaml, a map_server YAML): on a map.
 demo: install
-	$(BIN)/mission
+	$(BIN)/mission $(if $(MAP),--ros-args -p map_file:=$(MAP) -p random_tasks:=6)
 
 lint: venv
 	$(BIN)/ruff check .
