@@ -153,3 +153,15 @@ def test_cli_scale_and_mismatch_on_a_map(capsys, tmp_path):
     assert 'greedy path_costs:=false' in capsys.readouterr().out
     assert main(['scale', '--map', str(tmp_path / 'none.yaml'), '--episodes', '1']) == 2
     assert 'cannot read map file' in capsys.readouterr().err
+
+
+def test_guided_regions_tile_the_map_bounds():
+    from mission_planner.guided.reward import task_features
+
+    bounds = WorldBounds(-15.0, -10.0, 15.0, 10.0)
+    xy = [[-14.0, -9.0], [14.0, 9.0], [0.5, 0.5]]
+    assert [f[0] for f in task_features(xy, 4.0, 2, bounds=bounds)] == [
+        'region:0,0', 'region:1,1', 'region:1,1']
+    # Without bounds: the square [0, world_size]^2, as before (negative poses clamp to 0, 0).
+    assert [f[0] for f in task_features(xy, 4.0, 2)] == ['region:0,0', 'region:1,1',
+                                                          'region:0,0']

@@ -65,6 +65,10 @@ class GuidedLearning:
         self.refusals = 0
         self.last_saved = ''
 
+    def set_world(self, bounds) -> None:
+        """Let the preference's regions tile ``bounds`` (a map's rectangle) from now on."""
+        self.adapter.preference.bounds = bounds
+
     def set_directory(self, directory: str) -> None:
         """Write versioned policies to ``directory`` ('' = :func:`default_policy_dir`)."""
         self.directory = Path(directory).expanduser() if directory else default_policy_dir()

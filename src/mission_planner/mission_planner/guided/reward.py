@@ -79,15 +79,21 @@ def task_tag(name: str) -> str:
     return tag or str(name)
 
 
-def task_features(task_xy, world_size: float, grid: int, tags=None) -> list[tuple[str, ...]]:
+def task_features(task_xy, world_size: float, grid: int, tags=None,
+                  bounds=None) -> list[tuple[str, ...]]:
     """Return the feature names of every task: its region, then its type tag if given.
 
     Regions are ``region:<col>,<row>`` of a ``grid`` x ``grid`` partition of the world square
     (column from the west, row from the south; a task on the world's edge or outside it belongs
-    to the nearest cell); tags are ``tag:<tag>`` (:func:`task_tag` of the task's name).
+    to the nearest cell), or of ``bounds`` (a :class:`mission_common.world.WorldBounds`: a
+    map's rectangle); tags are ``tag:<tag>`` (:func:`task_tag` of the task's name).
     """
     xy = np.asarray(task_xy, dtype=float).reshape(-1, 2)
-    cells = np.clip(np.floor(xy / float(world_size) * grid), 0, grid - 1)
+    if bounds is not None:
+        xy = (xy - [bounds.x_min, bounds.y_min]) / [bounds.width, bounds.height]
+        cells = np.clip(np.floor(xy * grid), 0, grid - 1)
+    else:
+        cells = np.clip(np.floor(xy / float(world_size) * grid), 0, grid - 1)
     cells = np.where(np.isfinite(cells), cells, 0).astype(np.int64).tolist()
     out = []
     for j, (c, r) in enumerate(cells):
@@ -109,6 +115,8 @@ class PreferenceModel:
                  params: GuidedParams = GuidedParams()):
         self.n_agents = int(n_agents)
         self.world_size = float(world_size)
+        #: The world's rectangle the regions tile (a map's); None: ``[0, world_size]^2``.
+        self.bounds = None
         self.params = params
         #: feature name -> ``(n,)`` weights (unit-square cost), only features seen in a lesson.
         self.weights: dict[str, np.ndarray] = {}
@@ -122,7 +130,7 @@ class PreferenceModel:
     def features(self, task_xy, tags=None):
         if tags is not None:
             self.tags_seen.update(str(t) for t in tags if t)
-        return task_features(task_xy, self.world_size, self.params.grid, tags)
+        return task_features(task_xy, self.world_size, self.params.grid, tags, self.bounds)
 
     def effective(self) -> dict[str, np.ndarray]:
         """Return the preference term per feature: each agent's weights above its lowest.

@@ -167,6 +167,10 @@ class Planner(Node):
                                       cfg.guided_learning)
         self.core = PlannerCore(self._names, cfg.core_configuration(self._fleet),
                                 cfg.core_options(), guided=self._guided)
+        if cfg.world_bounds:     # a rectangle without a map: the regions tile it
+            bounds = WorldBounds(*cfg.world_bounds)
+            self.core.model.observer.set_world(bounds)
+            self._guided.set_world(bounds)
         # The map (map_file, else the map topic): every policy's costs and legs are its paths.
         self._map = MapSource(self, self._guard, cfg.map_settings(), self._on_map)
         self._save_limiter = RateLimiter(SAVE_RATE, 1.0)
@@ -317,6 +321,7 @@ class Planner(Node):
 
     def _on_map(self, grid, paths) -> None:
         self.core.set_paths(paths, WorldBounds(*grid.bounds))
+        self._guided.set_world(WorldBounds(*grid.bounds))
         self.get_logger().info(
             f'map {grid.width} x {grid.height} at {grid.resolution:g} m from '
             f'({grid.origin_x:g}, {grid.origin_y:g}): '
