@@ -11,6 +11,7 @@ stops as soon as it can, with its summary. Before the entry point runs, only the
 itself is starting.
 """
 
+import importlib
 import signal
 import threading
 
@@ -58,3 +59,13 @@ class StopSignals:
                 previous = signal.SIG_IGN
             signal.signal(signum, signal.SIG_DFL if previous is None else previous)
         self._previous = {}
+
+
+def run_main(module: str, args=None) -> int:
+    """Return ``module.main(args, stop=...)``, the handlers installed before it is imported.
+
+    What each executable's entry point runs: ``module`` is its node's module (rclpy and the node
+    are imported inside the ``with`` block, so a signal while they load is recorded).
+    """
+    with StopSignals() as stop:
+        return importlib.import_module(module).main(args, stop=stop)

@@ -1,24 +1,16 @@
 # Copyright 2026 Mission Planner Maintainers
 # SPDX-License-Identifier: Apache-2.0
 
-"""The task server's executable: stop signals first, then the node (mission_common.stop_signals).
-
-A signal while rclpy and the node are imported is recorded by the handlers installed here and
-stops the executable as soon as it can, with its summary.
-"""
+"""The task server's executable: stop signals first, then the node (see stop_signals)."""
 
 import sys
 
-from mission_common.stop_signals import StopSignals
+from mission_common.stop_signals import run_main
 
 
 def task_server(args=None) -> int:
     """``task_server``: :func:`task_server.task_server_node.main` with the handlers in first."""
-    with StopSignals() as stop:
-        # Deferred on purpose: the handlers must be in before this import (rclpy, the node).
-        from task_server.task_server_node import main
-
-        return main(args, stop=stop)
+    return run_main('task_server.task_server_node', args)
 
 
 if __name__ == '__main__':

@@ -8,22 +8,14 @@ imported is recorded by the handlers installed here and stops the executable as 
 with its summary.
 """
 
-from mission_common.stop_signals import StopSignals
+from mission_common.stop_signals import run_main
 
 
 def planner(args=None) -> int:
     """``planner``: :func:`mission_planner.node.planner_node.main` with the handlers in first."""
-    with StopSignals() as stop:
-        # Deferred on purpose: the handlers must be in before this import (rclpy, the node).
-        from mission_planner.node.planner_node import main
-
-        return main(args, stop=stop)
+    return run_main('mission_planner.node.planner_node', args)
 
 
 def mission(args=None) -> int:
     """``mission``: :func:`mission_planner.node.mission_main.main` with the handlers in first."""
-    with StopSignals() as stop:
-        # Deferred on purpose: the handlers must be in before this import (rclpy, the nodes).
-        from mission_planner.node.mission_main import main
-
-        return main(args, stop=stop)
+    return run_main('mission_planner.node.mission_main', args)
