@@ -10,17 +10,8 @@ import numpy as np
 from agent_sim.agent_node import Agent
 from mission_common import messages, qos
 from mission_common.map_source import map_msg
-from mission_common.maps import FREE, GridMap, OCCUPIED, save_map
-from mission_common.testing import overrides, spin_until
-
-
-def _wall_map(door=True):
-    """10 m x 10 m from (-5, -5), a wall at x = 0 .. 0.2 below y = 3 (closed: everywhere)."""
-    cells = np.full((100, 100), FREE, dtype=np.int8)
-    cells[:, 50:52] = OCCUPIED
-    if door:
-        cells[80:, 50:52] = FREE
-    return GridMap(cells, 0.1, -5.0, -5.0)
+from mission_common.maps import save_map
+from mission_common.testing import overrides, spin_until, wall_map
 
 
 def _odometry(probe, topic):
@@ -31,7 +22,7 @@ def _odometry(probe, topic):
 
 
 def test_agent_drives_around_the_wall_to_its_goal(spawn, executor, make_node, tmp_path):
-    path = save_map(_wall_map(), tmp_path / 'wall.yaml')
+    path = save_map(wall_map(), tmp_path / 'wall.yaml')
     agent = spawn(Agent, namespace='robot1', parameter_overrides=overrides(
         speed=20.0, odom_rate=100.0, start_x=-1.0, start_y=-4.0, map_file=str(path)))
     probe = make_node('probe')
@@ -56,7 +47,7 @@ def test_agent_holds_when_the_map_closes_its_path(spawn, executor, make_node):
     publisher = make_node('map_server')
     executor.add_node(publisher)
     map_pub = publisher.create_publisher(OccupancyGrid, 'map', qos.LATCHED)
-    map_pub.publish(map_msg(_wall_map(door=False), publisher.get_clock().now().to_msg()))
+    map_pub.publish(map_msg(wall_map(door=False), publisher.get_clock().now().to_msg()))
     pub = publisher.create_publisher(PoseStamped, '/robot1/goal_pose', qos.RELIABLE)
     assert spin_until(executor, lambda: pub.get_subscription_count() > 0
                       and agent.map_updates > 0)
@@ -66,5 +57,5 @@ def test_agent_holds_when_the_map_closes_its_path(spawn, executor, make_node):
     spin_until(executor, lambda: False, timeout_sec=0.5)
     np.testing.assert_array_equal(agent.position, (-1.0, -4.0))
     # The door opens: the agent sets off around the wall.
-    map_pub.publish(map_msg(_wall_map(door=True), publisher.get_clock().now().to_msg()))
+    map_pub.publish(map_msg(wall_map(door=True), publisher.get_clock().now().to_msg()))
     assert spin_until(executor, lambda: np.allclose(agent.position, (1.5, -4.0)), 10.0)

@@ -20,11 +20,29 @@ from pathlib import Path
 
 import yaml
 
+from mission_common.mission import read_yaml_file
+
 #: The pose sources a fleet agent may name (mission_common.pose_sources has their topics).
 POSE_SOURCES = ('odom', 'amcl_pose')
 _KEYS = {'name', 'pose_source', 'speed', 'capabilities', 'x', 'y', 'goal_interface'}
 #: How a planner may send an agent its goals (the planner's goal_interfaces).
 GOAL_INTERFACES = ('auto', 'topic', 'action')
+
+
+def per_agent_choices(names, n_agents: int, default: str, known, what: str,
+                      parameter: str) -> tuple[str, ...]:
+    """Return one name per agent (``names``, or empty: ``default`` for all), each of ``known``.
+
+    :raises ValueError: a wrong count or an unknown name, saying the ``parameter`` and ``what``.
+    """
+    names = tuple(names) or (default,) * n_agents
+    if len(names) != n_agents:
+        raise ValueError(f'{parameter} must name one {what} per agent ({n_agents}) or be '
+                         f'empty, got {list(names)}')
+    unknown = sorted(set(names) - set(known))
+    if unknown:
+        raise ValueError(f'unknown {what} {unknown[0]!r}; known: {", ".join(known)}')
+    return names
 
 
 class FleetError(ValueError):
@@ -135,10 +153,7 @@ def fleet_from_data(data, source: str) -> Fleet:
 def load_fleet(path) -> Fleet:
     """Read the fleet of a fleet file or mission file (its ``agents`` section)."""
     path = Path(path).expanduser()
-    try:
-        data = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise FleetError(f'fleet_file {path}: cannot read: {exc}') from None
+    data = read_yaml_file(path, FleetError, f'fleet_file {path}: cannot read')
     return fleet_from_data(data, f'fleet_file {path}')
 
 
@@ -189,12 +204,5 @@ def apply_fleet(config, values: dict, source: str, *, strict: bool = True):
 
 def check_goal_interfaces(names, n_agents: int) -> tuple[str, ...]:
     """Return one goal interface per agent (empty = ``auto`` for all); ValueError if wrong."""
-    names = tuple(names) or ('auto',) * n_agents
-    if len(names) != n_agents:
-        raise ValueError(f'goal_interfaces must name one interface per agent ({n_agents}) or '
-                         f'be empty, got {list(names)}')
-    unknown = sorted(set(names) - set(GOAL_INTERFACES))
-    if unknown:
-        raise ValueError(f'unknown goal interface {unknown[0]!r}; known: '
-                         f'{", ".join(GOAL_INTERFACES)}')
-    return names
+    return per_agent_choices(names, n_agents, 'auto', GOAL_INTERFACES, 'goal interface',
+                             'goal_interfaces')

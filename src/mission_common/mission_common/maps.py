@@ -19,6 +19,8 @@ import numpy as np
 from PIL import Image
 import yaml
 
+from mission_common.mission import read_yaml_file
+
 #: OccupancyGrid cell values.
 FREE, OCCUPIED, UNKNOWN = 0, 100, -1
 #: A cell at or above this occupancy blocks a robot (what a trinary map's occupied cells are;
@@ -128,10 +130,7 @@ class MapFileParams:
 def read_map_yaml(path) -> MapFileParams:
     """Parse a map_server YAML file; the image path is resolved against the file's folder."""
     path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise MapError(f'{path}: cannot read map file: {exc}') from exc
+    doc = read_yaml_file(path, MapError, f'{path}: cannot read map file')
     if not isinstance(doc, dict):
         raise MapError(f'{path}: a map file is a mapping (image, resolution, origin, ...)')
     missing = [key for key in ('image', 'resolution', 'origin') if key not in doc]

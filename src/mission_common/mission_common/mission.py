@@ -345,13 +345,18 @@ def mission_to_dict(mission: Mission) -> dict:
     return out
 
 
+def read_yaml_file(path, error: type[Exception], what: str):
+    """Return the YAML document of the file ``path``; ``error('<what>: <the problem>')``."""
+    try:
+        return yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise error(f'{what}: {exc}') from None
+
+
 def load_mission(path) -> Mission:
     """Load a mission YAML file; raise :class:`MissionError` naming the file and problem."""
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise MissionError(f'{path}: cannot read mission: {exc}') from exc
+    data = read_yaml_file(path, MissionError, f'{path}: cannot read mission')
     try:
         return mission_from_dict(data)
     except MissionError as exc:

@@ -17,6 +17,7 @@ from typing import Callable
 
 import numpy as np
 
+from mission_common.fleet import per_agent_choices
 from mission_common.messages import xy_from_odometry, xy_from_pose_with_covariance
 from mission_common.node_params import param
 from mission_common.topics import AMCL_POSE, ODOM, Topic
@@ -42,13 +43,7 @@ def pose_sources(names, n_agents: int) -> tuple[PoseSource, ...]:
 
     :raises ValueError: a wrong count or an unknown source name.
     """
-    names = tuple(names) or ('odom',) * n_agents
-    if len(names) != n_agents:
-        raise ValueError(f'pose_sources must name one source per agent ({n_agents}) or be '
-                         f'empty, got {list(names)}')
-    unknown = sorted(set(names) - set(SOURCES))
-    if unknown:
-        raise ValueError(f'unknown pose source {unknown[0]!r}; known: {", ".join(SOURCES)}')
+    names = per_agent_choices(names, n_agents, 'odom', SOURCES, 'pose source', 'pose_sources')
     return tuple(SOURCES[name] for name in names)
 
 

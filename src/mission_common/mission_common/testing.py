@@ -25,8 +25,10 @@ import sys
 import tempfile
 import time
 
+import numpy as np
 import pytest
 
+from mission_common.maps import FREE, GridMap, OCCUPIED
 from mission_common.package_checks import CheckUnavailable
 
 #: What a conftest takes with ``from mission_common.testing import *``: fixtures and the hook.
@@ -334,3 +336,16 @@ def assert_package_check(check, test_file):
         pytest.skip(str(err))
     assert not problems, (f'{package.name}: {len(problems)} problem(s) found by {tool}:\n'
                           + '\n'.join(problems))
+
+
+def wall_map(door: bool = True) -> GridMap:
+    """Return the tests' map: 10 m x 10 m at 0.1 m from (-5, -5), a wall at x = 0 .. 0.2.
+
+    The wall runs from the bottom up to y = 3 with a gap above it (``door``), or closes the map
+    off into two halves.
+    """
+    cells = np.full((100, 100), FREE, dtype=np.int8)
+    cells[:, 50:52] = OCCUPIED
+    if door:
+        cells[80:, 50:52] = FREE
+    return GridMap(cells, 0.1, -5.0, -5.0)

@@ -8,22 +8,14 @@ import pytest
 
 from mission_common import map_gen
 from mission_common.costs import cost_matrix, distances
-from mission_common.maps import FREE, GridMap, OCCUPIED
+from mission_common.maps import GridMap, OCCUPIED
 from mission_common.mission import TaskArrays
 from mission_common.path_costs import advance, PathCosts, PlanningGrid
-
-
-def _wall_map(door=True):
-    """10 m x 10 m at 0.1 m, a wall at x = 5 from y = 0 up to 8 (a gap above it unless closed)."""
-    cells = np.full((100, 100), FREE, dtype=np.int8)
-    cells[:, 50:52] = OCCUPIED
-    if door:
-        cells[80:, 50:52] = FREE
-    return GridMap(cells, 0.1, -5.0, -5.0)
+from mission_common.testing import wall_map
 
 
 def test_path_around_a_wall_is_the_detour_length():
-    costs = PathCosts(PlanningGrid(_wall_map(), robot_radius=0.0))
+    costs = PathCosts(PlanningGrid(wall_map(), robot_radius=0.0))
     a, b = np.array([[-1.0, -4.0]]), np.array([[1.5, -4.0]])
     # Over the wall's top (y = 3): up 7 m, across, down 7 m; the grid path is a little longer.
     detour = 2 * np.hypot(1.1, 7.0) + 0.2
@@ -46,7 +38,7 @@ def test_lengths_are_never_shorter_than_the_straight_line():
 
 
 def test_closed_room_is_unreachable_and_masked_in_straight_mode():
-    grid = PlanningGrid(_wall_map(door=False), robot_radius=0.0)
+    grid = PlanningGrid(wall_map(door=False), robot_radius=0.0)
     agents = np.array([[-3.0, 0.0], [3.0, 0.0]])
     tasks = np.array([[2.0, 1.0], [-2.0, 1.0]])
     path = PathCosts(grid).lengths(agents, tasks)
@@ -59,7 +51,7 @@ def test_closed_room_is_unreachable_and_masked_in_straight_mode():
 
 def test_inflation_closes_a_narrow_gap():
     # A top wall leaves a 1.9 m gap above the wall: open for a 0.3 m robot, not for a 1.2 m one.
-    walled = _wall_map()
+    walled = wall_map()
     walled.data[-1:, :] = OCCUPIED
     near, far = np.array([[-1.0, 0.0]]), np.array([[1.0, 0.0]])
     assert np.isfinite(PathCosts(PlanningGrid(walled, 0.3)).lengths(near, far)).all()
@@ -73,7 +65,7 @@ def test_open_world_is_the_straight_line_exactly():
 
 
 def test_fields_are_cached_per_task():
-    costs = PathCosts(PlanningGrid(_wall_map(), 0.0))
+    costs = PathCosts(PlanningGrid(wall_map(), 0.0))
     tasks = np.array([[2.0, 1.0], [-2.0, 1.0]])
     costs.prepare(tasks)
     assert costs.cached_tasks == 2
@@ -86,7 +78,7 @@ def test_fields_are_cached_per_task():
 
 
 def test_route_never_enters_a_blocked_cell_and_ends_at_the_task():
-    grid = PlanningGrid(_wall_map(), robot_radius=0.2)
+    grid = PlanningGrid(wall_map(), robot_radius=0.2)
     costs = PathCosts(grid, path_costs=False)     # robots drive paths in straight mode too
     start, goal = np.array([-1.0, -4.0]), np.array([1.5, -4.0])
     route = costs.route(start, goal)
@@ -96,7 +88,7 @@ def test_route_never_enters_a_blocked_cell_and_ends_at_the_task():
         assert grid.line_free(a, b)
     driven = np.hypot(*np.diff(points, axis=0).T).sum()
     assert driven <= PathCosts(grid).lengths(start[None], goal[None])[0, 0] + 1e-9
-    assert PathCosts(PlanningGrid(_wall_map(False), 0.2)).route(start, goal) is None
+    assert PathCosts(PlanningGrid(wall_map(False), 0.2)).route(start, goal) is None
 
 
 def test_advance_moves_along_waypoints_and_lands_on_the_last():
@@ -110,7 +102,7 @@ def test_advance_moves_along_waypoints_and_lands_on_the_last():
 
 
 def test_task_in_an_occupied_cell_names_the_cell():
-    grid = PlanningGrid(_wall_map(), 0.0)
+    grid = PlanningGrid(wall_map(), 0.0)
     assert 'map cell (row 50, col 50), occupied (100)' in grid.blocked_at(0.05, 0.05)
     assert grid.blocked_at(-1.0, 0.0) == ''
     assert 'outside the map' in grid.blocked_at(6.0, 0.0)
@@ -124,7 +116,7 @@ def test_planning_resolution_coarsens_a_fine_map():
 
 
 def test_cost_matrix_takes_path_lengths_unreachable_is_inf():
-    grid = PlanningGrid(_wall_map(door=False), robot_radius=0.0)
+    grid = PlanningGrid(wall_map(door=False), robot_radius=0.0)
     agents = np.array([[-3.0, 0.0], [3.0, 0.0]])
     mission_tasks = np.array([[2.0, 1.0], [-2.0, 1.0]])
     tasks = TaskArrays(mission_tasks, np.zeros(2), np.zeros(2), np.zeros(2),
@@ -141,10 +133,10 @@ def test_nodes_of_one_process_share_the_planning_grid_of_an_equal_map():
     from mission_common.map_source import MapSettings
 
     settings = MapSettings(robot_radius=0.2)
-    a = settings.planning(_wall_map())
-    b = settings.planning(_wall_map())          # an equal map, another object
+    a = settings.planning(wall_map())
+    b = settings.planning(wall_map())          # an equal map, another object
     assert a.grid is b.grid and a is not b      # one grid, a cost source each
-    c = MapSettings(robot_radius=0.4).planning(_wall_map())
+    c = MapSettings(robot_radius=0.4).planning(wall_map())
     assert c.grid is not a.grid
-    closed = settings.planning(_wall_map(door=False))
+    closed = settings.planning(wall_map(door=False))
     assert closed.grid is not a.grid

@@ -9,9 +9,10 @@ import numpy as np
 
 from mission_common import map_gen
 from mission_common.costs import distances
-from mission_common.maps import FREE, GridMap, load_map, OCCUPIED
+from mission_common.maps import load_map
 from mission_common.mission import AgentSpec, Mission, TaskSpec
 from mission_common.path_costs import PathCosts, PlanningGrid
+from mission_common.testing import wall_map
 from mission_common.world import WorldBounds
 from mission_planner.core.planner_core import Configuration, PlannerCore
 from mission_planner.learning.map_simulator import (
@@ -28,11 +29,6 @@ MAPS = Path(__file__).resolve().parents[1] / 'maps'
 CAVE_SEED = 2026
 
 
-def _wall_map():
-    """10 m x 10 m from (-5, -5): a wall at x = 0 .. 0.2 up to y = 3, open above."""
-    cells = np.full((100, 100), FREE, dtype=np.int8)
-    cells[:80, 50:52] = OCCUPIED
-    return GridMap(cells, 0.1, -5.0, -5.0)
 
 
 def test_route_planner_takes_the_agent_on_the_task_side_of_the_wall():
@@ -40,7 +36,7 @@ def test_route_planner_takes_the_agent_on_the_task_side_of_the_wall():
     # on the task's side. Straight legs give the task to robot1, path legs to robot2.
     agents = np.array([[-1.0, -4.0], [3.5, -1.5]])
     task = np.array([[1.0, -4.0]])
-    paths = PathCosts(PlanningGrid(_wall_map(), robot_radius=0.2))
+    paths = PathCosts(PlanningGrid(wall_map(), robot_radius=0.2))
     lengths = paths.lengths(agents, task)
     for use_paths, winner in ((False, 0), (True, 1)):
         planner = make_peer('auction_ls')
@@ -53,7 +49,7 @@ def test_route_planner_takes_the_agent_on_the_task_side_of_the_wall():
 
 
 def test_core_live_costs_follow_the_path_and_mask_unreachable_pairs():
-    grid = _wall_map()
+    grid = wall_map()
     core = PlannerCore(('robot1', 'robot2'), Configuration(world_size=4.0))
     paths = PathCosts(PlanningGrid(grid, robot_radius=0.2))
     core.set_paths(paths, WorldBounds(*grid.bounds))

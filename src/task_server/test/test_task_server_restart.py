@@ -54,6 +54,26 @@ def start_task_server(mission_file, db) -> subprocess.Popen:
         env=child_env())
 
 
+def killed(proc) -> None:
+    """SIGKILL the task server process ``proc``: no chance to close its database."""
+    proc.send_signal(signal.SIGKILL)
+    assert proc.wait(timeout=10) == -signal.SIGKILL
+
+
+def stopped(proc) -> None:
+    """Make sure ``proc`` is gone (a test that failed before its kill)."""
+    if proc.poll() is None:
+        proc.kill()
+        proc.wait()
+
+
+def restarted(spawn, fleet, mission_file, db):
+    """Return a task server in this process on ``db``, the fleet's allocations cleared first."""
+    fleet.allocate([-1, -1])
+    return spawn(TaskServer, parameter_overrides=overrides(mission_file=mission_file,
+                                                           database=db))
+
+
 def test_tasks_add_appends_persists_and_republishes(spawn, executor, make_node, plain_mission,
                                                     tmp_path):
     db = tmp_path / 'mission.db'
@@ -118,15 +138,10 @@ def test_sigkilled_server_resumes_from_its_database(spawn, executor, make_node, 
         wait_status(executor, probe, lambda s: s == [0, 0, 0], timeout_sec=15.0)
         fleet.allocate([0, -1])
         assert wait_status(executor, probe, lambda s: s[0] == 2) == [2, 0, 0]
-        proc.send_signal(signal.SIGKILL)
-        assert proc.wait(timeout=10) == -signal.SIGKILL
+        killed(proc)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    fleet.allocate([-1, -1])
-    server = spawn(TaskServer, parameter_overrides=overrides(mission_file=plain_mission,
-                                                             database=db))
+        stopped(proc)
+    server = restarted(spawn, fleet, plain_mission, db)
     assert list(server.task_status) == [2, 0, 0]
     with MissionStore(db) as store:
         records = store.tasks()
@@ -179,15 +194,10 @@ def test_operator_commands_survive_a_sigkill(spawn, executor, make_node, plain_m
                              ('forbid', (0, 2)), ('priority', (2, 3.0))]:
             assert operator.send(executor, kind, *values)['last']['accepted'], kind
         before = operator_state(executor, operator)
-        proc.send_signal(signal.SIGKILL)
-        assert proc.wait(timeout=10) == -signal.SIGKILL
+        killed(proc)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    fleet.allocate([-1, -1])
-    server = spawn(TaskServer, parameter_overrides=overrides(mission_file=plain_mission,
-                                                             database=db))
+        stopped(proc)
+    server = restarted(spawn, fleet, plain_mission, db)
     assert list(server.task_status) == [2, CANCELLED, 0]
     late = make_node('late_joiner')
     state = operator_state(executor, late)
