@@ -13,6 +13,7 @@ server's loop): every access holds one lock. Pure: standard library and numpy.
 """
 
 from collections import deque
+from contextlib import contextmanager
 from dataclasses import dataclass
 import json
 import math
@@ -154,52 +155,51 @@ class MissionView:
     def _changed(self) -> None:
         self.version += 1
 
-    def set_agent_pose(self, i: int, x: float, y: float, yaw: float) -> None:
+    @contextmanager
+    def _changing(self):
+        """Hold the lock for a change of the view; a new version once it is made."""
         with self._lock:
-            self._poses[i] = (float(x), float(y), float(yaw))
+            yield
             self._changed()
+
+    def set_agent_pose(self, i: int, x: float, y: float, yaw: float) -> None:
+        with self._changing():
+            self._poses[i] = (float(x), float(y), float(yaw))
 
     def set_task_poses(self, xy) -> None:
         """``xy``: ``(x, y)`` per task, task index = position."""
-        with self._lock:
+        with self._changing():
             self._task_xy = [(float(x), float(y)) for x, y in xy]
-            self._changed()
 
     def set_task_names(self, names) -> None:
-        with self._lock:
+        with self._changing():
             self._task_names = [str(name) for name in names]
-            self._changed()
 
     def set_status(self, status) -> None:
-        with self._lock:
+        with self._changing():
             self._status = [int(s) for s in status]
-            self._changed()
 
     def set_allocation(self, alloc) -> None:
-        with self._lock:
+        with self._changing():
             self._alloc = [int(j) for j in alloc]
-            self._changed()
 
     def set_deadlines(self, window_close) -> None:
         """Each task's deadline (s from the mission start; inf = none)."""
-        with self._lock:
+        with self._changing():
             self._deadlines = [_finite(c) for c in window_close]
-            self._changed()
 
     def set_explanation(self, explanation: dict) -> None:
-        with self._lock:
+        with self._changing():
             self._explanation = explanation
-            self._changed()
 
     def set_operator(self, state: dict) -> None:
         """``state``: the ``operator/state`` JSON (agents, cancelled, pins, ..., last)."""
-        with self._lock:
+        with self._changing():
             self._operator = state
-            self._changed()
 
     def set_planner_status(self, level: int, message: str, values: dict) -> None:
         """Keep the planner's ``/diagnostics`` status: level, message and its key-value pairs."""
-        with self._lock:
+        with self._changing():
             self._planner = (int(level), str(message), dict(values))
             completion = _number(values, 'predicted_completion_s')
             if completion is not None:
@@ -207,13 +207,11 @@ class MissionView:
                 self._forecasts.append((now, completion))
                 while self._forecasts and self._forecasts[0][0] < now - TREND_WINDOW_S:
                     self._forecasts.popleft()
-            self._changed()
 
     def set_map(self, grid: GridImage) -> None:
-        with self._lock:
+        with self._changing():
             self._map = grid
             self._map_version += 1
-            self._changed()
 
     def set_dashboard_counters(self, counters: dict) -> None:
         """Keep the dashboard's own counters (refused commands), shown on the page."""
