@@ -18,6 +18,7 @@ import types
 import pytest
 
 from agent_sim.agent_node import AgentConfig
+from mission_common.launch_checks import operator_nodes
 from mission_dashboard.dashboard_params import DashboardParams
 from mission_planner.node.params import PlannerParams
 from task_server.task_server_params import TaskServerConfig
@@ -58,7 +59,8 @@ def test_a_launch_file_declares_described_arguments_and_names_what_exists(path):
     used = {constant(c.args[0]) for c in calls(tree, 'LaunchConfiguration')}
     assert used and used <= set(declared), used - set(declared)
     assert set(declared) <= used, f'declared, never used: {set(declared) - used}'
-    nodes = calls(tree, 'Node')
+    # Node(**spec) starts what mission_common.launch_checks.operator_nodes gives (its test).
+    nodes = [c for c in calls(tree, 'Node') if keyword(c, 'package') is not None]
     assert nodes
     exe_dir = Path(sysconfig.get_path('data')) / 'lib'
     for call in nodes:
@@ -135,3 +137,13 @@ def test_the_fleet_launch_file_starts_no_simulated_agent_and_hands_both_nodes_th
                                                      'map_file': '/f/map.yaml'}
     assert nodes['planner']['parameters'][1] == {'fleet_file': '/f/fleet.yaml',
                                                  'map_file': '/f/map.yaml'}
+
+
+def test_the_operator_nodes_are_installed_executables_with_declared_parameters():
+    specs = operator_nodes(dashboard=True, rviz=True, params_file='/p.yaml', rviz_config='/r')
+    assert [(s['package'], s['executable']) for s in specs] == [
+        ('mission_dashboard', 'dashboard'), ('rviz2', 'rviz2')]
+    exe_dir = Path(sysconfig.get_path('data')) / 'lib'
+    assert (exe_dir / 'mission_dashboard' / 'dashboard').is_file()
+    assert specs[0]['parameters'] == ['/p.yaml'] and specs[1]['arguments'] == ['-d', '/r']
+    assert operator_nodes(dashboard=False, rviz=False, params_file='', rviz_config='') == []

@@ -45,3 +45,19 @@ def launch_problem(rviz: bool, prefixes) -> str | None:
         return (f"rviz:=true needs the package 'rviz2', which is not installed: "
                 f'{RVIZ_INSTALL} (or launch with rviz:=false); nothing was started')
     return None
+
+
+def operator_nodes(*, dashboard: bool, rviz: bool, params_file: str, rviz_config: str) -> list:
+    """Return the launch ``Node`` keyword arguments of what the operator asked for.
+
+    The web dashboard (``mission_dashboard``, http://127.0.0.1:8080/ by default) with the
+    mission's params file, and RViz 2 with ``rviz_config``; the same in every launch file.
+    """
+    nodes = []
+    if dashboard:
+        nodes.append({'package': 'mission_dashboard', 'executable': 'dashboard',
+                      'name': 'dashboard', 'parameters': [params_file], 'output': 'screen'})
+    if rviz:
+        nodes.append({'package': 'rviz2', 'executable': 'rviz2', 'name': 'rviz2',
+                      'arguments': ['-d', rviz_config], 'output': 'screen'})
+    return nodes

@@ -27,7 +27,7 @@ from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
-from mission_common.launch_checks import launch_flag, launch_problem
+from mission_common.launch_checks import launch_flag, launch_problem, operator_nodes
 
 
 def _given(values: dict) -> dict:
@@ -55,16 +55,10 @@ def _stack(context, *args, **kwargs):
              parameters=[params_file, _given({'fleet_file': fleet_file, 'map_file': map_file})],
              arguments=['--executor', LaunchConfiguration('executor')], output='screen'),
     ]
-    if launch_flag('dashboard', LaunchConfiguration('dashboard').perform(context)):
-        # The operator's web dashboard (mission_dashboard): http://127.0.0.1:8080/ by default.
-        nodes.append(Node(package='mission_dashboard', executable='dashboard', name='dashboard',
-                          parameters=[params_file], output='screen'))
-    if rviz:
-        config = os.path.join(get_package_share_directory('mission_planner'), 'rviz',
-                              'mission.rviz')
-        nodes.append(Node(package='rviz2', executable='rviz2', name='rviz2',
-                          arguments=['-d', config], output='screen'))
-    return nodes
+    config = os.path.join(get_package_share_directory('mission_planner'), 'rviz', 'mission.rviz')
+    dashboard = launch_flag('dashboard', LaunchConfiguration('dashboard').perform(context))
+    return nodes + [Node(**spec) for spec in operator_nodes(
+        dashboard=dashboard, rviz=rviz, params_file=params_file, rviz_config=config)]
 
 
 def generate_launch_description():

@@ -73,3 +73,20 @@ def with_forbidden(mission, rng, p=0.2):
         banned = tuple(a for a in names[1:] if rng.random() < p)
         tasks.append(dataclasses.replace(task, coupling=Coupling(forbidden=banned)))
     return mission.with_tasks(tasks)
+
+
+def decide_across_changing_inputs(policy, rounds: int, p_new_done: float, seed: int = 6):
+    """Ask ``policy`` ``rounds`` times as tasks get done and agents drop out; check each answer.
+
+    One 4 x 9 decision whose tasks are done at ``p_new_done`` a round and whose agents are
+    unavailable a fifth of the time: a remembered plan must follow.
+    """
+    rng = np.random.default_rng(seed)
+    n, m = 4, 9
+    _, costs, done, available, scene = random_decision(rng, n, m, p_done=0.0)
+    for _ in range(rounds):
+        done = done | (rng.random(m) < p_new_done)
+        costs[:, done] = 0.0
+        available = rng.random(n) >= 0.2
+        out = policy.decide(DecisionInputs(None, costs, done, available, scene))
+        check_allocation(out, costs, done, available)

@@ -22,7 +22,13 @@ from mission_planner.peers.routes import (
     route_time,
 )
 from mission_planner.policy.protocol import DecisionInputs, Scene
-from peer_cases import check_allocation, paper_episode, random_decision, run_with_scene
+from peer_cases import (
+    check_allocation,
+    decide_across_changing_inputs,
+    paper_episode,
+    random_decision,
+    run_with_scene,
+)
 
 
 def _problem(rng, n, m, **kw):
@@ -148,16 +154,7 @@ def test_route_core_plans_are_pinned():
 
 @pytest.mark.parametrize('local_search', [False, True])
 def test_auction_decides_validly_across_changing_inputs(local_search):
-    rng = np.random.default_rng(6)
-    policy = AuctionPolicy(local_search=local_search)
-    n, m = 4, 9
-    _, costs, done, available, scene = random_decision(rng, n, m, p_done=0.0)
-    for _ in range(40):
-        done = done | (rng.random(m) < 0.05)
-        costs[:, done] = 0.0
-        available = rng.random(n) >= 0.2
-        out = policy.decide(DecisionInputs(None, costs, done, available, scene))
-        check_allocation(out, costs, done, available)
+    decide_across_changing_inputs(AuctionPolicy(local_search=local_search), 40, 0.05)
 
 
 def test_commit_rule_never_increases_the_plan_makespan():

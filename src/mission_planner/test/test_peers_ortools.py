@@ -13,7 +13,13 @@ from mission_planner.peers.auction import AuctionPolicy
 from mission_planner.peers.registry import make_peer, PEER_NAMES
 from mission_planner.peers.routes import auction_plan, plan_key, route_problem, route_times
 from mission_planner.policy.protocol import DecisionInputs
-from peer_cases import check_allocation, paper_episode, random_decision, run_with_scene
+from peer_cases import (
+    check_allocation,
+    decide_across_changing_inputs,
+    paper_episode,
+    random_decision,
+    run_with_scene,
+)
 
 
 def test_the_registry_offers_ortools_only_where_it_is_installed():
@@ -43,16 +49,8 @@ def test_solved_routes_are_a_valid_plan():
 
 @needs_ortools
 def test_ortools_decides_validly_across_changing_inputs():
-    rng = np.random.default_rng(6)
     policy = ortools_routing.OrtoolsPolicy(time_limit=0.05)
-    n, m = 4, 9
-    _, costs, done, available, scene = random_decision(rng, n, m, p_done=0.0)
-    for _ in range(15):
-        done = done | (rng.random(m) < 0.1)
-        costs[:, done] = 0.0
-        available = rng.random(n) >= 0.2
-        out = policy.decide(DecisionInputs(None, costs, done, available, scene))
-        check_allocation(out, costs, done, available)
+    decide_across_changing_inputs(policy, 15, 0.1)
     assert policy.solves > 1
 
 

@@ -6,18 +6,15 @@
 import numpy as np
 import pytest
 
+from board_missions import AGENTS, board_mission, board_tasks, FAR
 from mission_common.costs import cost_matrix, CostWeights, coupling_costs
-from mission_common.mission import AgentSpec, Coupling, Mission, TaskSpec
+from mission_common.mission import Coupling, Mission, TaskSpec
 from mission_common.progress import DONE, IN_PROGRESS, OPEN
 from task_server.store import MissionStore, TaskRecord
 from task_server.task_board import BoardChange, Completion, NO_CHANGE, TaskBoard
 
-AGENTS = (AgentSpec('robot1', 0.0, 0.0), AgentSpec('robot2', 4.0, 4.0))
-TASKS = (TaskSpec('a', 1.0, 1.0, radius=0.1),
-         TaskSpec('b', 3.0, 3.0, radius=0.1, dwell=1.0),
-         TaskSpec('c', 2.0, 0.5, radius=0.1, window_open=5.0))
-MISSION = Mission(AGENTS, TASKS, world_size=4.0)
-FAR = (0.0, 0.0)
+TASKS = board_tasks(window_open=5.0)
+MISSION = board_mission(TASKS)
 
 
 def at(*xy):

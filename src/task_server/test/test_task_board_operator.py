@@ -11,19 +11,16 @@ from hypothesis import strategies as st
 import numpy as np
 import pytest
 
+from board_missions import AGENTS, board_mission, board_tasks, FAR
 from mission_common.costs import CostWeights
-from mission_common.mission import AgentSpec, Coupling, Mission, TaskSpec
+from mission_common.mission import Coupling, Mission, TaskSpec
 from mission_common.operator_state import Command, essential_commands
 from mission_common.progress import CANCELLED, DONE, IN_PROGRESS, OPEN
 from task_server.store import MissionStore, StoreError
 from task_server.task_board import BoardChange, Completion, NO_CHANGE, TaskBoard
 
-AGENTS = (AgentSpec('robot1', 0.0, 0.0), AgentSpec('robot2', 4.0, 4.0))
-TASKS = (TaskSpec('a', 1.0, 1.0, radius=0.1),
-         TaskSpec('b', 3.0, 3.0, radius=0.1, dwell=1.0),
-         TaskSpec('c', 2.0, 0.5, radius=0.1, priority=2.0))
-MISSION = Mission(AGENTS, TASKS, world_size=4.0)
-FAR = (0.0, 0.0)
+TASKS = board_tasks(priority=2.0)
+MISSION = board_mission(TASKS)
 XY = np.array([FAR, (4.0, 4.0)])
 
 
