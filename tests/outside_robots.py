@@ -11,7 +11,7 @@ from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.node import Node
 
-from mission_common import qos
+from mission_common import messages, qos
 
 
 class OutsideRobot(Node):
@@ -44,9 +44,6 @@ class OutsideRobot(Node):
             d = self.goal - self.xy
             dist = math.hypot(d[0], d[1])
             self.xy = self.goal.copy() if dist <= self._step else self.xy + d * self._step / dist
-        msg = Odometry()
-        msg.header.frame_id = 'map'
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.pose.pose.position.x, msg.pose.pose.position.y = float(self.xy[0]), float(self.xy[1])
-        msg.pose.pose.orientation.w = 1.0
-        self._pub.publish(msg)
+        self._pub.publish(messages.odometry_msg(
+            self.xy[0], self.xy[1], 0.0, 0.0, 'map', 'base_link',
+            self.get_clock().now().to_msg()))

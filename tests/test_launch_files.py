@@ -11,13 +11,12 @@ simulated agents, the fleet and mission files handed to both, a map server only 
 import ast
 import dataclasses
 from pathlib import Path
-import sys
 import sysconfig
-import types
 
 import pytest
 
 from agent_sim.agent_node import AgentConfig
+from launch_stand_ins import load
 from mission_common.launch_checks import operator_nodes
 from mission_dashboard.dashboard_params import DashboardParams
 from mission_planner.node.params import PlannerParams
@@ -75,37 +74,6 @@ def test_a_launch_file_declares_described_arguments_and_names_what_exists(path):
             if isinstance(item, ast.Dict):
                 keys = {constant(k) for k in item.keys}
                 assert None not in keys and keys <= fields, (path.name, executable, keys)
-
-
-class _Config:
-    def __init__(self, name):
-        self.name = name
-
-    def perform(self, context):
-        return context[self.name]
-
-
-class _Record:
-    def __init__(self, *args, **kwargs):
-        self.args, self.kwargs = args, kwargs
-
-
-def load(path, monkeypatch):
-    """Return the entities of ``path``'s description, launch and launch_ros stood in for."""
-    stand_ins = {'launch': {'LaunchDescription': list},
-                 'launch.actions': {'DeclareLaunchArgument': _Record, 'OpaqueFunction': _Record},
-                 'launch.substitutions': {'LaunchConfiguration': _Config},
-                 'launch_ros': {}, 'launch_ros.actions': {'Node': _Record},
-                 'ament_index_python.packages': {
-                     'get_package_share_directory': lambda pkg: str(ROOT / 'src' / pkg)}}
-    for name, members in stand_ins.items():
-        module = types.ModuleType(name)
-        for key, value in members.items():
-            setattr(module, key, value)
-        monkeypatch.setitem(sys.modules, name, module)
-    namespace = {'__file__': str(path), '__name__': path.stem}
-    exec(compile(path.read_text(), str(path), 'exec'), namespace)
-    return namespace['generate_launch_description']()
 
 
 def test_the_fleet_launch_file_starts_no_simulated_agent_and_hands_both_nodes_the_fleet(

@@ -13,13 +13,13 @@ import signal
 import subprocess
 import sys
 import time
-import types
 
 import numpy as np
 import pytest
 from rcl_interfaces.srv import GetParameters
 from std_msgs.msg import Int32MultiArray, UInt8MultiArray
 
+from launch_stand_ins import load, Record
 from mission_common import qos
 from mission_common.node_params import agent_names
 from mission_planner.node.mission_main import agent_parameters, task_server_config_from_file
@@ -202,50 +202,13 @@ def test_six_agents_and_twelve_tasks_each_in_its_own_process(
 
 # -- the launch file -------------------------------------------------------------------------
 
-class _Config:
-    def __init__(self, name, default=None):
-        self.name = name
-
-    def perform(self, context):
-        return context[self.name]
-
-
-class _Record:
-    def __init__(self, *args, **kwargs):
-        self.args, self.kwargs = args, kwargs
-
-
-def load_launch_file(monkeypatch, share: Path):
-    """Execute mission.launch.py against stand-ins for launch / launch_ros."""
-    launch = types.ModuleType('launch')
-    launch.LaunchDescription = lambda entities: list(entities)
-    actions = types.ModuleType('launch.actions')
-    actions.DeclareLaunchArgument = _Record
-    actions.OpaqueFunction = _Record
-    substitutions = types.ModuleType('launch.substitutions')
-    substitutions.LaunchConfiguration = _Config
-    launch_ros = types.ModuleType('launch_ros')
-    ros_actions = types.ModuleType('launch_ros.actions')
-    ros_actions.Node = _Record
-    index = types.ModuleType('ament_index_python.packages')
-    index.get_package_share_directory = lambda pkg: str(share)
-    for name, module in [('launch', launch), ('launch.actions', actions),
-                         ('launch.substitutions', substitutions), ('launch_ros', launch_ros),
-                         ('launch_ros.actions', ros_actions),
-                         ('ament_index_python.packages', index)]:
-        monkeypatch.setitem(sys.modules, name, module)
-    namespace = {'__file__': str(LAUNCH_FILE), '__name__': 'mission_launch'}
-    exec(compile(LAUNCH_FILE.read_text(), str(LAUNCH_FILE), 'exec'), namespace)
-    return namespace['generate_launch_description']()
-
-
 def test_the_launch_file_starts_these_processes_with_the_same_parameters(monkeypatch,
                                                                          tmp_path):
-    description = load_launch_file(monkeypatch, ROOT / 'src' / 'mission_planner')
+    description = load(LAUNCH_FILE, monkeypatch)
     args = {a.args[0]: a.kwargs['default_value'] for a in description
-            if isinstance(a, _Record) and a.args}
+            if isinstance(a, Record) and a.args}
     assert Path(args['params_file']) == MISSION_YAML
-    opaque = [a for a in description if isinstance(a, _Record) and 'function' in a.kwargs]
+    opaque = [a for a in description if isinstance(a, Record) and 'function' in a.kwargs]
     nodes = opaque[0].kwargs['function']({'params_file': str(MISSION_YAML),
                                           'executor': 'events', 'rviz': 'false',
                                           'dashboard': 'false'})

@@ -21,7 +21,7 @@ from rclpy.action import ActionServer, CancelResponse
 from rclpy.node import Node
 from std_msgs.msg import Int32MultiArray, String
 
-from mission_common import qos
+from mission_common import messages, qos
 from mission_planner.node.planner_node import Planner
 from ros_helpers import overrides, spin_until
 from task_server.task_server_node import TaskServer
@@ -103,12 +103,9 @@ class ActionRobot(Node):
                     feedback = NavigateToPose.Feedback()
                     feedback.distance_remaining = float(dist)
                     handle.publish_feedback(feedback)
-        msg = Odometry()
-        msg.header.frame_id = 'map'
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.pose.pose.position.x, msg.pose.pose.position.y = float(self.xy[0]), float(self.xy[1])
-        msg.pose.pose.orientation.w = 1.0
-        self._odom.publish(msg)
+        self._odom.publish(messages.odometry_msg(
+            self.xy[0], self.xy[1], 0.0, 0.0, 'map', 'base_link',
+            self.get_clock().now().to_msg()))
 
 
 class Watcher(Node):

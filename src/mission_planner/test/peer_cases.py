@@ -11,6 +11,7 @@ import numpy as np
 from mission_common.mission import Coupling
 from mission_planner.experiments.evaluation import episode_mission, wander_rng
 from mission_planner.learning.simulator import MissionSim
+from mission_planner.peers.routes import route_problem
 from mission_planner.policy.protocol import DecisionInputs, Scene
 
 
@@ -24,6 +25,12 @@ def random_decision(rng, n, m, *, p_done=0.3, p_forbidden=0.15, p_unavailable=0.
     available = rng.random(n) >= p_unavailable
     alloc = np.full(n, -1, dtype=np.int64)
     return alloc, costs, done, available, Scene(agent_xy, task_xy, 0.185)
+
+
+def random_problem(rng, n, m, **kw):
+    """Return a random decision's route problem and its ``(costs, done, available, scene)``."""
+    _, costs, done, available, scene = random_decision(rng, n, m, **kw)
+    return route_problem(costs, done, available, scene), (costs, done, available, scene)
 
 
 def check_allocation(out, costs, done, available=None):

@@ -28,16 +28,19 @@ from mission_planner.peers.routes import (
     auction_plan,
     INF,
     plan_key,
-    route_problem,
     route_times,
 )
 from mission_planner.policy.protocol import DecisionInputs, Scene
-from peer_cases import check_allocation, paper_episode, random_decision, run_with_scene
+from peer_cases import (
+    check_allocation,
+    paper_episode,
+    random_problem,
+    run_with_scene,
+)
 
 
 def _first_plan(rng, n, m, **kw):
-    _, costs, done, available, scene = random_decision(rng, n, m, **kw)
-    problem = route_problem(costs, done, available, scene)
+    problem, _ = random_problem(rng, n, m, **kw)
     routes, times = auction_plan(problem)
     return problem, routes, times
 

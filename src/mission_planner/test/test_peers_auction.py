@@ -27,13 +27,9 @@ from peer_cases import (
     decide_across_changing_inputs,
     paper_episode,
     random_decision,
+    random_problem,
     run_with_scene,
 )
-
-
-def _problem(rng, n, m, **kw):
-    _, costs, done, available, scene = random_decision(rng, n, m, **kw)
-    return route_problem(costs, done, available, scene), (costs, done, available, scene)
 
 
 def test_legs_count_the_simulators_steps():
@@ -46,7 +42,7 @@ def test_legs_count_the_simulators_steps():
 def test_best_insertion_is_the_cheapest_position():
     rng = np.random.default_rng(1)
     for _ in range(50):
-        problem, _ = _problem(rng, 1, 6, p_done=0.0, p_forbidden=0.0, p_unavailable=0.0)
+        problem, _ = random_problem(rng, 1, 6, p_done=0.0, p_forbidden=0.0, p_unavailable=0.0)
         route = [0, 1, 2, 3, 4]
         base = route_time(problem, 0, route)
         added, where = best_insertion(problem, 0, route, 5)
@@ -58,7 +54,7 @@ def test_auction_plans_cover_every_allowed_task_once():
     rng = np.random.default_rng(2)
     for _ in range(100):
         n, m = int(rng.integers(1, 6)), int(rng.integers(1, 12))
-        problem, _ = _problem(rng, n, m)
+        problem, _ = random_problem(rng, n, m)
         routes, times = auction_plan(problem)
         planned = [j for r in routes for j in r]
         assert len(planned) == len(set(planned))
@@ -75,7 +71,7 @@ def test_local_search_never_worsens_a_plan_and_keeps_its_tasks():
     improved = 0
     for _ in range(100):
         n, m = int(rng.integers(2, 6)), int(rng.integers(2, 16))
-        problem, _ = _problem(rng, n, m, p_done=0.0)
+        problem, _ = random_problem(rng, n, m, p_done=0.0)
         routes, times = auction_plan(problem)
         before, tasks = plan_key(times), sorted(j for r in routes for j in r)
         improved += improve(problem, routes, times) > 0
@@ -91,7 +87,7 @@ def test_local_search_out_of_time_mid_round_makes_the_best_move_so_far_and_ends(
     rng = np.random.default_rng(7)
     stopped_mid_round = 0
     for _ in range(60):
-        problem, _ = _problem(rng, 3, 14, p_done=0.0, p_forbidden=0.0, p_unavailable=0.0)
+        problem, _ = random_problem(rng, 3, 14, p_done=0.0, p_forbidden=0.0, p_unavailable=0.0)
         routes, times = auction_plan(problem)
         before, tasks = plan_key(times), sorted(j for r in routes for j in r)
         answers = []
@@ -113,7 +109,7 @@ def test_local_search_out_of_time_mid_round_makes_the_best_move_so_far_and_ends(
 def test_two_opt_finds_the_best_order_of_a_short_route():
     rng = np.random.default_rng(5)
     for _ in range(30):
-        problem, _ = _problem(rng, 1, 5, p_done=0.0, p_forbidden=0.0, p_unavailable=0.0)
+        problem, _ = random_problem(rng, 1, 5, p_done=0.0, p_forbidden=0.0, p_unavailable=0.0)
         route = [0, 1, 2, 3, 4]
         steps = two_opt(problem, 0, route, route_time(problem, 0, route))
         assert steps == route_time(problem, 0, route)
