@@ -35,9 +35,8 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.logging import LoggingSeverity
-from std_msgs.msg import Int32MultiArray
+from ros_mission import mission_seconds, record_allocations, tear_down
 
-from mission_common import qos
 from mission_common.mission import random_mission
 from mission_common.node_params import read_config
 from mission_common.testing import overrides, spin_until
@@ -131,11 +130,9 @@ def outside_mission(n, m, seed, policy, scale, timeout):
         for name, xy in zip(names(n), mission.agent_xy()):
             nodes.append(OutsideRobot(name, xy, speed=SPEED * scale, rate=25.0 * scale,
                                       context=context))
-        allocs = []
         probe = rclpy.create_node('fleet_probe', context=context)
         nodes.append(probe)
-        probe.create_subscription(Int32MultiArray, 'allocations', lambda msg: allocs.append(
-            (time.monotonic(), list(msg.data))), qos.LATCHED)
+        allocs = record_allocations(probe)
         planner = Planner(context=context, parameter_overrides=overrides(
             policy=policy, decision_rate=RATE * scale, goal_retry_s=1.0 / scale,
             agent_speed=SPEED * scale, **shared))
@@ -147,16 +144,10 @@ def outside_mission(n, m, seed, policy, scale, timeout):
         complete = spin_until(executor, lambda: bool((server.task_status == DONE).all()),
                               timeout, 0.01)
         end = time.monotonic()
-        first = next((at for at, a in allocs if any(j >= 0 for j in a)), None)
-        dual = sum(int(count_dual(np.asarray(a))) for _, a in allocs)
-        seconds = end - first if complete and first is not None else math.nan
+        seconds, dual = mission_seconds(allocs, complete, end)
         return seconds, dual, planner.policy_description()
     finally:
-        for node in nodes:
-            executor.remove_node(node)
-            node.destroy_node()
-        executor.shutdown()
-        rclpy.try_shutdown(context=context)
+        tear_down(executor, nodes, context)
 
 
 def outside(n, m, missions, scale, seed0, log, policies=('learned', 'greedy')):

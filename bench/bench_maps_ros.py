@@ -35,10 +35,9 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.logging import LoggingSeverity
-from std_msgs.msg import Int32MultiArray
+from ros_mission import mission_seconds, record_allocations, tear_down
 
 from map_robots import AGENTS, BOUNDS, MapPublisher, PathRobot, SPEED, wall_map, wall_mission
-from mission_common import qos
 from mission_common.maps import load_map
 from mission_common.testing import overrides, spin_until
 from mission_planner.experiments.map_eval import shipped_map
@@ -69,11 +68,9 @@ def one_mission(seed: int, path_costs: bool, folder: Path, timeout: float,
         server = TaskServer(context=context, parameter_overrides=overrides(
             mission_file=str(mission_file), task_radius=0.1, **shared))
         nodes.append(server)
-        allocs = []
         probe = rclpy.create_node('map_probe', context=context)
         nodes.append(probe)
-        probe.create_subscription(Int32MultiArray, 'allocations', lambda msg: allocs.append(
-            (time.monotonic(), list(msg.data))), qos.LATCHED)
+        allocs = record_allocations(probe)
         planner = Planner(context=context, parameter_overrides=overrides(
             agent_speed=SPEED, task_radius=0.1, **shared))
         nodes.append(planner)
@@ -82,17 +79,11 @@ def one_mission(seed: int, path_costs: bool, folder: Path, timeout: float,
             executor.add_node(node)
         complete = spin_until(executor, lambda: server.board.complete, timeout, 0.01)
         end = time.monotonic()
-        first = next((at for at, a in allocs if any(j >= 0 for j in a)), None)
-        dual = sum(int(count_dual(np.asarray(a))) for _, a in allocs)
-        seconds = end - first if complete and first is not None else math.nan
+        seconds, dual = mission_seconds(allocs, complete, end)
         return seconds, dual, sum(r.blocked_visits for r in robots), \
             planner.policy_description()
     finally:
-        for node in nodes:
-            executor.remove_node(node)
-            node.destroy_node()
-        executor.shutdown()
-        rclpy.try_shutdown(context=context)
+        tear_down(executor, nodes, context)
 
 
 def parity(missions: int, seed0: int) -> dict:

@@ -26,6 +26,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.logging import LoggingSeverity
+from ros_mission import tear_down
 from std_msgs.msg import Int32MultiArray
 
 from mission_common import qos
@@ -99,11 +100,7 @@ def one_mission(seed: int, folder, stuck_timeout: float, domain_id: int) -> dict
                    named=any('stuck: robot2' in w for w in warnings))
         return out
     finally:
-        for node in nodes:
-            executor.remove_node(node)
-            node.destroy_node()
-        executor.shutdown()
-        rclpy.try_shutdown(context=context)
+        tear_down(executor, nodes, context)
 
 
 def main(argv=None) -> int:
