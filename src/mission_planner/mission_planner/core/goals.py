@@ -31,7 +31,8 @@ class GoalTracker:
         """Return agent ``i``'s goal task (-1 none)."""
         return int(self._task[i])
 
-    def assign(self, alloc: np.ndarray, previous: np.ndarray, distance, now: float) -> tuple:
+    def assign(self, alloc: np.ndarray, previous: np.ndarray, distance, now: float, *,
+               arrive_tol: float) -> tuple:
         """Follow a new allocation; return the agents whose goal must be sent now.
 
         Those are the agents whose allocation changed to a task; they count as sent now. An
@@ -43,9 +44,10 @@ class GoalTracker:
             d = distance(i, new_l[i])
             self._task[i] = new_l[i]
             self._best[i] = d if math.isfinite(d) else math.inf
-            if prev_l[i] < 0:
-                # A switch from one goal to another keeps the clock of the last progress: a
-                # robot that cannot move is stuck whichever goal it is given.
+            if prev_l[i] < 0 or distance(i, prev_l[i]) <= arrive_tol:
+                # A switch from one goal to another keeps the clock of the last progress (a
+                # robot that cannot move is stuck whichever goal it is given), unless the
+                # robot reached the goal it leaves: arriving is progress.
                 self._progress_at[i] = now
             self._sent_at[i] = now
         for i, j in enumerate(new_l):

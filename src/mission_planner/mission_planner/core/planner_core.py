@@ -409,7 +409,8 @@ class PlannerCore:
         checked = checked_allocation(policy, label, self.greedy, inputs, pins)
         self.decision_compute_s.append(time.perf_counter() - started)
         new, previous = checked.alloc, self.alloc
-        goals = self._goals.assign(new, previous, self.agent_task_distance, now)
+        goals = self._goals.assign(new, previous, self.agent_task_distance, now,
+                                   arrive_tol=self.options.arrive_tol)
         for i in goals:
             self.model.reset(i)
         self.alloc = new
