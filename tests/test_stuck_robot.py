@@ -52,8 +52,9 @@ def test_a_stuck_robot_loses_its_task_is_named_and_gets_work_once_it_moves(spawn
     robot2 = spawn(OutsideRobot, name='robot2', xy=START['robot2'], speed=1.5)
     robot2.stuck = True
     probe = spawn(DiagnosticsProbe)
+    # Several resends fit in the timeout: a goal published before discovery matched is lost.
     planner = spawn(Planner, parameter_overrides=overrides(
-        fallback='greedy', policy='greedy', stuck_timeout_s=1.0, goal_retry_s=0.5))
+        fallback='greedy', policy='greedy', stuck_timeout_s=2.0, goal_retry_s=0.5))
 
     assert spin_until(executor, lambda: robot2.goals, 10.0), 'robot2 never got a goal'
     stuck_task = task_at(robot2.goals[-1])
